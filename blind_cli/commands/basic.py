@@ -1,0 +1,53 @@
+"""``validate``, ``scenarios``, ``plugins``: looking at what is there."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from blind_cli import registry
+from blind_cli.app import app
+from blind_cli.scenario import bundled_scenarios, read_yaml, resolve_scenario, scenario_errors
+
+console = Console()
+
+
+@app.command()
+def validate(files: list[Path] = typer.Argument(..., help="scenario YAML files")) -> None:
+    """Check scenario files and report every error found in each."""
+    bad = 0
+    for f in files:
+        _, errors = scenario_errors(resolve_scenario(str(f)))
+        if errors:
+            bad += 1
+            for line in errors:
+                typer.echo(line, err=True)
+        else:
+            typer.echo(f"{f}: ok")
+    if bad:
+        raise typer.Exit(2)
+
+
+@app.command()
+def scenarios() -> None:
+    """List the bundled scenarios."""
+    table = Table("name", "description", "path")
+    for name, path in bundled_scenarios().items():
+        table.add_row(name, str(read_yaml(path).get("description", "")).strip(), str(path))
+    console.print(table)
+
+
+@app.command()
+def plugins() -> None:
+    """List every registered planner, critic, learner and robot, and whether it loads."""
+    table = Table("kind", "name", "module:attr", "distribution", "status")
+    for kind in registry.KINDS:
+        for name, same in sorted(registry.scan(kind).items()):
+            for p in same:
+                state = registry.status(p) if len(same) == 1 else "error: duplicate name"
+                table.add_row(kind[:-1], name, p.value, p.distribution,
+                              "[green]ok[/]" if state == "ok" else f"[red]broken[/]: {state}")
+    console.print(table)

@@ -1,0 +1,146 @@
+"""The small contracts between the parts of BLIND (DESIGN.md): what flows between them.
+
+The key seam is :class:`PlanningProblem` versus :class:`Problem`. A planner is handed a
+``PlanningProblem``: the robot, start, goal and the SENSED map, nothing else. The TRUE scene
+lives only on :class:`Problem`, which only critics and the benchmark's bookkeeping receive.
+``PlanningProblem`` has no field through which the true scene could be reached, and the sensed
+map is built from ray hits alone (it keeps no reference to the scene it was measured in).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from blind_cli.robot import Robot
+    from blind_cli.roadmap import ConnectedRoadmap
+    from blind_cli.world.scene import Scene
+    from blind_cli.world.sensor import SensedMap
+
+
+@dataclass(frozen=True)
+class PlanningProblem:
+    """What a planner may know: robot, start, goal, the sensed map. No true scene, by construction."""
+
+    robot: "Robot"
+    start: np.ndarray  # (d,) planning-joint configuration
+    goal: np.ndarray  # (d,)
+    sensed: "SensedMap"
+    waypoints: int  # T + 1
+    safe_distance: float  # d_s of eq. (1d)
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A problem as the critic and the bookkeeping see it: the planner's view plus the true scene."""
+
+    planning: PlanningProblem
+    scene: "Scene"  # the TRUE scene; never handed to a planner
+
+    @property
+    def robot(self) -> "Robot":
+        return self.planning.robot
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.planning.start
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.planning.goal
+
+
+@dataclass(frozen=True)
+class Guidance:
+    """A path P in the connected task model (paper Sec. III-A): poses F_k with their timesteps τ_k.
+
+    ``timesteps`` are strictly increasing waypoint indices, ``timesteps[0] == 0`` (the start) and
+    ``timesteps[-1] == T`` (the goal). Guidance edge k spans trajectory segments
+    ``timesteps[k] .. timesteps[k+1]-1``.
+    """
+
+    vertices: np.ndarray  # (K,) vertex ids in the connected roadmap
+    edges: np.ndarray  # (K-1,) edge ids in the connected roadmap
+    timesteps: np.ndarray  # (K,) int
+    poses: np.ndarray  # (K, 4, 4) end-effector poses F_k in the base frame
+    configurations: np.ndarray  # (K, d) the joint configurations the vertices came from
+
+    def __len__(self) -> int:
+        return len(self.vertices)
+
+    @property
+    def positions(self) -> np.ndarray:
+        return self.poses[:, :3, 3]
+
+    def edge_of_segment(self, n_segments: int) -> np.ndarray:
+        """For each trajectory segment t → t+1, the index k of the guidance edge it belongs to."""
+        seg = np.arange(n_segments)
+        return np.searchsorted(self.timesteps, seg, side="right") - 1
+
+
+@dataclass
+class PlanResult:
+    """What a planner returns: T+1 waypoints and an honest account of how good they are."""
+
+    waypoints: np.ndarray  # (T+1, d)
+    status: str  # "converged" | "constraint_violation" | "solver_failure"
+    violations: dict[str, float] = field(default_factory=dict)  # largest left per constraint kind
+    iterations: int = 0
+    timings: dict[str, float] = field(default_factory=dict)  # seconds: total, qp, collision, fk, ...
+    valid_on_sensed_map: bool = False  # dense validation against the sensed map
+
+    CONVERGED = "converged"
+    VIOLATION = "constraint_violation"
+    FAILURE = "solver_failure"
+
+
+@dataclass(frozen=True)
+class Critique:
+    """The person's answer (paper Alg. 1 lines 5 and 8): accept, or good/bad per segment.
+
+    ``segment_labels[t]`` is the label of the segment swept between waypoints t and t+1
+    (True = good, D+; False = bad, D-).
+    """
+
+    accepted: bool
+    segment_labels: np.ndarray  # (T,) bool
+    clearance: np.ndarray | None = None  # (T,) smallest true clearance per segment, if the critic knows it
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """GuidedMP of Alg. 1 line 4 (guidance None: the plain planner)."""
+
+    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator) -> PlanResult: ...
+
+
+@runtime_checkable
+class Critic(Protocol):
+    """HumanAccepts and Critique of Alg. 1 lines 5 and 8."""
+
+    def review(self, problem: Problem, trajectory: np.ndarray, guidance: Guidance | None) -> Critique: ...
+
+
+@runtime_checkable
+class Learner(Protocol):
+    """BIRL / UpdateRoadmap of Alg. 1 lines 9–10: edge costs of the connected roadmap."""
+
+    def reset(self, roadmap: "ConnectedRoadmap", rng: np.random.Generator) -> np.ndarray: ...
+
+    def update(self, roadmap: "ConnectedRoadmap", guidance: Guidance, critique: Critique) -> np.ndarray: ...
+
+
+def edge_labels(guidance: Guidance, critique: Critique) -> np.ndarray:
+    """Segment labels → guidance-edge labels (DESIGN.md): an edge is bad if any of its segments is."""
+    labels = np.asarray(critique.segment_labels, dtype=bool)
+    k_of_segment = guidance.edge_of_segment(len(labels))
+    good = np.ones(len(guidance.edges), dtype=bool)
+    np.logical_and.at(good, k_of_segment, labels)
+    return good
+
+
+Options = Any  # a plugin's pydantic options model instance

@@ -1,0 +1,2 @@
+"""Trajectory planners (``blind.planners`` plugins)."""
+

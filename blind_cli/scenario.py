@@ -1,0 +1,333 @@
+"""The scenario file: every setting of a run and its default, validated by pydantic.
+
+A scenario is YAML. Unknown keys are errors. Every error names the file, the field path
+(``scene.objects[2].size``) and what was expected, in one line (:class:`ScenarioError`).
+
+The planner, critic and learner sections name a plugin and carry its ``options``; those are
+validated against the plugin's own ``Options`` model (see :func:`validate_plugin_options`), so a
+third-party plugin gets the same error messages as a built-in one.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from blind_cli.errors import BlindError
+
+Vec3 = tuple[float, float, float]
+Range = tuple[float, float]
+
+
+class Strict(BaseModel):
+    """Base of every scenario model: unknown keys are errors, values are immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _ordered(value: Range) -> Range:
+    if value[0] > value[1]:
+        raise ValueError(f"range must be (low, high) with low <= high, got {list(value)}")
+    return value
+
+
+class RobotSpec(Strict):
+    """Which robot, which joints are planned, which frames matter, and the rest held fixed."""
+
+    name: str = "fetch"
+    planning_joints: list[str] | None = Field(
+        default=None, description="joints the planner moves; None = the robot's default group"
+    )
+    end_effector_frame: str | None = None
+    camera_frame: str | None = None
+    fixed_joints: dict[str, float] = Field(
+        default_factory=dict, description="values of joints that are not planned (head, fingers)"
+    )
+
+
+class Pose(Strict):
+    position: Vec3 = (0.0, 0.0, 0.0)
+    rpy: Vec3 = Field(default=(0.0, 0.0, 0.0), description="roll, pitch, yaw in radians")
+
+
+class Primitive(Strict):
+    """A convex obstacle. ``size``: box (x, y, z) full lengths; cylinder (radius, length); sphere (radius,)."""
+
+    name: str = ""
+    type: Literal["box", "cylinder", "sphere"]
+    size: list[float]
+    pose: Pose = Pose()
+    sensed: bool = Field(default=True, description="false: the sensor cannot detect it (e.g. glass)")
+
+    @model_validator(mode="after")
+    def _size_fits_type(self) -> "Primitive":
+        expected = {"box": 3, "cylinder": 2, "sphere": 1}[self.type]
+        if len(self.size) != expected:
+            raise ValueError(f"a {self.type} needs {expected} size value(s), got {len(self.size)}")
+        if any(s <= 0 for s in self.size):
+            raise ValueError(f"sizes must be positive, got {self.size}")
+        return self
+
+
+class SceneSpec(Strict):
+    """The TRUE scene (what the person sees), in the robot base frame, before variation."""
+
+    objects: list[Primitive] = Field(min_length=1)
+
+
+class VariationSpec(Strict):
+    """How training and test scenes differ: a planar offset and a yaw of the whole scene about a pivot."""
+
+    x: Range = (0.0, 0.0)
+    y: Range = (0.0, 0.0)
+    yaw_deg: Range = (0.0, 0.0)
+    pivot: Vec3 = Field(default=(0.0, 0.0, 0.0), description="point the yaw turns about")
+
+    _x = field_validator("x")(_ordered)
+    _y = field_validator("y")(_ordered)
+    _yaw = field_validator("yaw_deg")(_ordered)
+
+
+class SensorSpec(Strict):
+    """A pinhole depth camera at the robot's camera frame, integrated into an OctoMap."""
+
+    width: int = Field(default=160, gt=0, description="image columns (rays)")
+    height: int = Field(default=120, gt=0, description="image rows (rays)")
+    fov_deg: float = Field(default=60.0, gt=0, lt=180, description="horizontal field of view")
+    min_range: float = Field(default=0.35, ge=0)
+    max_range: float = Field(default=4.5, gt=0)
+    resolution: float = Field(default=0.04, gt=0, description="OctoMap voxel edge (m)")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "SensorSpec":
+        if self.min_range >= self.max_range:
+            raise ValueError("min_range must be below max_range")
+        return self
+
+
+class RegionSpec(Strict):
+    """A box of end-effector positions: centre ± tolerance, in the scene frame (moves with the scene)."""
+
+    center: Vec3
+    tolerance: Vec3 = (0.1, 0.1, 0.1)
+    frame: Literal["scene", "base"] = Field(
+        default="scene", description="scene: the region moves with the varied scene; base: fixed"
+    )
+    orientation_rpy: Vec3 = Field(
+        default=(0.0, 0.0, 0.0), description="end-effector orientation (base frame, before the scene's yaw)"
+    )
+
+
+class ProblemSpec(Strict):
+    """Start and goal sampling by IK in regions."""
+
+    start: RegionSpec
+    goal: RegionSpec
+    orientation_tolerance: float = Field(default=0.0, ge=0, description="random tilt (rad) allowed")
+    ik_attempts: int = Field(default=200, gt=0, description="IK samples before giving up")
+
+
+class RoadmapSpec(Strict):
+    """The task model G (paper Sec. III-A)."""
+
+    demos: int = Field(default=10, gt=0, description="training scenes, one demonstration each")
+    demo_planner: str = Field(default="RRTConnect", description="OMPL geometric planner for demos")
+    demo_timeout: float = Field(default=2.0, gt=0, description="seconds per OMPL solve")
+    demo_retries: int = Field(default=5, ge=0, description="new problems tried when a demo plan fails")
+    keyposes: int = Field(default=11, ge=2, description="roadmap vertices per demonstration")
+    k: int = Field(default=3, ge=0, description="cross edges per vertex to other demos")
+    radius: float = Field(default=0.25, gt=0, description="cross edge radius (m, end-effector position)")
+    connect_k: int = Field(default=4, gt=0, description="edges from start / to goal")
+    features: str = Field(default="paper", description="edge feature set")
+    check_resolution: float = Field(default=0.02, gt=0, description="joint-space step for segment checks (rad)")
+
+
+class PluginSection(Strict):
+    name: str
+    options: dict[str, Any] = Field(default_factory=dict)
+
+
+class PlannerSection(PluginSection):
+    name: str = "trajopt"
+    waypoints: int = Field(default=21, ge=3, description="T + 1 waypoints of every trajectory")
+    safe_distance: float = Field(default=0.02, ge=0, description="d_s of eq. (1d), metres")
+
+
+class CriticSection(PluginSection):
+    name: str = "oracle"
+    safety_margin: float = Field(default=0.0, ge=0, description="clearance below which a segment is bad (m)")
+
+
+class LearnerSection(PluginSection):
+    name: str = "birl"
+
+
+class BenchmarkSpec(Strict):
+    problems: int = Field(default=100, gt=0)
+    max_queries: int = Field(default=10, gt=0)
+    methods: list[str] = Field(default_factory=lambda: ["p-trajopt", "r-blind", "p-blind", "blind"])
+
+
+class SeedSpec(Strict):
+    """Where the seeded generators start: training and test problems never share a seed."""
+
+    train: int = 1_000_000
+    test: int = 0
+
+
+class Scenario(Strict):
+    name: str
+    description: str = ""
+    robot: RobotSpec = RobotSpec()
+    scene: SceneSpec
+    variation: VariationSpec = VariationSpec()
+    sensor: SensorSpec = SensorSpec()
+    problems: ProblemSpec
+    roadmap: RoadmapSpec = RoadmapSpec()
+    planner: PlannerSection = PlannerSection()
+    critic: CriticSection = CriticSection()
+    learner: LearnerSection = LearnerSection()
+    benchmark: BenchmarkSpec = BenchmarkSpec()
+    seeds: SeedSpec = SeedSpec()
+    max_queries: int = Field(default=10, gt=0, description="max_q of Algorithm 1")
+
+    # set by load_scenario, not part of the file
+    source: Annotated[str, Field(exclude=True)] = ""
+
+
+class ScenarioError(BlindError):
+    """A scenario that cannot be used; the message is one line: file: field: what was expected."""
+
+
+def _loc(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def format_validation_errors(source: str, err: ValidationError, prefix: str = "") -> list[str]:
+    """One line per pydantic error: ``file: field.path: message (got value)``."""
+    lines = []
+    for e in err.errors():
+        # pydantic adds the tagged-union/validator name to the location; drop non-field parts
+        loc = tuple(p for p in e["loc"] if not (isinstance(p, str) and p.startswith("function-")))
+        path = _loc(loc)
+        if prefix:
+            path = prefix + ("" if path.startswith("[") else ".") + path if path != "(top level)" else prefix
+        msg = e["msg"]
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key (not a setting of this section)"
+        elif e["type"] == "missing":
+            msg = "required setting is missing"
+        got = e.get("input")
+        if e["type"] not in ("missing", "extra_forbidden") and not isinstance(got, (dict, list)):
+            msg += f" (got {got!r})"
+        lines.append(f"{source}: {path}: {msg}")
+    return lines
+
+
+def read_yaml(path: Path) -> dict:
+    """Read a YAML mapping, turning every way it can fail into one :class:`ScenarioError` line."""
+    if not path.exists():
+        raise ScenarioError(f"{path}: file not found")
+    if path.is_dir():
+        raise ScenarioError(f"{path}: is a directory, expected a YAML file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: cannot read: {exc}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(f"{path}: YAML syntax error: {where}{problem}") from None
+    if data is None:
+        raise ScenarioError(f"{path}: file is empty, expected a scenario mapping")
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: expected a mapping of settings at the top level, got {type(data).__name__}")
+    return data
+
+
+def scenario_errors(path: Path) -> tuple[Scenario | None, list[str]]:
+    """Every error in a scenario file (core sections and plugin options), one line each."""
+    try:
+        data = read_yaml(path)
+    except ScenarioError as exc:
+        return None, [str(exc)]
+    try:
+        scenario = Scenario.model_validate({**data, "source": str(path)})
+    except ValidationError as exc:
+        return None, format_validation_errors(str(path), exc)
+    errors = []
+    from blind_cli import registry  # plugins are looked up only once the core sections are sound
+
+    for kind, section in (("planners", scenario.planner), ("critics", scenario.critic), ("learners", scenario.learner)):
+        try:
+            validate_plugin_options(scenario, kind, section)
+        except ScenarioError as exc:
+            errors.extend(str(exc).split("\n"))
+        except registry.PluginError as exc:
+            errors.append(f"{path}: {kind[:-1]}.name: {exc}")
+    try:
+        registry.get("robots", scenario.robot.name)
+    except registry.PluginError as exc:
+        errors.append(f"{path}: robot.name: {exc}")
+    return scenario, errors
+
+
+def validate_plugin_options(scenario: Scenario, kind: str, section: PluginSection):
+    """The section's ``options`` validated against the plugin's ``Options`` model."""
+    from blind_cli import registry
+
+    plugin = registry.get(kind, section.name)
+    model = getattr(plugin, "Options", None)
+    if model is None:
+        if section.options:
+            raise ScenarioError(f"{scenario.source}: {kind[:-1]}.options: plugin {section.name!r} takes no options")
+        return None
+    try:
+        return model.model_validate(section.options)
+    except ValidationError as exc:
+        raise ScenarioError("\n".join(format_validation_errors(scenario.source, exc, f"{kind[:-1]}.options"))) from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and fully validate a scenario; raises :class:`ScenarioError` with the first error line."""
+    path = Path(path)
+    scenario, errors = scenario_errors(path)
+    if errors:
+        raise ScenarioError(errors[0] + (f" (and {len(errors) - 1} more; run `blind validate`)" if len(errors) > 1 else ""))
+    return scenario
+
+
+BUNDLED = Path(__file__).resolve().parent / "scenarios"
+DEFAULT_SCENARIO = "fetch_box"
+
+
+def bundled_scenarios() -> dict[str, Path]:
+    return {p.stem: p for p in sorted(BUNDLED.glob("*.yaml"))}
+
+
+def resolve_scenario(name_or_path: str | None) -> Path:
+    """A path, or the name of a bundled scenario (``fetch_box``)."""
+    name_or_path = name_or_path or DEFAULT_SCENARIO
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        return path
+    bundled = bundled_scenarios()
+    if name_or_path in bundled:
+        return bundled[name_or_path]
+    raise ScenarioError(
+        f"{name_or_path}: no such file and no bundled scenario of that name (bundled: {', '.join(bundled) or 'none'})"
+    )
+
+

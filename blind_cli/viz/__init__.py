@@ -1,0 +1,1 @@
+"""Pictures (PNG through matplotlib Agg, and an offline HTML trajectory view)."""

@@ -1,0 +1,39 @@
+name: fetch_box
+description: Fetch reaches into the MotionBenchMaker box from its left side; the camera sees only the front wall (the paper's setting).
+robot:
+  name: fetch
+  fixed_joints:          # not planned: the head looks down at the box, the fingers are open
+    head_pan_joint: 0.0
+    head_tilt_joint: 0.75
+    l_gripper_finger_joint: 0.05
+    r_gripper_finger_joint: 0.05
+scene:                   # MotionBenchMaker "box", robot base frame, metres (NOTES-deps.md)
+  objects:
+    - {name: floor,      type: box, size: [0.7, 0.7, 0.04], pose: {position: [0.8, 0.0, 0.44]},  sensed: false}
+    - {name: left_wall,  type: box, size: [0.7, 0.04, 0.7], pose: {position: [0.8, 0.35, 0.8]},  sensed: false}
+    - {name: right_wall, type: box, size: [0.7, 0.04, 0.7], pose: {position: [0.8, -0.35, 0.8]}, sensed: false}
+    - {name: front_wall, type: box, size: [0.04, 0.7, 0.6], pose: {position: [0.45, 0.0, 0.7]},  sensed: true}
+    - {name: back_wall,  type: box, size: [0.04, 0.7, 0.7], pose: {position: [1.15, 0.0, 0.8]},  sensed: false}
+    - {name: lid,        type: box, size: [0.7, 0.7, 0.04], pose: {position: [0.9, 0.0, 1.35], rpy: [0.0, 0.7853981634, 0.0]}, sensed: false}
+variation:               # paper Sec. IV: ±10 cm in x and y, ±15° in yaw relative to the robot base
+  x: [-0.1, 0.1]
+  y: [-0.1, 0.1]
+  yaw_deg: [-15.0, 15.0]
+  pivot: [0.0, 0.0, 0.0]
+sensor:                  # Fetch head camera (NOTES-deps.md), rays subsampled from 640x480
+  width: 160
+  height: 120
+  fov_deg: 60.0
+  min_range: 0.35
+  max_range: 4.5
+  resolution: 0.04
+problems:
+  start:                 # end effector on the left side of the box, outside it
+    center: [0.75, 0.6, 0.9]
+    tolerance: [0.1, 0.1, 0.1]
+    orientation_rpy: [0.0, 0.0, 0.0]
+  goal:                  # end effector inside the box, pointing down
+    center: [0.8, 0.0, 0.72]
+    tolerance: [0.1, 0.1, 0.05]
+    orientation_rpy: [0.0, 1.5707963268, 0.0]
+  ik_attempts: 200
