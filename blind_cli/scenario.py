@@ -165,6 +165,36 @@ class LearnerSection(PluginSection):
     name: str = "birl"
 
 
+class MethodSpec(Strict):
+    """A method of the paper's Table I: which planner, whether guided by the roadmap, which learner.
+
+    ``planner_options``/``learner_options`` are laid over the ``planner``/``learner`` sections'
+    options when the plugin names agree, else over the plugin's defaults.
+    """
+
+    planner: str = "trajopt"
+    roadmap: bool = True
+    learner: str | None = "birl"
+    planner_options: dict[str, Any] = Field(default_factory=dict)
+    learner_options: dict[str, Any] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _learner_needs_roadmap(self) -> "MethodSpec":
+        if self.learner is not None and not self.roadmap:
+            raise ValueError("a learner sets roadmap edge costs: it needs roadmap: true")
+        return self
+
+
+def _paper_methods() -> dict[str, MethodSpec]:
+    """DESIGN.md's table: P-TrajOpt, R-BLIND, P-BLIND, BLIND."""
+    return {
+        "p-trajopt": MethodSpec(planner="trajopt", roadmap=False, learner=None),
+        "r-blind": MethodSpec(planner="trajopt", roadmap=True, learner="random"),
+        "p-blind": MethodSpec(planner="trajopt", roadmap=True, learner="penalty"),
+        "blind": MethodSpec(planner="trajopt", roadmap=True, learner="birl"),
+    }
+
+
 class BenchmarkSpec(Strict):
     problems: int = Field(default=100, gt=0)
     max_queries: int = Field(default=10, gt=0)
@@ -192,7 +222,15 @@ class Scenario(Strict):
     learner: LearnerSection = LearnerSection()
     benchmark: BenchmarkSpec = BenchmarkSpec()
     seeds: SeedSpec = SeedSpec()
+    methods: dict[str, MethodSpec] = Field(
+        default_factory=_paper_methods, description="named methods; the paper's four unless given"
+    )
     max_queries: int = Field(default=10, gt=0, description="max_q of Algorithm 1")
+
+    @field_validator("methods")
+    @classmethod
+    def _keep_paper_methods(cls, methods: dict[str, MethodSpec]) -> dict[str, MethodSpec]:
+        return {**_paper_methods(), **methods}
 
     # set by load_scenario, not part of the file
     source: Annotated[str, Field(exclude=True)] = ""

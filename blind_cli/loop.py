@@ -1,0 +1,113 @@
+"""Algorithm 1 of the paper (BLIND), for one problem, producing an :class:`Episode`.
+
+::
+
+    1  G' <- ConnectToRoadmap(G, start, goal)
+    2  for i = 1 .. max_q:
+    3      P <- GuidanceSearch(G')
+    4      T <- GuidedMP(W, P, start, goal)
+    5      if HumanAccepts(T): return T
+    8      (D+, D-) <- Critique(T)
+    9      Pr(R | D+, D-) <- BIRL(G', (D+, D-))
+    10     G' <- UpdateRoadmap(Pr(R | D+, D-))
+    11 return none
+
+The same loop runs every method of Table I: P-TrajOpt has no roadmap (lines 1, 3 and 9–10 are
+skipped and the planner is plain), R-BLIND's learner ignores the critique, P-BLIND's penalises,
+BLIND's is BIRL. Every planner output is shown to the critic and counts as a query.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from blind_cli.contracts import Critic, Critique, Guidance, Learner, Planner, PlanResult, Problem
+from blind_cli.roadmap import ConnectedRoadmap, Roadmap, connect, guidance_search
+from blind_cli.scenario import RoadmapSpec
+
+
+@dataclass
+class Query:
+    """One pass through lines 3–10: the guidance, the planner's answer, the critique."""
+
+    index: int
+    guidance: Guidance | None
+    plan: PlanResult
+    critique: Critique
+    timings: dict[str, float] = field(default_factory=dict)  # guidance, plan, critic, learner (s)
+
+
+@dataclass
+class Episode:
+    """Everything that happened on one problem: every query, every label, timings."""
+
+    method: str
+    seed: int
+    success: bool
+    queries: list[Query]
+    roadmap: ConnectedRoadmap | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def final_trajectory(self) -> np.ndarray | None:
+        return self.queries[-1].plan.waypoints if self.success else None
+
+
+def solve(
+    problem: Problem,
+    planner: Planner,
+    critic: Critic,
+    max_queries: int,
+    rng: np.random.Generator,
+    roadmap: Roadmap | None = None,
+    learner: Learner | None = None,
+    roadmap_spec: RoadmapSpec | None = None,
+    method: str = "blind",
+    on_query: Callable[[Query], None] | None = None,
+) -> Episode:
+    """Run Algorithm 1 on ``problem``; the planner sees ``problem.planning`` only."""
+    plan_rng, learn_rng = rng.spawn(2)
+    t0 = time.perf_counter()
+    g = costs = None
+    if roadmap is not None:
+        g = connect(roadmap, problem.planning, roadmap_spec or RoadmapSpec())  # line 1
+        costs = learner.reset(g, learn_rng) if learner is not None else np.zeros(len(g.edges))
+    connect_s = time.perf_counter() - t0
+
+    queries: list[Query] = []
+    for i in range(max_queries):  # line 2
+        t = {}
+        tic = time.perf_counter()
+        guidance = guidance_search(g, costs, problem.planning.waypoints) if g is not None else None  # line 3
+        t["guidance"] = time.perf_counter() - tic
+
+        tic = time.perf_counter()
+        result = planner.plan(problem.planning, guidance, plan_rng)  # line 4
+        t["plan"] = time.perf_counter() - tic
+
+        tic = time.perf_counter()
+        critique = critic.review(problem, result.waypoints, guidance)  # lines 5 and 8
+        t["critic"] = time.perf_counter() - tic
+
+        t["learner"] = 0.0
+        if not critique.accepted and learner is not None and guidance is not None:
+            tic = time.perf_counter()
+            costs = learner.update(g, guidance, critique)  # lines 9–10
+            t["learner"] = time.perf_counter() - tic
+
+        query = Query(i + 1, guidance, result, critique, t)
+        queries.append(query)
+        if on_query is not None:
+            on_query(query)
+        if critique.accepted:  # line 6
+            break
+
+    success = bool(queries and queries[-1].critique.accepted)
+    totals = {k: sum(q.timings[k] for q in queries) for k in ("guidance", "plan", "critic", "learner")}
+    totals["connect"] = connect_s
+    totals["total"] = time.perf_counter() - t0
+    return Episode(method, problem.planning.seed, success, queries, g, totals)

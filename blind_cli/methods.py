@@ -1,0 +1,53 @@
+"""The methods of Table I, built from a scenario: planner, optional learner, whether a roadmap guides."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from blind_cli import registry
+from blind_cli.errors import BlindError
+from blind_cli.scenario import MethodSpec, PluginSection, Scenario
+
+
+@dataclass
+class Method:
+    name: str
+    spec: MethodSpec
+    planner: object
+    learner: object | None
+
+    @property
+    def uses_roadmap(self) -> bool:
+        return self.spec.roadmap
+
+
+def _section(section: PluginSection, name: str, extra: dict) -> PluginSection:
+    base = section.options if section.name == name else {}
+    return section.model_copy(update={"name": name, "options": {**base, **extra}})
+
+
+def build_method(scenario: Scenario, name: str) -> Method:
+    """The planner and learner plugins of method ``name`` (``scenario.methods``)."""
+    if name not in scenario.methods:
+        raise BlindError(f"no method named {name!r}; available: {', '.join(scenario.methods)}")
+    spec = scenario.methods[name]
+    planner = registry.create("planners", _section(scenario.planner, spec.planner, spec.planner_options), scenario)
+    learner = None
+    if spec.learner is not None:
+        learner = registry.create("learners", _section(scenario.learner, spec.learner, spec.learner_options), scenario)
+    return Method(name, spec, planner, learner)
+
+
+def build_critic(scenario: Scenario, name: str | None = None, options: dict | None = None):
+    """The critic plugin ``name`` (default: the scenario's)."""
+    name = name or scenario.critic.name
+    return registry.create("critics", _section(scenario.critic, name, options or {}), scenario)
+
+
+def expand_methods(scenario: Scenario, methods: str) -> list[str]:
+    """``all`` or a comma-separated list, checked against the scenario's methods."""
+    names = list(scenario.benchmark.methods) if methods.strip() == "all" else [m.strip() for m in methods.split(",") if m.strip()]
+    unknown = [m for m in names if m not in scenario.methods]
+    if unknown:
+        raise BlindError(f"--methods: unknown method(s) {', '.join(unknown)}; available: all, {', '.join(scenario.methods)}")
+    return names

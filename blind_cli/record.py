@@ -1,0 +1,71 @@
+"""Plain-data records of episodes (JSON files, the benchmark's results store)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from blind_cli.contracts import Guidance, Problem
+from blind_cli.loop import Episode, Query
+
+
+def pose_record(pose: np.ndarray) -> dict[str, list[float]]:
+    return {"position": pose[:3, 3].tolist(), "orientation": Rotation.from_matrix(pose[:3, :3]).as_quat().tolist()}
+
+
+def guidance_record(guidance: Guidance | None) -> list[dict[str, Any]] | None:
+    if guidance is None:
+        return None
+    return [{"timestep": int(t), **pose_record(p)} for t, p in zip(guidance.timesteps, guidance.poses)]
+
+
+def scene_record(problem: Problem) -> list[dict[str, Any]]:
+    """The TRUE scene: every obstacle as {type, size, position, quaternion_xyzw}."""
+    out = []
+    for ob in problem.scene.obstacles:
+        out.append({
+            "name": ob.name,
+            "type": ob.type,
+            "size": list(map(float, ob.size)),
+            "position": np.asarray(ob.pose)[:3, 3].tolist(),
+            "quaternion_xyzw": Rotation.from_matrix(np.asarray(ob.pose)[:3, :3]).as_quat().tolist(),
+            "sensed": bool(ob.sensed),
+        })
+    return out
+
+
+def query_record(q: Query) -> dict[str, Any]:
+    return {
+        "index": q.index,
+        "guidance": guidance_record(q.guidance),
+        "waypoints": np.asarray(q.plan.waypoints).tolist(),
+        "accepted": bool(q.critique.accepted),
+        "labels": np.asarray(q.critique.segment_labels, dtype=bool).tolist(),
+        "plan_status": q.plan.status,
+        "valid_on_sensed_map": bool(q.plan.valid_on_sensed_map),
+        "violations": {k: float(v) for k, v in q.plan.violations.items()},
+        "iterations": int(q.plan.iterations),
+        "timings": {"plan_detail": {k: float(v) for k, v in q.plan.timings.items()},
+                    **{k: float(v) for k, v in q.timings.items()}},
+    }
+
+
+def episode_record(episode: Episode, problem: Problem, scenario_name: str) -> dict[str, Any]:
+    """The ``episode.json`` of ``blind solve``."""
+    final = episode.final_trajectory
+    return {
+        "scenario": scenario_name,
+        "method": episode.method,
+        "seed": int(episode.seed),
+        "success": bool(episode.success),
+        "n_queries": len(episode.queries),
+        "joint_names": list(problem.robot.joint_names),
+        "true_scene": scene_record(problem),
+        "start": np.asarray(problem.start).tolist(),
+        "goal": np.asarray(problem.goal).tolist(),
+        "timings": {k: float(v) for k, v in episode.timings.items()},
+        "queries": [query_record(q) for q in episode.queries],
+        "final_trajectory": None if final is None else np.asarray(final).tolist(),
+    }
