@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from blind_cli import registry
 from blind_cli.errors import BlindError
-from blind_cli.scenario import MethodSpec, PluginSection, Scenario
+from blind_cli.scenario import MethodSpec, Scenario, critic_section, method_sections
 
 
 @dataclass
@@ -21,27 +21,19 @@ class Method:
         return self.spec.roadmap
 
 
-def _section(section: PluginSection, name: str, extra: dict) -> PluginSection:
-    base = section.options if section.name == name else {}
-    return section.model_copy(update={"name": name, "options": {**base, **extra}})
-
-
 def build_method(scenario: Scenario, name: str) -> Method:
     """The planner and learner plugins of method ``name`` (``scenario.methods``)."""
     if name not in scenario.methods:
         raise BlindError(f"no method named {name!r}; available: {', '.join(scenario.methods)}")
-    spec = scenario.methods[name]
-    planner = registry.create("planners", _section(scenario.planner, spec.planner, spec.planner_options), scenario)
-    learner = None
-    if spec.learner is not None:
-        learner = registry.create("learners", _section(scenario.learner, spec.learner, spec.learner_options), scenario)
-    return Method(name, spec, planner, learner)
+    planner_section, learner_section = method_sections(scenario, name)
+    planner = registry.create("planners", planner_section, scenario)
+    learner = None if learner_section is None else registry.create("learners", learner_section, scenario)
+    return Method(name, scenario.methods[name], planner, learner)
 
 
 def build_critic(scenario: Scenario, name: str | None = None, options: dict | None = None):
     """The critic plugin ``name`` (default: the scenario's)."""
-    name = name or scenario.critic.name
-    return registry.create("critics", _section(scenario.critic, name, options or {}), scenario)
+    return registry.create("critics", critic_section(scenario, name, options), scenario)
 
 
 def expand_methods(scenario: Scenario, methods: str) -> list[str]:

@@ -305,16 +305,25 @@ def scenario_errors(path: Path) -> tuple[Scenario | None, list[str]]:
         scenario = Scenario.model_validate({**data, "source": str(path)})
     except ValidationError as exc:
         return None, format_validation_errors(str(path), exc)
-    errors = []
+    errors: list[str] = []
     from blind_cli import registry  # plugins are looked up only once the core sections are sound
 
-    for kind, section in (("planners", scenario.planner), ("critics", scenario.critic), ("learners", scenario.learner)):
+    checks = [("planners", scenario.planner, "planner"), ("critics", scenario.critic, "critic"),
+              ("learners", scenario.learner, "learner")]
+    for name in scenario.methods:
+        planner, learner = method_sections(scenario, name)
+        checks.append(("planners", planner, f"methods.{name}.planner"))
+        if learner is not None:
+            checks.append(("learners", learner, f"methods.{name}.learner"))
+    for kind, section, where in checks:
         try:
-            validate_plugin_options(scenario, kind, section)
+            validate_plugin_options(scenario, kind, section, where)
         except ScenarioError as exc:
-            errors.extend(str(exc).split("\n"))
+            errors.extend(line for line in str(exc).split("\n") if line not in errors)
         except registry.PluginError as exc:
-            errors.append(f"{path}: {kind[:-1]}.name: {exc}")
+            line = f"{path}: {where if '.' in where else where + '.name'}: {exc}"
+            if line not in errors:
+                errors.append(line)
     try:
         registry.get("robots", scenario.robot.name)
     except registry.PluginError as exc:
@@ -322,20 +331,38 @@ def scenario_errors(path: Path) -> tuple[Scenario | None, list[str]]:
     return scenario, errors
 
 
-def validate_plugin_options(scenario: Scenario, kind: str, section: PluginSection):
+def validate_plugin_options(scenario: Scenario, kind: str, section: PluginSection, where: str | None = None):
     """The section's ``options`` validated against the plugin's ``Options`` model."""
     from blind_cli import registry
 
+    where = where or kind[:-1]
     plugin = registry.get(kind, section.name)
     model = getattr(plugin, "Options", None)
     if model is None:
         if section.options:
-            raise ScenarioError(f"{scenario.source}: {kind[:-1]}.options: plugin {section.name!r} takes no options")
+            raise ScenarioError(f"{scenario.source}: {where}.options: plugin {section.name!r} takes no options")
         return None
     try:
         return model.model_validate(section.options)
     except ValidationError as exc:
-        raise ScenarioError("\n".join(format_validation_errors(scenario.source, exc, f"{kind[:-1]}.options"))) from None
+        raise ScenarioError("\n".join(format_validation_errors(scenario.source, exc, f"{where}.options"))) from None
+
+
+def _overlay(section: PluginSection, name: str, extra: dict) -> PluginSection:
+    base = section.options if section.name == name else {}
+    return section.model_copy(update={"name": name, "options": {**base, **extra}})
+
+
+def method_sections(scenario: Scenario, name: str) -> tuple[PluginSection, PluginSection | None]:
+    """The planner and learner sections of method ``name``: its options laid over the scenario's."""
+    spec = scenario.methods[name]
+    planner = _overlay(scenario.planner, spec.planner, spec.planner_options)
+    learner = None if spec.learner is None else _overlay(scenario.learner, spec.learner, spec.learner_options)
+    return planner, learner
+
+
+def critic_section(scenario: Scenario, name: str | None = None, options: dict | None = None) -> PluginSection:
+    return _overlay(scenario.critic, name or scenario.critic.name, options or {})
 
 
 def load_scenario(path: str | Path) -> Scenario:

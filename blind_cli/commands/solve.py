@@ -1,0 +1,72 @@
+"""``blind solve``: Algorithm 1 on one new problem, with an oracle or a person as the critic."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.console import Console
+
+from blind_cli.app import app
+from blind_cli.scenario import load_scenario, resolve_scenario
+
+console = Console(stderr=False)
+
+
+def _labels(labels: np.ndarray) -> str:
+    return "".join("[green]+[/]" if ok else "[red]-[/]" for ok in labels)
+
+
+@app.command()
+def solve(
+    scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
+    method: str = typer.Option("blind", "--method", "-m", help="p-trajopt, r-blind, p-blind, blind, or one the scenario defines"),
+    critic: str = typer.Option(None, "--critic", "-c", help="oracle, terminal, or any installed critic (default: the scenario's)"),
+    seed: int = typer.Option(None, "--seed", "-s", help="problem seed (default: the scenario's first test seed)"),
+    roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap file (default: build and cache one)"),
+    out: Path = typer.Option(Path("out/solve"), "--out", "-o", help="output directory"),
+    max_queries: int = typer.Option(None, "--max-queries", "-q", help="max_q of Algorithm 1 (default: the scenario's)"),
+) -> None:
+    """Run BLIND (Algorithm 1) on one problem: guidance, guided TrajOpt, critique, learning."""
+    from blind_cli.loop import solve as run_algorithm_1
+    from blind_cli.methods import build_critic, build_method
+    from blind_cli.record import episode_record
+    from blind_cli.roadmap import Roadmap
+    from blind_cli.roadmap_cache import cached_roadmap
+    from blind_cli.viz.critique import plot_critique
+    from blind_cli.world.problems import load_robot, sample_problem, test_seeds
+
+    path = resolve_scenario(scenario)
+    sc = load_scenario(path)
+    m = build_method(sc, method)
+    judge = build_critic(sc, critic, {"output_dir": str(out)} if (critic or sc.critic.name) == "terminal" else None)
+    robot = load_robot(sc)
+    seed = test_seeds(sc, 1)[0] if seed is None else seed
+    max_q = max_queries or sc.max_queries
+
+    task_model = None
+    if m.uses_roadmap:
+        task_model = Roadmap.load(roadmap) if roadmap is not None else cached_roadmap(sc, robot, console)
+
+    problem = sample_problem(sc, robot, seed)
+    out.mkdir(parents=True, exist_ok=True)
+    console.print(f"[bold]{sc.name}[/] · method [bold]{method}[/] · critic {critic or sc.critic.name} · seed {seed}")
+
+    def show(q):
+        g = "-" if q.guidance is None else str(len(q.guidance))
+        verdict = "[green]accepted[/]" if q.critique.accepted else "[red]rejected[/]"
+        console.print(
+            f"query {q.index}: guidance {g} poses · plan {q.plan.status} in {q.timings['plan']:.2f} s"
+            f" · {verdict} {_labels(q.critique.segment_labels)} · learner {q.timings['learner']:.2f} s"
+        )
+        plot_critique(out / f"query_{q.index:02d}.png", problem, q.plan.waypoints, q.guidance, q.critique)
+
+    rng = np.random.default_rng(seed)
+    episode = run_algorithm_1(problem, m.planner, judge, max_q, rng, roadmap=task_model, learner=m.learner,
+                              roadmap_spec=sc.roadmap, method=method, on_query=show)
+    (out / "episode.json").write_text(json.dumps(episode_record(episode, problem, sc.name), indent=1))
+    outcome = "[green]success[/]" if episode.success else f"[red]no accepted trajectory in {max_q} queries[/]"
+    console.print(f"{outcome} after {len(episode.queries)} quer{'y' if len(episode.queries) == 1 else 'ies'}"
+                  f" · {episode.timings['total']:.1f} s · wrote {out / 'episode.json'} and {len(episode.queries)} picture(s)")

@@ -1,0 +1,43 @@
+"""A per-user cache of task-model roadmaps, keyed by everything that shapes the demonstrations."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+from blind_cli.scenario import Scenario
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("BLIND_CACHE", Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "blind"))
+
+
+def roadmap_key(scenario: Scenario) -> str:
+    """Hash of the settings the demos depend on (not the planner's or learner's options)."""
+    parts = scenario.model_dump(include={"robot", "scene", "variation", "sensor", "problems", "roadmap", "seeds"})
+    parts["waypoints"] = scenario.planner.waypoints
+    parts["safe_distance"] = scenario.planner.safe_distance
+    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def cached_roadmap(scenario: Scenario, robot, console=None):
+    """The scenario's roadmap from the cache, built (and cached) when missing."""
+    from blind_cli.demos import build_roadmap
+    from blind_cli.roadmap import Roadmap
+
+    path = cache_dir() / f"{scenario.name}-{roadmap_key(scenario)}.roadmap.npz"
+    if path.exists():
+        if console is not None:
+            console.print(f"roadmap: {path} (cached)")
+        return Roadmap.load(path)
+    if console is not None:
+        console.print(f"roadmap: building {scenario.roadmap.demos} demonstrations (cached afterwards in {path})")
+    roadmap, _summary = build_roadmap(scenario, robot, scenario.roadmap.demos, scenario.seeds.train, jobs=os.cpu_count() or 1,
+                                      progress=console is not None)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    roadmap.save(tmp)
+    tmp.replace(path)  # a half-written cache file is never picked up
+    return roadmap
