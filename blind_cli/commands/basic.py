@@ -12,7 +12,13 @@ from blind_cli import registry
 from blind_cli.app import app
 from blind_cli.scenario import bundled_scenarios, read_yaml, resolve_scenario, scenario_errors
 
-console = Console()
+
+
+def _console() -> Console:
+    # piped output (a file, a test runner) gets wide tables rather than truncated module paths
+    import sys
+
+    return Console() if sys.stdout.isatty() else Console(width=200)
 
 
 @app.command()
@@ -37,7 +43,7 @@ def scenarios() -> None:
     table = Table("name", "description", "path")
     for name, path in bundled_scenarios().items():
         table.add_row(name, str(read_yaml(path).get("description", "")).strip(), str(path))
-    console.print(table)
+    _console().print(table)
 
 
 @app.command()
@@ -50,4 +56,4 @@ def plugins() -> None:
                 state = registry.status(p) if len(same) == 1 else "error: duplicate name"
                 table.add_row(kind[:-1], name, p.value, p.distribution,
                               "[green]ok[/]" if state == "ok" else f"[red]broken[/]: {state}")
-    console.print(table)
+    _console().print(table)

@@ -1,0 +1,240 @@
+"""The emulated human of the paper (Sec. IV): a collision checker that sees the full TRUE scene.
+
+"A segment is the volume swept by the robot between two consecutive configurations of the
+discretized trajectory" (Sec. III). The oracle checks exactly that volume, never only the
+waypoints: every segment is subdivided until no joint moves more than ``max_joint_step`` and
+no collision-sphere centre (nor the end effector) more than ``max_point_step`` per sub-step, and
+between two sub-steps each robot sphere is checked SWEPT, as the capsule from its centre at one
+sub-step to its centre at the next. A wall thinner than a segment cannot be jumped.
+
+The distances to the scene come from coal (exact GJK/EPA on the true primitives: box, cylinder,
+sphere), independently of the numpy code in :mod:`blind_cli.collision` that the planner uses.
+Far pairs are culled first with exact bounds in numpy, so coal is called only on the pairs that
+can hold a segment's minimum. Self-collision is sphere against sphere, in closed form.
+
+This class is part of the public plugin API: third-party critics (e.g. ``blind-noisy-critic``)
+build on :class:`Oracle`, :class:`Oracle.Options`, :meth:`Oracle.review` and
+:meth:`Oracle.clearances`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from blind_cli.contracts import Critique, Guidance, Problem
+from blind_cli.errors import BlindError
+from blind_cli.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Clearances:
+    """Per trajectory segment (T,): smallest signed distance to the true scene and between links."""
+
+    scene: np.ndarray  # (T,) min over the swept volume of sd(robot sphere, true obstacle)
+    self: np.ndarray  # (T,) min over the sweep of |c_i - c_j| - r_i - r_j over robot.self_pairs
+    substeps: np.ndarray  # (T,) sub-steps each segment was cut into
+
+
+@dataclass(frozen=True)
+class Subdivision:
+    """A trajectory cut into sub-steps: configurations, their segment, and the intervals between."""
+
+    configurations: np.ndarray  # (N, d)
+    centers: np.ndarray  # (N, S, 3) sphere centres at each sub-step
+    segment: np.ndarray  # (N,) trajectory segment of each sub-step
+    first: np.ndarray  # (M,) index of the sub-step opening each interval (the next one closes it)
+    counts: np.ndarray  # (T,) intervals per segment
+
+
+def subdivide(robot, trajectory: np.ndarray, max_joint_step: float, max_point_step: float,
+              max_rounds: int = 4) -> Subdivision:
+    """Cut every segment into equal sub-steps: no joint moves more than ``max_joint_step`` and no
+    sphere centre or end effector more than ``max_point_step`` from one sub-step to the next.
+
+    The joint bound and the chords between waypoints give a first count; the point bound is then
+    measured on the sub-steps themselves (an arc is longer than its chord) and the count raised
+    where it fails, at most ``max_rounds`` times.
+    """
+    Q = np.asarray(trajectory, dtype=float)
+    dq = np.abs(np.diff(Q, axis=0)).max(axis=1)
+    ends = np.concatenate([robot.sphere_centers(Q), robot.fk_many(Q)[:, None, :3, 3]], axis=1)
+    chord = np.linalg.norm(np.diff(ends, axis=0), axis=2).max(axis=1)  # a first guess of the point motion
+    counts = np.maximum(1, np.ceil(np.maximum(dq / max_joint_step, chord / max_point_step) - 1e-9)).astype(int)
+    for _ in range(max_rounds):
+        sub = _cut(robot, Q, counts)
+        points = np.concatenate([sub.centers, robot.fk_many(sub.configurations)[:, None, :3, 3]], axis=1)
+        step = np.linalg.norm(points[sub.first + 1] - points[sub.first], axis=2).max(axis=1)  # (M,)
+        worst = np.zeros(len(counts))
+        np.maximum.at(worst, sub.segment[sub.first], step)
+        if np.all(worst <= max_point_step):
+            return sub
+        counts = np.where(worst > max_point_step, np.ceil(counts * worst / max_point_step * 1.05), counts).astype(int)
+    return _cut(robot, Q, counts)
+
+
+def _cut(robot, Q: np.ndarray, counts: np.ndarray) -> Subdivision:
+    T = len(counts)
+    segment = np.repeat(np.arange(T), counts + 1)
+    starts = np.concatenate([[0], np.cumsum(counts + 1)[:-1]])
+    k = np.arange(len(segment)) - starts[segment]
+    alpha = (k / counts[segment])[:, None]
+    configurations = Q[segment] + alpha * (Q[segment + 1] - Q[segment])
+    first = np.flatnonzero(k < counts[segment])
+    return Subdivision(configurations, robot.sphere_centers(configurations), segment, first, counts)
+
+
+def obstacle_geometry(obstacle) -> tuple[coal.ShapeBase, coal.Transform3s]:
+    """The coal primitive of a true obstacle (``size``: box full lengths, cylinder (r, length), sphere (r,))."""
+    size = obstacle.size
+    if obstacle.type == "box":
+        shape = coal.Box(float(size[0]), float(size[1]), float(size[2]))
+    elif obstacle.type == "cylinder":
+        shape = coal.Cylinder(float(size[0]), float(size[1]))
+    elif obstacle.type == "sphere":
+        shape = coal.Sphere(float(size[0]))
+    else:
+        raise BlindError(f"obstacle {obstacle.name!r}: unknown type {obstacle.type!r} (expected box, cylinder or sphere)")
+    pose = np.asarray(obstacle.pose, dtype=float)
+    return shape, coal.Transform3s(pose[:3, :3].copy(), pose[:3, 3].copy())
+
+
+def point_signed_distance(points: np.ndarray, obstacles) -> np.ndarray:
+    """Exact signed distance from points (..., 3) to each convex obstacle: (..., O).
+
+    Used only as a bound to cull pairs before coal (it is 1-Lipschitz in the point).
+    """
+    out = np.empty(points.shape[:-1] + (len(obstacles),))
+    for o, ob in enumerate(obstacles):
+        pose = np.asarray(ob.pose, dtype=float)
+        p = (points - pose[:3, 3]) @ pose[:3, :3]  # in the obstacle frame
+        if ob.type == "box":
+            q = np.abs(p) - 0.5 * np.asarray(ob.size, dtype=float)
+        elif ob.type == "cylinder":
+            q = np.stack([np.linalg.norm(p[..., :2], axis=-1) - ob.size[0], np.abs(p[..., 2]) - 0.5 * ob.size[1]], axis=-1)
+        else:  # sphere
+            q = np.linalg.norm(p, axis=-1, keepdims=True) - ob.size[0]
+        out[..., o] = np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
+    return out
+
+
+def _frames_along(u: np.ndarray) -> np.ndarray:
+    """Rotations (n, 3, 3) whose z axis is the unit vector u (n, 3): coal's capsules lie along z."""
+    helper = np.where(np.abs(u[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    x = np.cross(helper, u)
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    return np.stack([x, np.cross(u, x), u], axis=2)
+
+
+def swept_scene_clearance(sub: Subdivision, radii: np.ndarray, obstacles) -> np.ndarray:
+    """Per segment, the smallest signed distance between a swept robot sphere and a true obstacle.
+
+    Between sub-steps sphere s sweeps the capsule from c_s(k) to c_s(k+1), radius r_s. With
+    d_p(x) the signed distance of a point to an obstacle, exact bounds on the capsule's
+    distance are  d_p(mid) − (|c1 − c0|/2 + r) ≤ sd ≤ d_p(c0) − r.  Let U_t be the smallest upper
+    bound in segment t: a pair whose lower bound exceeds U_t cannot hold the minimum, so coal
+    runs only on the rest, and the minimum it returns is exact.
+    """
+    T = len(sub.counts)
+    if not obstacles:
+        return np.full(T, np.inf)
+    c0, c1 = sub.centers[sub.first], sub.centers[sub.first + 1]  # (M, S, 3)
+    mid, half = 0.5 * (c0 + c1), 0.5 * np.linalg.norm(c1 - c0, axis=2)  # (M,S,3), (M,S)
+    r = radii[None, :, None]
+    upper = point_signed_distance(c0, obstacles) - r  # (M, S, O); c1 is the next interval's c0
+    lower = point_signed_distance(mid, obstacles) - half[..., None] - r
+    seg = sub.segment[sub.first]
+    best = np.full(T, np.inf)
+    np.minimum.at(best, seg, upper.min(axis=(1, 2)))
+    m, s, o = np.nonzero(lower <= best[seg][:, None, None] + 1e-9)
+
+    shapes = [obstacle_geometry(ob) for ob in obstacles]
+    a, b = c0[m, s], c1[m, s]
+    length = np.linalg.norm(b - a, axis=1)
+    moving = length > 1e-9
+    u = np.where(moving[:, None], (b - a) / np.maximum(length, 1e-12)[:, None], [[0.0, 0.0, 1.0]])
+    rotations = _frames_along(u)
+    centres = 0.5 * (a + b)
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    exact = np.empty(len(m))
+    for i in range(len(m)):  # only the pairs that survived the cull
+        shape = coal.Capsule(float(radii[s[i]]), float(length[i])) if moving[i] else coal.Sphere(float(radii[s[i]]))
+        geometry, pose = shapes[o[i]]
+        res.clear()
+        exact[i] = coal.distance(shape, coal.Transform3s(rotations[i], centres[i]), geometry, pose, req, res)
+    clearance = np.full(T, np.inf)
+    np.minimum.at(clearance, seg[m], exact)
+    return clearance
+
+
+def swept_self_clearance(sub: Subdivision, radii: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """Per segment, min over the sweep of |c_i − c_j| − r_i − r_j for the robot's self pairs.
+
+    Between sub-steps both centres move linearly, so their difference e(τ) = e0 + τ(e1 − e0) does
+    too and its smallest norm over τ ∈ [0, 1] is closed-form (τ* = clip(−e0·Δ/|Δ|², 0, 1)).
+    """
+    T = len(sub.counts)
+    pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+    if len(pairs) == 0:
+        return np.full(T, np.inf)
+    C = sub.centers
+    e0 = C[sub.first][:, pairs[:, 0]] - C[sub.first][:, pairs[:, 1]]  # (M, P, 3)
+    e1 = C[sub.first + 1][:, pairs[:, 0]] - C[sub.first + 1][:, pairs[:, 1]]
+    delta = e1 - e0
+    tau = np.clip(-np.einsum("mpk,mpk->mp", e0, delta) / np.maximum(np.einsum("mpk,mpk->mp", delta, delta), 1e-18), 0, 1)
+    gap = np.linalg.norm(e0 + tau[..., None] * delta, axis=2) - radii[pairs[:, 0]] - radii[pairs[:, 1]]
+    clearance = np.full(T, np.inf)
+    np.minimum.at(clearance, sub.segment[sub.first], gap.min(axis=1))
+    return clearance
+
+
+class Oracle:
+    """The paper's emulated human: labels each swept segment by its clearance in the TRUE scene.
+
+    A segment is bad if its clearance to the true scene is below ``scenario.critic.safety_margin``
+    or two robot links come closer than ``self_margin``; the trajectory is accepted iff no segment
+    is bad. ``Critique.clearance`` is the smaller of the two clearances of each segment.
+    """
+
+    class Options(BaseModel):
+        model_config = ConfigDict(extra="forbid", frozen=True)
+
+        max_joint_step: float = Field(default=0.02, gt=0, description="largest joint motion (rad or m) between checked sub-steps")
+        max_point_step: float = Field(
+            default=0.01, gt=0, description="largest motion of a sphere centre or the end effector between sub-steps (m)"
+        )
+        self_collision: bool = Field(default=True, description="also label segments where the robot hits itself")
+        self_margin: float = Field(default=0.0, ge=0, description="link-to-link clearance below which a segment is bad (m)")
+
+    def __init__(self, options: "Oracle.Options", scenario: Scenario):
+        self.options = options
+        self.margin = scenario.critic.safety_margin
+
+    def clearances(self, problem: Problem, trajectory: np.ndarray) -> Clearances:
+        """Swept clearances of each segment t → t+1 against the true scene and the robot itself."""
+        robot = problem.robot
+        Q = _check_trajectory(trajectory, robot.dof)
+        sub = subdivide(robot, Q, self.options.max_joint_step, self.options.max_point_step)
+        radii = np.asarray(robot.sphere_radii, dtype=float)
+        scene = swept_scene_clearance(sub, radii, tuple(problem.scene.obstacles))
+        own = (swept_self_clearance(sub, radii, robot.self_pairs) if self.options.self_collision
+               else np.full(len(scene), np.inf))
+        return Clearances(scene, own, sub.counts)
+
+    def review(self, problem: Problem, trajectory: np.ndarray, guidance: Guidance | None = None) -> Critique:
+        """Label every segment (True = good); accept iff all are good. ``guidance`` is not needed."""
+        c = self.clearances(problem, trajectory)
+        good = (c.scene >= self.margin) & (c.self >= self.options.self_margin)
+        return Critique(accepted=bool(good.all()), segment_labels=good, clearance=np.minimum(c.scene, c.self))
+
+
+def _check_trajectory(trajectory, dof: int) -> np.ndarray:
+    Q = np.asarray(trajectory, dtype=float)
+    if Q.ndim != 2 or Q.shape[1] != dof or len(Q) < 2:
+        raise BlindError(f"trajectory: expected shape (T+1, {dof}) with T >= 1, got {Q.shape}")
+    if not np.all(np.isfinite(Q)):
+        raise BlindError("trajectory: contains NaN or infinite joint values")
+    return Q

@@ -1,0 +1,112 @@
+"""The out-of-tree critic plugin ``blind-noisy-critic`` (plugins/): found, built, seeded, honest rate.
+
+Needs ``pip install -e plugins/blind-noisy-critic``.
+"""
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import blind_cli.cli  # noqa: F401  attaches every command
+from blind_cli import registry
+from blind_cli.app import app
+from blind_cli.critics.oracle import Oracle
+from blind_cli.scenario import CriticSection, load_scenario, resolve_scenario
+from blind_cli.world.problems import load_robot, sample_problem
+
+noisy = pytest.importorskip("blind_noisy_critic", reason="pip install -e plugins/blind-noisy-critic")
+PLUGIN = Path(__file__).resolve().parents[1] / "plugins" / "blind-noisy-critic"
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(resolve_scenario("fetch_box"))
+
+
+@pytest.fixture(scope="module")
+def problem(scenario):
+    return sample_problem(scenario, load_robot(scenario), 0)
+
+
+COARSE = {"max_joint_step": 0.05, "max_point_step": 0.03}  # the rate, not the geometry, is tested here
+
+
+def build(scenario, **options):
+    return registry.create("critics", CriticSection(name="noisy-oracle", options=COARSE | options), scenario)
+
+
+def test_blind_plugins_lists_the_noisy_oracle():
+    result = CliRunner().invoke(app, ["plugins"], terminal_width=200)
+    assert result.exit_code == 0, result.output
+    line = next(row for row in result.output.splitlines() if "noisy-oracle" in row)
+    assert "blind_noisy_critic:" in line and "blind-noisy-critic" in line and "ok" in line
+    assert registry.get("critics", "noisy-oracle") is noisy.NoisyOracle
+
+
+def test_options_are_validated_like_a_builtin(scenario):
+    from blind_cli.scenario import ScenarioError
+
+    critic = build(scenario, flip_probability=0.3, seed=4, max_point_step=0.02)
+    assert critic.options.flip_probability == 0.3 and critic.oracle.options.max_point_step == 0.02
+    with pytest.raises(ScenarioError, match="critic.options.flip_probability"):
+        build(scenario, flip_probability=1.5)
+    with pytest.raises(ScenarioError, match="critic.options.colour"):
+        build(scenario, colour="red")
+
+
+def test_flip_rate_matches_the_probability():
+    rng = np.random.default_rng(0)
+    labels = rng.random(100_000) < 0.7
+    for p in (0.0, 0.1, 0.35, 1.0):
+        flipped = noisy.flip_labels(labels, p, np.random.default_rng(1))
+        rate = np.mean(flipped != labels)
+        assert abs(rate - p) < 4 * np.sqrt(p * (1 - p) / len(labels)) + 1e-12
+
+
+def test_reviews_flip_the_oracles_labels_at_the_rate_seeded(scenario, problem):
+    Q = np.linspace(problem.start, problem.goal, 21)
+    truth = Oracle(Oracle.Options(**COARSE), scenario).review(problem, Q, None)
+    assert not truth.segment_labels.all() and truth.segment_labels.any()
+    p, n = 0.2, 12
+    a, b, c = build(scenario, flip_probability=p, seed=5), build(scenario, flip_probability=p, seed=5), \
+        build(scenario, flip_probability=p, seed=6)
+    runs = [[critic.review(problem, Q, None) for _ in range(k)] for critic, k in ((a, n), (b, n), (c, 3))]
+    labels = [np.array([r.segment_labels for r in run]) for run in runs]
+    assert np.array_equal(labels[0], labels[1])  # same seed, same person
+    assert not np.array_equal(labels[0][:3], labels[2])
+    flips = np.mean(labels[0] != truth.segment_labels)
+    assert abs(flips - p) < 4 * np.sqrt(p * (1 - p) / labels[0].size)
+    for r in runs[0]:  # acceptance follows the flipped labels; the true clearance is kept
+        assert r.accepted == bool(r.segment_labels.all())
+        np.testing.assert_array_equal(r.clearance, truth.clearance)
+
+
+def test_acceptance_follows_the_flipped_labels(scenario, problem):
+    Q = np.linspace(problem.start, problem.goal, 21)
+    truth = Oracle(Oracle.Options(**COARSE), scenario).review(problem, Q, None)
+    honest = build(scenario, flip_probability=0.0).review(problem, Q, None)
+    assert honest.accepted == truth.accepted and np.array_equal(honest.segment_labels, truth.segment_labels)
+    contrary = build(scenario, flip_probability=1.0).review(problem, Q, None)
+    np.testing.assert_array_equal(contrary.segment_labels, ~truth.segment_labels)
+    safe = np.stack([problem.start, problem.start])
+    assert Oracle(Oracle.Options(), scenario).review(problem, safe, None).accepted
+    assert not build(scenario, flip_probability=1.0).review(problem, safe, None).accepted
+
+
+def test_plugin_uses_only_the_public_api():
+    """No underscore name of blind_cli is imported or reached into by the plugin."""
+    for path in (PLUGIN / "blind_noisy_critic").rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("blind_cli"):
+                assert not any(part.startswith("_") for part in node.module.split(".")), node.module
+                assert not any(alias.name.startswith("_") for alias in node.names), path
+            if isinstance(node, ast.Import):
+                assert not any(a.name.startswith("blind_cli") and "._" in a.name for a in node.names)
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+                raise AssertionError(f"{path.name}: private attribute {node.attr}")
+    pyproject = (PLUGIN / "pyproject.toml").read_text()
+    assert '[project.entry-points."blind.critics"]' in pyproject and "noisy-oracle" in pyproject
