@@ -19,7 +19,9 @@ for _mod in pkgutil.iter_modules(commands.__path__):
 
 def main() -> None:
     try:
-        app(standalone_mode=False)
+        code = app(standalone_mode=False)  # click returns typer.Exit's code here instead of exiting
+        if isinstance(code, int) and code:
+            sys.exit(code)
     except BlindError as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)

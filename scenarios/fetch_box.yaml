@@ -4,7 +4,7 @@ robot:
   name: fetch
   fixed_joints:          # not planned: the head looks down at the box, the fingers are open
     head_pan_joint: 0.0
-    head_tilt_joint: 0.75
+    head_tilt_joint: 0.85  # 49° down: the whole front wall, top edge included, is in view (blind inspect)
     l_gripper_finger_joint: 0.05
     r_gripper_finger_joint: 0.05
 scene:                   # MotionBenchMaker "box", robot base frame, metres (NOTES-deps.md)
@@ -24,7 +24,7 @@ sensor:                  # Fetch head camera (NOTES-deps.md), rays subsampled fr
   width: 160
   height: 120
   fov_deg: 60.0
-  min_range: 0.35
+  min_range: 0.25         # the real camera says 0.35; 0.35 m hides the front wall's top edge, where the arm crosses, at low torso
   max_range: 4.5
   resolution: 0.04
 problems:
@@ -32,8 +32,8 @@ problems:
     center: [0.75, 0.6, 0.9]
     tolerance: [0.1, 0.1, 0.1]
     orientation_rpy: [0.0, 0.0, 0.0]
-  goal:                  # end effector inside the box, pointing down
-    center: [0.8, 0.0, 0.72]
+  goal:                  # end effector inside the box, pointing down (x 0.7: within reach of a
+    center: [0.7, 0.0, 0.72]   # downward gripper even when the box moves 10 cm away)
     tolerance: [0.1, 0.1, 0.05]
     orientation_rpy: [0.0, 1.5707963268, 0.0]
   ik_attempts: 200

@@ -1,0 +1,334 @@
+"""Signed distance between the robot's spheres and box obstacles, vectorised over spheres × boxes.
+
+The optimizer's collision constraint (paper eq. 1d) is ``sd(A_it, O_j) >= d_s`` with ``sd`` the
+signed distance between convex shapes; TrajOpt linearises it with the normal at the closest
+points and checks the *swept* volume of a link between waypoints t and t+1. Our links are unions
+of spheres, so the swept volume of one sphere is a capsule and
+
+    sd(capsule, box) = min_{s in [0,1]} sd_box(c0 + s (c1 - c0)) - r,
+
+which this module computes exactly (no line search): the box SDF restricted to a segment is a
+convex piecewise quadratic outside the box and a max of linear functions inside it, so its
+minimum is at one of a handful of candidate parameters s.
+
+Everything is plain numpy broadcasting over (N spheres, B boxes); no Python loop runs per sphere
+or per box. The true-geometry oracle checks with coal independently of this code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Iterable
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from blind_cli.robot import Robot
+    from blind_cli.world.scene import Obstacle
+
+_TINY = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class Boxes:
+    """B oriented boxes: centre, rotation (box frame → base frame) and half extents."""
+
+    centers: np.ndarray  # (B,3)
+    rotations: np.ndarray  # (B,3,3)
+    half: np.ndarray  # (B,3)
+
+    def __post_init__(self):
+        for name, shape in (("centers", (3,)), ("rotations", (3, 3)), ("half", (3,))):
+            a = np.array(getattr(self, name), dtype=float).reshape((-1, *shape))
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        if not (len(self.centers) == len(self.rotations) == len(self.half)):
+            raise ValueError("Boxes: centers, rotations and half must have the same length")
+
+    def __len__(self) -> int:
+        return len(self.centers)
+
+    @classmethod
+    def aabb(cls, lo, hi) -> "Boxes":
+        """Axis-aligned boxes from their lower and upper corners, (B,3) each."""
+        lo = np.asarray(lo, dtype=float).reshape(-1, 3)
+        hi = np.asarray(hi, dtype=float).reshape(-1, 3)
+        return cls((lo + hi) / 2, np.broadcast_to(np.eye(3), (len(lo), 3, 3)).copy(), (hi - lo) / 2)
+
+    @classmethod
+    def empty(cls) -> "Boxes":
+        return cls(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)))
+
+    @classmethod
+    def from_obstacles(cls, obstacles: Iterable["Obstacle"]) -> "Boxes":
+        """The box obstacles of a scene; other primitives must be checked with coal."""
+        obstacles = list(obstacles)
+        other = [o.name for o in obstacles if o.type != "box"]
+        if other:
+            raise ValueError(f"Boxes.from_obstacles: not boxes: {', '.join(other)} (use coal for these)")
+        if not obstacles:
+            return cls.empty()
+        poses = np.array([o.pose for o in obstacles], dtype=float)
+        half = np.array([o.size for o in obstacles], dtype=float) / 2
+        return cls(poses[:, :3, 3], poses[:, :3, :3], half)
+
+    def corners(self) -> np.ndarray:
+        """(B,8,3) corners in the base frame (for drawing and bounds)."""
+        signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1], indexing="ij")).reshape(3, -1).T
+        local = signs[None] * self.half[:, None, :]
+        return self.centers[:, None, :] + np.einsum("bij,bkj->bki", self.rotations, local)
+
+    def to_local(self, points: np.ndarray) -> np.ndarray:
+        """Points (N,3) in every box frame: (N,B,3), R_b^T (p - c_b) as one BLAS product."""
+        return self.rotate_to_local(points) - self._local_offsets()
+
+    def rotate_to_local(self, vectors: np.ndarray) -> np.ndarray:
+        """Vectors (N,3) in every box frame (no translation): (N,B,3)."""
+        v = np.asarray(vectors, dtype=float).reshape(-1, 3)
+        return (v @ self.rotations.transpose(1, 0, 2).reshape(3, -1)).reshape(len(v), len(self), 3)
+
+    def _local_offsets(self) -> np.ndarray:
+        return np.einsum("bji,bj->bi", self.rotations, self.centers)
+
+    def rotate_to_world(self, local: np.ndarray) -> np.ndarray:
+        """Vectors (N,B,3) given in the box frames, in the base frame."""
+        return np.matmul(local.transpose(1, 0, 2), self.rotations.transpose(0, 2, 1)).transpose(1, 0, 2)
+
+
+def _dot3(x, y):
+    return np.einsum("...i,...i->...", x, y)
+
+
+def _max3(x):
+    return np.maximum(np.maximum(x[..., 0], x[..., 1]), x[..., 2])
+
+
+def _box_sd_value(p, half):
+    """The exact box SDF, sd = |max(q, 0)| + min(max_k q_k, 0) with q = |p| - half (box frame)."""
+    q = np.abs(p) - half
+    qpos = np.maximum(q, 0.0)
+    return np.sqrt(_dot3(qpos, qpos)) + np.minimum(_max3(q), 0.0)
+
+
+def box_sd_local(p: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The box SDF (:func:`_box_sd_value`) of points p in the box frame, and its gradient: the
+    unit vector from the closest surface point toward p; inside the box, the outward normal of
+    the nearest face."""
+    sign = np.where(p >= 0, 1.0, -1.0)
+    q = np.abs(p) - half
+    qpos = np.maximum(q, 0.0)
+    outside = np.sqrt(_dot3(qpos, qpos))
+    f0 = (q[..., 0] >= q[..., 1]) & (q[..., 0] >= q[..., 2])
+    f1 = ~f0 & (q[..., 1] >= q[..., 2])
+    face = np.stack([f0, f1, ~f0 & ~f1], axis=-1)
+    grad = np.where((outside > 0)[..., None], qpos / np.maximum(outside, _TINY)[..., None], face) * sign
+    return _box_sd_value(p, half), grad
+
+
+def sphere_box_sd(centers, radii, boxes: Boxes) -> tuple[np.ndarray, np.ndarray]:
+    """sd(sphere_i, box_j) for N spheres × B boxes: (N,B), and d sd / d centre (N,B,3), unit."""
+    centers = np.asarray(centers, dtype=float).reshape(-1, 3)
+    radii = np.broadcast_to(np.asarray(radii, dtype=float), (len(centers),))
+    if len(boxes) == 0:
+        return np.full((len(centers), 0), np.inf), np.zeros((len(centers), 0, 3))
+    sd, grad = box_sd_local(boxes.to_local(centers), boxes.half)
+    return sd - radii[:, None], boxes.rotate_to_world(grad)
+
+
+def _half_slope(a, b, h, s):
+    """g'(s)/2 for g(s) = |max(|a + s b| - h, 0)|^2, the squared outside distance along a segment."""
+    p = a + s[..., None] * b
+    return _dot3(b, p - np.clip(p, -h, h))
+
+
+def _outside_argmin(a, b, h):
+    """argmin over s in [0,1] of the squared outside distance g along p(s) = a + s b (exact).
+
+    g(s) = sum_k max(|a_k + s b_k| - h_k, 0)^2 is a convex piecewise quadratic whose pieces
+    change where |a_k + s b_k| = h_k. So g' is nondecreasing and linear between those knots:
+    its root lies between the last knot with g' <= 0 and the first with g' > 0. Most segments
+    (short, as between sub-steps) have their minimum at an end, found from g' at 0 and 1.
+    """
+    zero = np.zeros(a.shape[:-1])
+    s = np.where(_half_slope(a, b, h, zero) >= 0, 0.0, np.where(_half_slope(a, b, h, zero + 1) <= 0, 1.0, np.nan))
+    inner = np.isnan(s)
+    if not np.any(inner):
+        return s
+    a, b, h = a[inner], b[inner], h[inner]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        knots = np.concatenate([(h - a) / b, (-h - a) / b], axis=-1)  # (M,6)
+    knots = np.where(np.isfinite(knots), np.clip(knots, 0.0, 1.0), 0.0)
+    dg = _half_slope(a[:, None, :], b[:, None, :], h[:, None, :], knots)  # (M,6)
+    down = dg <= 0
+    lo = np.where(down, knots, 0.0).max(axis=1)  # g'(0) < 0 < g'(1): the root is inside (0, 1)
+    hi = np.where(down, 1.0, knots).min(axis=1)
+    g_lo = _half_slope(a, b, h, lo)
+    g_hi = _half_slope(a, b, h, hi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = lo - g_lo * (hi - lo) / (g_hi - g_lo)
+    s[inner] = np.clip(np.where(np.isfinite(root), root, lo), 0.0, 1.0)
+    return s
+
+
+def _inside_candidates(a, b, h):
+    """Parameters s where max_k (|a_k + s b_k| - h_k), a max of six linear functions, can be smallest.
+
+    The minimum of a max of linear functions on [0,1] is at an end or where two of them cross.
+    """
+    sig = np.array([1.0, -1.0])
+    alpha = (sig[:, None] * a[..., None, :] - h[..., None, :]).reshape(*a.shape[:-1], 6)
+    beta = (sig[:, None] * b[..., None, :]).reshape(*a.shape[:-1], 6)
+    i, j = np.triu_indices(6, k=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = (alpha[..., i] - alpha[..., j]) / (beta[..., j] - beta[..., i])
+    cross = np.where(np.isfinite(cross), np.clip(cross, 0.0, 1.0), 0.0)
+    ends = np.broadcast_to(np.array([0.0, 1.0]), (*a.shape[:-1], 2))
+    return np.concatenate([ends, cross], axis=-1)  # (...,17)
+
+
+def segment_box_sd_local(a, b, h) -> tuple[np.ndarray, np.ndarray]:
+    """min over s in [0,1] of sd_box(a + s b), for segments given in box frames (exact): value, argmin s."""
+    a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+    h = np.broadcast_to(h, a.shape)
+    s = _outside_argmin(a, b, h)
+    sd = _box_sd_value(a + s[..., None] * b, h)
+    hit = sd <= 1e-12  # the segment reaches the box: the minimum is the deepest penetration
+    if np.any(hit):
+        ah, bh, hh = a[hit], b[hit], h[hit]
+        cand = _inside_candidates(ah, bh, hh)
+        val = _box_sd_value(ah[:, None, :] + cand[..., None] * bh[:, None, :], hh[:, None, :])
+        k = np.argmin(val, axis=1)
+        rows = np.arange(len(k))
+        better = val[rows, k] < sd[hit]
+        sd[hit] = np.where(better, val[rows, k], sd[hit])
+        s[hit] = np.where(better, cand[rows, k], s[hit])
+    return sd, s
+
+
+def swept_sphere_box_sd(c0, c1, radii, boxes: Boxes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """sd of the sphere swept from c0 to c1 (a capsule) to each box: sd (N,B), s (N,B), normal (N,B,3).
+
+    This is TrajOpt's continuous-time collision term for a link moving between two waypoints.
+    ``s`` locates the closest point c0 + s (c1 - c0); by the envelope theorem
+    d sd / d c0 = (1 - s) normal and d sd / d c1 = s normal.
+    """
+    c0 = np.asarray(c0, dtype=float).reshape(-1, 3)
+    c1 = np.asarray(c1, dtype=float).reshape(-1, 3)
+    radii = np.broadcast_to(np.asarray(radii, dtype=float), (len(c0),))
+    n, nb = len(c0), len(boxes)
+    if nb == 0:
+        return np.full((n, 0), np.inf), np.zeros((n, 0)), np.zeros((n, 0, 3))
+    a = boxes.to_local(c0)  # (N,B,3)
+    b = boxes.rotate_to_local(c1 - c0)
+    sd, s = segment_box_sd_local(a, b, boxes.half)
+    _, grad = box_sd_local(a + s[..., None] * b, boxes.half)
+    return sd - radii[:, None], s, boxes.rotate_to_world(grad)
+
+
+# --- validation of whole configurations and paths --------------------------------------------
+
+
+def robot_clearance(robot: "Robot", Q, boxes: Boxes) -> np.ndarray:
+    """Smallest sphere–box signed distance of each configuration: (n,) (inf without boxes)."""
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    C = robot.sphere_centers(Q)  # (n,S,3)
+    if len(boxes) == 0:
+        return np.full(len(Q), np.inf)
+    sd, _ = sphere_box_sd(C.reshape(-1, 3), np.tile(robot.sphere_radii, len(Q)), boxes)
+    return sd.reshape(len(Q), -1).min(axis=1)
+
+
+def self_clearance(robot: "Robot", Q) -> np.ndarray:
+    """Smallest self distance over the robot's allowed pairs for each configuration: (n,)."""
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    d = robot.self_distances(Q)
+    return d.min(axis=1) if d.shape[1] else np.full(len(Q), np.inf)
+
+
+def densify(robot: "Robot", Q, max_joint_step: float, max_point_step: float, refine: int = 4):
+    """Sub-steps of a joint path so no joint moves more than ``max_joint_step`` and no sphere
+    centre more than ``max_point_step`` between consecutive sub-steps.
+
+    Returns the sub-step configurations (M,d), their sphere centres (M,S,3) and, for every
+    sub-step transition, the index of the path segment it belongs to ((M-1,) int).
+    The sphere criterion is measured on the chords of the sub-steps, refined up to ``refine``
+    times where an arc bends more than the first estimate predicted.
+    """
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    T = len(Q) - 1
+    C = robot.sphere_centers(Q)
+    joint_steps = np.abs(np.diff(Q, axis=0)).max(axis=1) / max_joint_step
+    point_steps = np.linalg.norm(np.diff(C, axis=0), axis=2).max(axis=1) / max_point_step
+    n = np.maximum(np.ceil(np.maximum(joint_steps, point_steps)), 1).astype(int) if T else np.zeros(0, int)
+    for _ in range(refine + 1):
+        seg = np.repeat(np.arange(T), n)
+        frac = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
+        sub = Q[seg] + frac[:, None] * (Q[seg + 1] - Q[seg])
+        Qd = np.vstack([sub, Q[-1:]])
+        Cd = robot.sphere_centers(Qd)
+        move = np.linalg.norm(np.diff(Cd, axis=0), axis=2).max(axis=1)  # (M-1,)
+        worst = np.zeros(T)
+        np.maximum.at(worst, seg, move)
+        too_far = worst > max_point_step * (1 + 1e-9)
+        if not np.any(too_far):
+            break
+        n = np.where(too_far, np.ceil(n * worst / max_point_step).astype(int), n)
+    return Qd, Cd, seg
+
+
+def swept_pairs_sd(c0, c1, radii, boxes: Boxes, box_index) -> np.ndarray:
+    """Swept sd for a list of (capsule, box) pairs: capsule p from c0[p] to c1[p] vs box box_index[p]: (P,)."""
+    R = boxes.rotations[box_index]
+    a = np.einsum("pji,pj->pi", R, np.asarray(c0, dtype=float) - boxes.centers[box_index])
+    b = np.einsum("pji,pj->pi", R, np.asarray(c1, dtype=float) - np.asarray(c0, dtype=float))
+    sd, _ = segment_box_sd_local(a, b, boxes.half[box_index])
+    return sd - radii
+
+
+def path_clearance(robot: "Robot", Q, boxes: Boxes, max_joint_step: float = 0.02,
+                   max_point_step: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """Per path segment: the smallest SWEPT sphere–box signed distance and the smallest self
+    distance over the segment's dense sub-steps, (T,) each.
+
+    Each sub-step is checked as the capsule swept between its ends, so a wall thinner than the
+    step cannot be jumped; self distances are checked at every sub-step configuration.
+    The exact swept distance is computed only for pairs that could lower a segment's minimum:
+    the box SDF is 1-Lipschitz, so a capsule of length L is at least min(sd(c0), sd(c1)) - L/2
+    from a box, and a pair whose bound exceeds the segment's smallest end-point distance cannot
+    be the minimum.
+    """
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    T = len(Q) - 1
+    Qd, Cd, seg = densify(robot, Q, max_joint_step, max_point_step)
+    M, S = Cd.shape[:2]
+    obstacle = np.full(T, np.inf)
+    if len(boxes) and T:
+        D = _box_sd_value(boxes.to_local(Cd.reshape(-1, 3)), boxes.half).reshape(M, S, -1) \
+            - robot.sphere_radii[None, :, None]
+        ends = np.minimum(D[:-1], D[1:])  # (M-1,S,B)
+        np.minimum.at(obstacle, seg, ends.reshape(M - 1, -1).min(axis=1))
+        half_len = np.linalg.norm(Cd[1:] - Cd[:-1], axis=2)[..., None] / 2  # (M-1,S,1)
+        k, sph, box = np.nonzero(ends - half_len <= obstacle[seg][:, None, None])
+        if len(k):
+            sd = swept_pairs_sd(Cd[k, sph], Cd[k + 1, sph], robot.sphere_radii[sph], boxes, box)
+            np.minimum.at(obstacle, seg[k], sd)
+    self_d = np.full(T, np.inf)
+    if T and len(robot.self_pairs):
+        # Robot.self_distances from the centres already at hand (no second FK pass)
+        i, j = robot.self_pairs[:, 0], robot.self_pairs[:, 1]
+        sc = (np.linalg.norm(Cd[:, i] - Cd[:, j], axis=-1) - robot.sphere_radii[i] - robot.sphere_radii[j]).min(axis=1)
+        # a sub-step transition covers its two end configurations
+        np.minimum.at(self_d, seg, np.minimum(sc[:-1], sc[1:]))
+    return obstacle, self_d
+
+
+def path_is_free(robot: "Robot", Q, boxes: Boxes, margin: float = 0.0, max_joint_step: float = 0.02,
+                 max_point_step: float = 0.01) -> tuple[bool, np.ndarray]:
+    """Dense path validation: (ok, per-segment smallest obstacle signed distance (T,)).
+
+    ok: every segment keeps ``margin`` from every box (swept check) and no sub-step is in
+    self-collision (self distance < 0).
+    """
+    obstacle, self_d = path_clearance(robot, Q, boxes, max_joint_step, max_point_step)
+    ok = bool(np.all(obstacle >= margin) and np.all(self_d >= 0.0))
+    return ok, obstacle

@@ -1,0 +1,178 @@
+"""Seeded motion planning problems (paper Sec. IV): scene variation, start and goal by IK, sensing.
+
+"Between different problems, we vary the position of the box by ±10 cm along the X and Y-axis,
+and its angle relative to the robot base by ±15°. Both the start and the goal are found through
+IK-sampling that place the end-effector on the left-side and inside of the box respectively
+with a tolerance of ±10 cm." The robot senses the scene from its start configuration.
+
+A problem is a pure function of (scenario, seed): one ``np.random.default_rng(seed)`` drives the
+scene, the IK samples and their restarts, so the same seed gives the same problem.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import coal
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from blind_cli import registry
+from blind_cli.collision import Boxes, robot_clearance, self_clearance
+from blind_cli.contracts import PlanningProblem, Problem
+from blind_cli.errors import BlindError
+from blind_cli.scenario import RegionSpec, RobotSpec, Scenario
+from blind_cli.world.scene import Obstacle, Scene, pose_matrix, sample_scene
+from blind_cli.world.sensor import SensedMap, sense
+
+IK_RESTARTS = 3  # DLS restarts per sampled end-effector pose (robot.ik's own random restarts)
+
+
+# --- robots ----------------------------------------------------------------------------------
+
+
+@lru_cache(maxsize=8)
+def _load(name: str, spec_json: str):
+    return registry.get("robots", name)(RobotSpec.model_validate_json(spec_json))
+
+
+def load_robot(scenario: Scenario):
+    """The scenario's robot from the ``blind.robots`` registry, built once per robot spec."""
+    spec = scenario.robot
+    return _load(spec.name, spec.model_dump_json())
+
+
+# --- seeds -----------------------------------------------------------------------------------
+
+
+def test_seeds(scenario: Scenario, n: int) -> list[int]:
+    """Seeds of the n test problems: seeds.test, seeds.test + 1, ..."""
+    seeds = [scenario.seeds.test + i for i in range(n)]
+    _assert_disjoint(scenario, n)
+    return seeds
+
+
+def train_seeds(scenario: Scenario, n: int) -> list[int]:
+    """Seeds of the n training problems (roadmap demonstrations): seeds.train + i."""
+    seeds = [scenario.seeds.train + i for i in range(n)]
+    _assert_disjoint(scenario, n)
+    return seeds
+
+
+test_seeds.__test__ = False  # not a pytest test, despite its name
+
+
+def _assert_disjoint(scenario: Scenario, n: int) -> None:
+    """Training and test problems never share a seed: their ranges must not overlap."""
+    a, b = scenario.seeds.train, scenario.seeds.test
+    lo, hi = min(a, b), max(a, b)
+    if hi < lo + max(n, 1):
+        raise BlindError(f"{scenario.source}: seeds: train ({a}) and test ({b}) seeds overlap for {n} problems; "
+                         "move them further apart")
+
+
+# --- collision against the true scene ----------------------------------------------------------
+
+
+def _coal_shape(ob: Obstacle):
+    if ob.type == "cylinder":
+        return coal.Cylinder(ob.size[0], ob.size[1])
+    return coal.Sphere(ob.size[0])
+
+
+def scene_clearance(robot, Q, scene: Scene) -> np.ndarray:
+    """Smallest signed distance (n,) between the robot's spheres and the TRUE obstacles.
+
+    Boxes go through the vectorised numpy code; cylinders and spheres through coal (rare in
+    our scenarios, so a loop over sphere × obstacle pairs is acceptable here, off the hot path).
+    """
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    boxes = [o for o in scene.obstacles if o.type == "box"]
+    out = robot_clearance(robot, Q, Boxes.from_obstacles(boxes))
+    others = [o for o in scene.obstacles if o.type != "box"]
+    if others:
+        req = coal.DistanceRequest()
+        req.enable_signed_distance = True
+        C = robot.sphere_centers(Q)
+        for ob in others:
+            shape, tf = _coal_shape(ob), coal.Transform3s(ob.pose[:3, :3], ob.pose[:3, 3])
+            for n in range(len(Q)):
+                for c, r in zip(C[n], robot.sphere_radii):
+                    res = coal.DistanceResult()
+                    t = coal.Transform3s()
+                    t.setTranslation(c)
+                    out[n] = min(out[n], coal.distance(coal.Sphere(float(r)), t, shape, tf, req, res))
+    return out
+
+
+# --- regions and IK ----------------------------------------------------------------------------
+
+
+def region_pose(region: RegionSpec, scene: Scene, rng: np.random.Generator, tilt: float = 0.0) -> np.ndarray:
+    """An end-effector pose drawn from a region: position uniform in centre ± tolerance, the
+    region's orientation, both moved with the scene when ``region.frame == "scene"``; plus a
+    random tilt of at most ``tilt`` radians about a random axis."""
+    p = np.asarray(region.center) + rng.uniform(-1, 1, 3) * np.asarray(region.tolerance)
+    T = pose_matrix(p, region.orientation_rpy)
+    if tilt > 0:
+        axis = rng.normal(size=3)
+        T[:3, :3] = Rotation.from_rotvec(axis / np.linalg.norm(axis) * rng.uniform(0, tilt)).as_matrix() @ T[:3, :3]
+    return scene.transform @ T if region.frame == "scene" else T
+
+
+def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.random.Generator,
+                  accept) -> tuple[np.ndarray, int]:
+    """A configuration whose end effector lies in the ``which`` region and that ``accept`` takes.
+
+    Raises BlindError after ``problems.ik_attempts`` sampled poses without one.
+    """
+    spec = scenario.problems
+    region: RegionSpec = getattr(spec, which)
+    for attempt in range(1, spec.ik_attempts + 1):
+        target = region_pose(region, scene, rng, spec.orientation_tolerance)
+        q = robot.ik(target, rng, attempts=IK_RESTARTS)
+        if q is not None and accept(q):
+            return q, attempt
+    raise BlindError(
+        f"{scenario.source or scenario.name}: problems.{which}: no collision-free IK solution in "
+        f"{spec.ik_attempts} attempts (region centre {list(region.center)} ± {list(region.tolerance)}, "
+        f"frame {region.frame}, clearance {scenario.planner.safe_distance} m)")
+
+
+def sample_problem(scenario: Scenario, robot, seed: int) -> Problem:
+    """The problem of one seed: a varied scene, a start outside and a goal inside, and the map the
+    camera builds at the start configuration.
+
+    Start and goal keep at least the planner's safe distance from the TRUE obstacles and are
+    free of self-collision. The start must also be clear of what the camera then sees from it
+    (the voxels overhang the true surfaces by up to a cell), and so must the goal, so the
+    planner's own constraints are satisfiable.
+    """
+    rng = np.random.default_rng(seed)
+    scene = sample_scene(scenario, rng)
+    d_s = scenario.planner.safe_distance
+
+    def clear_of_truth(q) -> bool:
+        return bool(scene_clearance(robot, q, scene)[0] >= d_s and self_clearance(robot, q)[0] >= 0)
+
+    sensed_at: dict[str, SensedMap] = {}
+
+    def start_ok(q) -> bool:
+        if not clear_of_truth(q):
+            return False
+        sensed = sense(scenario, robot.fk(q, robot.camera_frame), scene)
+        if robot_clearance(robot, q, sensed.boxes)[0] < d_s:
+            return False
+        sensed_at["start"] = sensed
+        return True
+
+    start, _ = _ik_in_region(scenario, robot, scene, "start", rng, start_ok)
+    sensed = sensed_at["start"]
+
+    def goal_ok(q) -> bool:
+        return clear_of_truth(q) and robot_clearance(robot, q, sensed.boxes)[0] >= d_s
+
+    goal, _ = _ik_in_region(scenario, robot, scene, "goal", rng, goal_ok)
+    planning = PlanningProblem(robot=robot, start=start, goal=goal, sensed=sensed,
+                               waypoints=scenario.planner.waypoints, safe_distance=d_s, seed=int(seed))
+    return Problem(planning=planning, scene=scene)

@@ -1,0 +1,257 @@
+"""The robot's view of the world: a depth camera integrated into an OctoMap (paper Fig. 1a).
+
+``sense`` ray-casts a pinhole depth camera against the obstacles the camera can detect (the
+``sensed`` ones; the others are invisible and do not occlude), inserts the hit points into a
+real ``octomap.OcTree`` (which ray-traces the free space between camera and hits) and keeps
+only what came out of the tree: occupied and free cells on the OctoMap grid. A ray with no
+hit gives no reading, as on a real depth camera. The result, :class:`SensedMap`, holds numpy
+arrays only and no reference to the scene it was measured in.
+
+The planner's obstacles are the occupied voxels merged greedily into few axis-aligned boxes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import permutations
+from typing import Iterable
+
+import numpy as np
+import octomap
+
+from blind_cli.collision import Boxes
+from blind_cli.scenario import Scenario, SensorSpec
+from blind_cli.world.scene import Obstacle, Scene
+
+UNKNOWN, FREE, OCCUPIED = 0, 1, 2
+
+
+@dataclass(frozen=True, eq=False)
+class SensedMap:
+    """Occupied / free / unknown cells of the OctoMap grid, and the planner's obstacle boxes.
+
+    ``grid[i, j, k]`` is the state of the cell with integer index ``grid_origin + (i, j, k)``;
+    cell n covers [n·resolution, (n+1)·resolution) along each axis (the OctoMap key grid).
+    Points outside the grid are unknown.
+    """
+
+    resolution: float
+    occupied: np.ndarray  # (N,3) centres of occupied voxels
+    boxes: Boxes  # the occupied voxels merged into axis-aligned boxes
+    camera_pose: np.ndarray  # (4,4) where the depth camera was
+    grid_origin: np.ndarray  # (3,) int: cell index of grid[0, 0, 0]
+    grid: np.ndarray  # (nx, ny, nz) uint8: UNKNOWN, FREE or OCCUPIED
+    hits: np.ndarray  # (H,3) the depth readings (ray end points) that went into the OctoMap
+
+    def cells(self, points) -> np.ndarray:
+        """Integer cell index of points (n,3)."""
+        return np.floor(np.asarray(points, dtype=float).reshape(-1, 3) / self.resolution).astype(np.int64)
+
+    def state(self, points) -> np.ndarray:
+        """UNKNOWN / FREE / OCCUPIED for each point (n,3): (n,) uint8, one vectorised lookup."""
+        idx = self.cells(points) - self.grid_origin
+        inside = np.all((idx >= 0) & (idx < self.grid.shape), axis=1)
+        out = np.full(len(idx), UNKNOWN, dtype=np.uint8)
+        i = idx[inside]
+        out[inside] = self.grid[i[:, 0], i[:, 1], i[:, 2]]
+        return out
+
+    def is_known(self, points) -> np.ndarray:
+        """Observed free or occupied (the paper's known region M)."""
+        return self.state(points) != UNKNOWN
+
+    def is_occupied(self, points) -> np.ndarray:
+        return self.state(points) == OCCUPIED
+
+    def is_free(self, points) -> np.ndarray:
+        return self.state(points) == FREE
+
+    @property
+    def n_occupied(self) -> int:
+        return int(np.count_nonzero(self.grid == OCCUPIED))
+
+    @property
+    def n_free(self) -> int:
+        return int(np.count_nonzero(self.grid == FREE))
+
+    @property
+    def n_known(self) -> int:
+        return int(np.count_nonzero(self.grid))
+
+    def known_centres(self) -> np.ndarray:
+        """Centres of all known cells (n,3)."""
+        return (np.argwhere(self.grid != UNKNOWN) + self.grid_origin + 0.5) * self.resolution
+
+
+# --- the camera ------------------------------------------------------------------------------
+
+
+def camera_rays(sensor: SensorSpec) -> np.ndarray:
+    """Unit ray directions of a pinhole camera in its frame (x forward, y left, z up): (H·W,3).
+
+    The focal length follows from the horizontal field of view, f = (W/2) / tan(fov/2); rays
+    pass through pixel centres, row 0 at the top of the image.
+    """
+    f = (sensor.width / 2) / np.tan(np.deg2rad(sensor.fov_deg) / 2)
+    u = np.arange(sensor.width) + 0.5 - sensor.width / 2
+    v = np.arange(sensor.height) + 0.5 - sensor.height / 2
+    uu, vv = np.meshgrid(u, v)
+    d = np.stack([np.full(uu.size, f), -uu.ravel(), -vv.ravel()], axis=1)
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def _slab(o, d, half):
+    """Entry/exit parameters of rays o + t d (box frame) through |x_k| <= half_k: (t_near, t_far)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / np.where(d == 0, 1e-300, d)
+    t1 = (-half - o) * inv
+    t2 = (half - o) * inv
+    return np.minimum(t1, t2).max(axis=-1), np.maximum(t1, t2).min(axis=-1)
+
+
+def _quadratic_interval(A, B, C):
+    """Where A t² + B t + C <= 0 (A > 0): (t0, t1), empty as (inf, -inf)."""
+    disc = B * B - 4 * A * C
+    ok = (disc >= 0) & (A > 1e-15)
+    root = np.sqrt(np.where(ok, disc, 0.0))
+    A2 = np.where(ok, 2 * A, 1.0)
+    return np.where(ok, (-B - root) / A2, np.inf), np.where(ok, (-B + root) / A2, -np.inf)
+
+
+def ray_cast(origin, directions, obstacles: Iterable[Obstacle]) -> np.ndarray:
+    """Distance along each ray (R,) to the first obstacle it enters (inf: no hit).
+
+    Vectorised over rays × obstacles of one type, each in the obstacle's local frame: boxes by
+    the slab method, cylinders as (infinite cylinder ∩ slab), spheres by the quadratic. An
+    obstacle containing the camera is not seen (its entry lies behind the camera).
+    """
+    origin = np.asarray(origin, dtype=float)
+    directions = np.asarray(directions, dtype=float).reshape(-1, 3)
+    best = np.full(len(directions), np.inf)
+    obstacles = list(obstacles)
+    for kind in ("box", "cylinder", "sphere"):
+        group = [o for o in obstacles if o.type == kind]
+        if not group:
+            continue
+        poses = np.array([o.pose for o in group])  # (K,4,4)
+        size = np.array([o.size for o in group])
+        R = poses[:, :3, :3]
+        o_loc = np.einsum("kji,kj->ki", R, origin - poses[:, :3, 3])  # (K,3)
+        d_loc = np.einsum("kji,rj->rki", R, directions)  # (R,K,3)
+        if kind == "box":
+            t0, t1 = _slab(o_loc, d_loc, size / 2)
+        elif kind == "cylinder":
+            r, half_len = size[:, 0], size[:, 1] / 2
+            A = d_loc[..., 0] ** 2 + d_loc[..., 1] ** 2
+            B = 2 * (o_loc[:, 0] * d_loc[..., 0] + o_loc[:, 1] * d_loc[..., 1])
+            C = o_loc[:, 0] ** 2 + o_loc[:, 1] ** 2 - r**2
+            c0, c1 = _quadratic_interval(A, B, C)
+            # a ray parallel to the axis is inside the infinite cylinder iff its origin is
+            parallel = A <= 1e-15
+            c0 = np.where(parallel, np.where(C <= 0, -np.inf, np.inf), c0)
+            c1 = np.where(parallel, np.where(C <= 0, np.inf, -np.inf), c1)
+            z0, z1 = _slab(o_loc[:, 2:3], d_loc[..., 2:3], half_len[:, None])
+            t0, t1 = np.maximum(c0, z0), np.minimum(c1, z1)
+        else:
+            oo = np.broadcast_to(o_loc, d_loc.shape)
+            t0, t1 = _quadratic_interval(np.ones(d_loc.shape[:-1]), 2 * np.sum(oo * d_loc, -1),
+                                         np.sum(o_loc**2, -1) - size[:, 0] ** 2)
+        t = np.where((t0 <= t1) & (t0 > 0), t0, np.inf)
+        best = np.minimum(best, t.min(axis=1))
+    return best
+
+
+def depth_readings(sensor: SensorSpec, camera_pose: np.ndarray, obstacles: Iterable[Obstacle]) -> np.ndarray:
+    """The depth camera's 3-D readings in the base frame (H,3): first hits with depth (distance
+    along the optical axis) within [min_range, max_range]; rays with no such hit give nothing."""
+    dirs_cam = camera_rays(sensor)
+    dirs = dirs_cam @ camera_pose[:3, :3].T
+    origin = camera_pose[:3, 3]
+    t = ray_cast(origin, dirs, obstacles)
+    depth = t * dirs_cam[:, 0]
+    keep = np.isfinite(t) & (depth >= sensor.min_range) & (depth <= sensor.max_range)
+    return origin + t[keep, None] * dirs[keep]
+
+
+# --- OctoMap ---------------------------------------------------------------------------------
+
+
+def octomap_cells(points: np.ndarray, origin: np.ndarray, resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Insert a point cloud into a fresh OctoMap; integer indices of its occupied and free cells.
+
+    ``insertPointCloud`` ray-traces every beam from the origin: cells on the beam become free,
+    the end cell occupied (occupied wins when both happen in one scan). ``extractPointCloud``
+    returns the centres of the finest-resolution cells, also inside pruned (merged) leaves.
+    """
+    tree = octomap.OcTree(resolution)
+    if len(points):
+        tree.insertPointCloud(np.ascontiguousarray(points, dtype=float), np.asarray(origin, dtype=float),
+                              maxrange=-1.0)  # every reading kept is within range already
+    occ, free = tree.extractPointCloud()
+    to_index = lambda c: np.round(np.asarray(c, dtype=float).reshape(-1, 3) / resolution - 0.5).astype(np.int64)
+    return to_index(occ), to_index(free)
+
+
+def merge_voxels(cells: np.ndarray, resolution: float) -> Boxes:
+    """Occupied cells (n,3 ints) merged greedily into few axis-aligned boxes covering exactly them.
+
+    From the first remaining cell, grow a box along one axis while cells are occupied, then
+    along the second while whole rows are, then the third while whole slabs are; remove it and
+    repeat. All six axis orders are tried and the one giving the fewest boxes kept.
+    """
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
+    if len(cells) == 0:
+        return Boxes.empty()
+    lo = cells.min(axis=0)
+    occ = np.zeros(tuple(cells.max(axis=0) - lo + 1), dtype=bool)
+    occ[tuple((cells - lo).T)] = True
+    best = None
+    for order in permutations(range(3)):
+        grid = np.transpose(occ, order).copy()
+        found = []
+        while True:
+            flat = np.flatnonzero(grid)
+            if len(flat) == 0:
+                break
+            i, j, k = np.unravel_index(flat[0], grid.shape)
+            run = grid[i:, j, k]
+            i1 = i + (np.argmin(run) if not run.all() else len(run))
+            rows = grid[i:i1, j:, k].all(axis=0)
+            j1 = j + (np.argmin(rows) if not rows.all() else len(rows))
+            slabs = grid[i:i1, j:j1, k:].all(axis=(0, 1))
+            k1 = k + (np.argmin(slabs) if not slabs.all() else len(slabs))
+            grid[i:i1, j:j1, k:k1] = False
+            box = np.array([[i, j, k], [i1, j1, k1]])
+            inverse = np.argsort(order)
+            found.append(box[:, inverse])
+            if best is not None and len(found) >= len(best):
+                break
+        if best is None or len(found) < len(best):
+            best = found
+    corners = (np.array(best) + lo) * resolution  # (M,2,3)
+    return Boxes.aabb(corners[:, 0], corners[:, 1])
+
+
+def sense(scenario: Scenario, camera_pose: np.ndarray, scene: Scene) -> SensedMap:
+    """What the robot's depth camera at ``camera_pose`` learns about ``scene``: a SensedMap."""
+    sensor = scenario.sensor
+    camera_pose = np.array(camera_pose, dtype=float)
+    hits = depth_readings(sensor, camera_pose, scene.sensed)
+    occ, free = octomap_cells(hits, camera_pose[:3, 3], sensor.resolution)
+    known = np.concatenate([occ, free])
+    if len(known):
+        lo = known.min(axis=0)
+        grid = np.zeros(tuple(known.max(axis=0) - lo + 1), dtype=np.uint8)
+        grid[tuple((free - lo).T)] = FREE
+        grid[tuple((occ - lo).T)] = OCCUPIED
+    else:
+        lo, grid = np.zeros(3, dtype=np.int64), np.zeros((0, 0, 0), dtype=np.uint8)
+    return SensedMap(
+        resolution=float(sensor.resolution),
+        occupied=(occ + 0.5) * sensor.resolution,
+        boxes=merge_voxels(occ, sensor.resolution),
+        camera_pose=camera_pose,
+        grid_origin=lo,
+        grid=grid,
+        hits=hits,
+    )
