@@ -1,0 +1,77 @@
+"""Edge features φ(v_a, v_b) of the task model (paper Sec. III-B and Sec. IV).
+
+A feature set is a function ``fn(positions_a (E,3), positions_b (E,3), sensed) -> (E,F)`` of the
+end-effector positions at the two ends of every edge and the sensed map; ``sensed`` needs only
+a vectorised ``is_known(points (n,3)) -> (n,) bool``. Feature sets are registered in
+:data:`FEATURES` by name; ``fn.names`` labels the columns.
+
+"Known region" M (the paper leaves it open): an edge (a, b) lies in M iff every one of
+:data:`EDGE_SAMPLES` points spread evenly along the straight segment a → b (endpoints included)
+falls in an OctoMap cell that was observed, free or occupied.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from blind_cli.errors import BlindError
+
+EDGE_SAMPLES = 5  # endpoints + 3 interior points per edge for the known-region test
+
+FeatureFn = Callable[[np.ndarray, np.ndarray, object], np.ndarray]
+FEATURES: dict[str, FeatureFn] = {}
+
+
+def feature_set(name: str, names: tuple[str, ...]):
+    """Register ``fn`` in :data:`FEATURES` under ``name``, with column names ``names``."""
+
+    def register(fn):
+        fn.names = names
+        FEATURES[name] = fn
+        return fn
+
+    return register
+
+
+def get_feature_set(name: str) -> FeatureFn:
+    """The feature set called ``name``; an unknown name lists the available ones."""
+    if name not in FEATURES:
+        raise BlindError(f"unknown edge feature set {name!r}; available: {', '.join(sorted(FEATURES))}")
+    return FEATURES[name]
+
+
+def known_fraction(positions_a: np.ndarray, positions_b: np.ndarray, sensed, samples: int = EDGE_SAMPLES) -> np.ndarray:
+    """(E,) fraction of the points sampled along each edge that lie in the known region M."""
+    s = np.linspace(0.0, 1.0, samples)
+    a = np.asarray(positions_a, dtype=float)[:, None, :]
+    b = np.asarray(positions_b, dtype=float)[:, None, :]
+    points = a + s[None, :, None] * (b - a)  # (E, samples, 3)
+    known = np.asarray(sensed.is_known(points.reshape(-1, 3)), dtype=bool).reshape(len(a), samples)
+    return known.mean(axis=1)
+
+
+@feature_set("paper", names=("|xa+xb|", "|ya+yb|", "|za+zb|", "in M", "not in M"))
+def paper_features(positions_a: np.ndarray, positions_b: np.ndarray, sensed) -> np.ndarray:
+    """Sec. IV: φ = [|x_a+x_b|, |y_a+y_b|, |z_a+z_b|, 1[(a,b) ∈ M], 1[(a,b) ∉ M]]."""
+    spatial = np.abs(np.asarray(positions_a, dtype=float) + np.asarray(positions_b, dtype=float))
+    in_m = (known_fraction(positions_a, positions_b, sensed) == 1.0).astype(float)
+    return np.column_stack([spatial, in_m, 1.0 - in_m])
+
+
+@feature_set("paper+", names=paper_features.names + ("length", "min z", "unknown fraction"))
+def paper_plus_features(positions_a: np.ndarray, positions_b: np.ndarray, sensed) -> np.ndarray:
+    """The paper's five, plus edge length, the lower endpoint height, and the unknown fraction along the edge.
+
+    The unknown fraction grades what the paper's binary 1[(a,b) ∉ M] only flags, so an edge that
+    grazes the unseen region is told from one that runs through it.
+    """
+    a = np.asarray(positions_a, dtype=float)
+    b = np.asarray(positions_b, dtype=float)
+    spatial = np.abs(a + b)
+    frac = known_fraction(a, b, sensed)
+    in_m = (frac == 1.0).astype(float)
+    length = np.linalg.norm(b - a, axis=1)
+    min_z = np.minimum(a[:, 2], b[:, 2])
+    return np.column_stack([spatial, in_m, 1.0 - in_m, length, min_z, 1.0 - frac])

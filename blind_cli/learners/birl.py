@@ -1,0 +1,200 @@
+"""BLIND's learner: Bayesian inverse reinforcement learning over the task model (paper Sec. III-B).
+
+The connected roadmap G' is an MDP: vertices are states, out-edges are actions, and an edge's
+cost is its negative reward. The reward is linear in the edge features,
+R(e) = w · φ(e), on top of the shared base cost (:func:`blind_cli.roadmap.base_costs`), so
+
+    c_w(e) = base(e) − w · φ(e).
+
+A critique labels each guidance edge (s_i, a_i) good (D+) or bad (D−). Following Ramachandran &
+Amir (2007, "Bayesian Inverse Reinforcement Learning"), the posterior over w is sampled with
+PolicyWalk: a random walk on a grid of step δ inside [−bound, bound]^F (uniform prior), accepting
+with the likelihood ratio. C chains run at once: their costs are an (E, C) matrix that goes
+through the level-by-level DAG DP in one pass per MCMC step (:class:`blind_cli.roadmap.LevelDP`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from blind_cli.contracts import Critique, Guidance, edge_labels
+from blind_cli.roadmap import ConnectedRoadmap, base_costs
+
+LOG_HALF = -np.log(2.0)
+
+
+def edge_costs(base: np.ndarray, phi: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """c_w(e) = base(e) − R(e) with R(e) = w · φ(e) (paper Sec. III-B); ``w`` (F,) or (F,C)."""
+    return base[:, None] - phi @ w if w.ndim == 2 else base - phi @ w
+
+
+def q_values(costs: np.ndarray, cost_to_go_next: np.ndarray) -> np.ndarray:
+    """Q(s,a) = R(s,a) + V(next(a)) with V = −(cost-to-go), i.e. −(c(a) + C(next(a))) (Sec. III-B)."""
+    return -(costs + cost_to_go_next)
+
+
+def log1mexp(x: np.ndarray) -> np.ndarray:
+    """log(1 − eˣ) for x ≤ 0, accurate at both ends (Mächler 2012)."""
+    with np.errstate(divide="ignore"):
+        return np.where(x > LOG_HALF, np.log(-np.expm1(x)), np.log1p(-np.exp(x)))
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """Labelled (state, action) pairs laid out for vectorised softmax over each state's actions.
+
+    ``actions`` lists, label after label, every action available at the label's state (edge
+    positions in the DP's level order); ``starts`` are the segment starts for ``reduceat``;
+    ``chosen`` indexes the labelled action in ``actions``. A bad label at a state with a single
+    live action has likelihood 1 − 1 = 0 under EVERY reward, so it carries no information and is
+    left out (``counts`` is False for it) instead of zeroing the whole posterior.
+    """
+
+    actions: np.ndarray  # (A,) level-order edge positions
+    label_of: np.ndarray  # (A,) which label each action row belongs to
+    starts: np.ndarray  # (L,)
+    chosen: np.ndarray  # (L,)
+    good: np.ndarray  # (L,) bool
+    counts: np.ndarray  # (L,) bool
+
+    @classmethod
+    def build(cls, g: ConnectedRoadmap, edges: np.ndarray, good: np.ndarray) -> "Evidence":
+        inv = np.empty(g.n_edges, dtype=np.int64)
+        inv[g.dp.perm] = np.arange(g.n_edges)
+        states = g.edges[edges, 0]
+        lo, hi = g.out_ptr[states], g.out_ptr[states + 1]
+        sizes = hi - lo
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        label_of = np.repeat(np.arange(len(edges)), sizes)
+        rows = g.out_edges[lo[label_of] + np.arange(sizes.sum()) - starts[label_of]]
+        chosen = starts + np.array([np.flatnonzero(rows[s : s + n] == e)[0] for s, n, e in zip(starts, sizes, edges)], dtype=np.int64)
+        live = g.alive[g.edges[rows, 1]]
+        live_count = np.bincount(label_of, weights=live, minlength=len(edges))
+        return cls(inv[rows], label_of, starts, chosen, np.asarray(good, bool), np.asarray(good, bool) | (live_count > 1))
+
+
+def log_likelihood(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence, alpha: float) -> np.ndarray:
+    """log Pr(D+, D− | R) for each of C reward columns (paper Sec. III-B, Ramachandran & Amir 2007):
+
+        Pr(a_i ∈ E(s_i) | R) = exp(α Q(s_i, a_i)) / Σ_b exp(α Q(s_i, b))     for (s_i, a_i) ∈ D+
+        Pr(a_i ∉ E(s_i) | R) = 1 − exp(α Q(s_i, a_i)) / Σ_b exp(α Q(s_i, b)) for (s_i, a_i) ∈ D−
+
+    the sum running over the actions b available at s_i; log-sum-exp per state by ``reduceat``.
+    ``costs_sorted`` (E,C) are edge costs in the DP's level order.
+    """
+    values = g.dp.values(costs_sorted)  # (V,C) cost-to-go, level order
+    a = evidence.actions
+    aq = alpha * q_values(costs_sorted[a], values[g.dp.dst_pos[a]])  # (A,C); dead actions: -inf
+    top = np.maximum.reduceat(aq, evidence.starts, axis=0)  # (L,C) finite: the labelled action is live
+    with np.errstate(invalid="ignore"):
+        total = np.add.reduceat(np.exp(aq - top[evidence.label_of]), evidence.starts, axis=0)
+    log_p = aq[evidence.chosen] - top - np.log(total)
+    log_p = np.minimum(log_p, 0.0)  # rounding can leave a hair above log 1
+    per_label = np.where(evidence.good[:, None], log_p, log1mexp(log_p))
+    return np.where(evidence.counts[:, None], per_label, 0.0).sum(axis=0)
+
+
+def policy_walk(log_post, z0: np.ndarray, n_grid: int, steps: int, burn_in: int, rng: np.random.Generator):
+    """PolicyWalk (Ramachandran & Amir 2007, Alg. 2) on integer grid coordinates z ∈ [−n, n]^F,
+    C chains in the columns of ``z0`` (F,C): move one random coordinate of each chain by ±1 and
+    accept with probability min(1, P(z')/P(z)); a move off the grid has prior 0 and is refused.
+
+    Returns (samples (steps·C, F) after ``burn_in``, final z (F,C), acceptance rate, evaluations).
+    """
+    F, C = z0.shape
+    z, ll = z0.copy(), log_post(z0)
+    cols = np.arange(C)
+    kept, accepted = [], 0
+    for step in range(burn_in + steps):
+        j = rng.integers(F, size=C)
+        z1 = z.copy()
+        z1[j, cols] += rng.choice((-1, 1), size=C)
+        inside = np.abs(z1[j, cols]) <= n_grid
+        z1[:, ~inside] = z[:, ~inside]  # never evaluate off the grid; those moves are refused below
+        ll1 = log_post(z1)
+        with np.errstate(invalid="ignore"):
+            better = np.log(rng.random(C)) < ll1 - ll
+        accept = inside & (better | (np.isneginf(ll) & (ll1 > -np.inf)))  # a chain at zero likelihood moves on
+        z[:, accept], ll[accept] = z1[:, accept], ll1[accept]
+        accepted += int(accept.sum())
+        if step >= burn_in:
+            kept.append(z.T.copy())
+    samples = np.concatenate(kept) if kept else z.T.copy()
+    return samples, z, accepted / (C * (burn_in + steps)), C * (burn_in + steps + 1)
+
+
+class BIRL:
+    """BIRL + UpdateRoadmap (Alg. 1 lines 9–10): edge costs from the posterior over w given every
+    critique of the episode."""
+
+    class Options(BaseModel):
+        model_config = ConfigDict(extra="forbid")
+        alpha: float = Field(default=5.0, gt=0, description="confidence α of the softmax policy")
+        step: float = Field(default=0.2, gt=0, description="PolicyWalk grid step δ on each weight")
+        bound: float = Field(default=1.0, gt=0, description="weights lie in [-bound, bound] (uniform prior on the grid)")
+        chains: int = Field(default=32, ge=1, description="MCMC chains run together (one DP pass per step)")
+        samples: int = Field(default=50, ge=1, description="MCMC steps kept per chain after burn-in")
+        burn_in: int = Field(default=50, ge=0, description="MCMC steps discarded per chain at every update")
+        estimate: Literal["mean", "sample"] = Field(
+            default="mean", description="edge costs from the posterior mean of w, or from one posterior sample"
+        )
+        seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
+
+    def __init__(self, options: "BIRL.Options | None" = None, scenario=None):
+        self.options = options or self.Options()
+        self.rng = np.random.default_rng(self.options.seed)
+        self.n_grid = int(np.floor(self.options.bound / self.options.step + 1e-9))
+        self._edges: list[np.ndarray] = []
+        self._good: list[np.ndarray] = []
+        self.z: np.ndarray | None = None
+        self.weights = np.zeros(0)  # the w behind the last costs
+        self.samples = np.zeros((0, 0))  # posterior samples of w of the last update
+        self.stats: dict = {}
+
+    def costs(self, g: ConnectedRoadmap, w: np.ndarray) -> np.ndarray:
+        return edge_costs(base_costs(g), g.features, w)
+
+    def reset(self, g: ConnectedRoadmap, rng: np.random.Generator | None = None) -> np.ndarray:
+        """No critique yet: the prior mean w = 0, i.e. the base costs."""
+        if self.options.seed is not None or rng is None:
+            self.rng = np.random.default_rng(self.options.seed)
+        else:
+            self.rng = rng
+        self._edges, self._good = [], []
+        F = g.features.shape[1]
+        self.z = self.rng.integers(-self.n_grid, self.n_grid + 1, size=(F, self.options.chains))
+        self.weights, self.samples, self.stats = np.zeros(F), np.zeros((0, F)), {}
+        return self.costs(g, self.weights)
+
+    def update(self, g: ConnectedRoadmap, guidance: Guidance, critique: Critique) -> np.ndarray:
+        """Add the critique's edge labels to the episode's evidence and resample the posterior;
+        chains continue from where the last update left them (a warm start), then burn in again."""
+        if self.z is None or self.z.shape[0] != g.features.shape[1]:
+            self.reset(g, self.rng)
+        self._edges.append(np.asarray(guidance.edges, dtype=np.int64))
+        self._good.append(edge_labels(guidance, critique))
+        evidence = Evidence.build(g, np.concatenate(self._edges), np.concatenate(self._good))
+        o = self.options
+        base_s, phi_s = base_costs(g)[g.dp.perm], g.features[g.dp.perm]
+
+        def log_post(z):  # uniform prior on the grid: posterior ∝ likelihood
+            return log_likelihood(g, edge_costs(base_s, phi_s, z * o.step), evidence, o.alpha)
+
+        samples, self.z, acceptance, evaluations = policy_walk(log_post, self.z, self.n_grid, o.samples, o.burn_in, self.rng)
+        self.samples = samples * o.step
+        if o.estimate == "mean":
+            self.weights = self.samples.mean(axis=0)
+        else:
+            self.weights = self.samples[self.rng.integers(len(self.samples))]
+        self.stats = {
+            "labels": int(evidence.counts.sum()),
+            "acceptance": acceptance,
+            "dp_evaluations": evaluations,
+            "posterior_mean": self.samples.mean(axis=0).tolist(),
+            "posterior_std": self.samples.std(axis=0).tolist(),
+        }
+        return self.costs(g, self.weights)

@@ -1,0 +1,202 @@
+"""The learners: BIRL (BLIND), penalty (P-BLIND), random (R-BLIND) on small real roadmaps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from blind_cli import registry
+from blind_cli.collision import Boxes
+from blind_cli.contracts import Critique, Guidance, edge_labels
+from blind_cli.learners.birl import BIRL, Evidence, log_likelihood, policy_walk
+from blind_cli.learners.penalty import Penalty
+from blind_cli.learners.random import RandomCosts
+from blind_cli.roadmap import Roadmap, base_costs, connect_poses, cost_to_go, guidance_search
+from blind_cli.world.sensor import FREE, UNKNOWN, SensedMap
+
+T = 20  # trajectory segments (21 waypoints)
+
+
+def grid_map(res, lo, hi, unknown_lo, unknown_hi) -> SensedMap:
+    """A SensedMap observed free in [lo, hi) except the cells centred in [unknown_lo, unknown_hi)."""
+    origin = np.floor(np.asarray(lo) / res).astype(np.int64)
+    shape = np.ceil(np.asarray(hi) / res).astype(np.int64) - origin
+    axes = [(np.arange(n) + o + 0.5) * res for n, o in zip(shape, origin)]
+    centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+    grid = np.full(tuple(shape), FREE, np.uint8)
+    grid[np.all((centres >= unknown_lo) & (centres < unknown_hi), axis=-1)] = UNKNOWN
+    return SensedMap(res, np.zeros((0, 3)), Boxes.empty(), np.eye(4), origin, grid, np.zeros((0, 3)))
+
+
+def pose(p) -> np.ndarray:
+    P = np.eye(4)
+    P[:3, 3] = p
+    return P
+
+
+@pytest.fixture(scope="module")
+def routes():
+    """Two demos from x=0 to x=1: A straight along y=0 through an UNSEEN slab (0.3 <= x < 0.7,
+    |y| < 0.05), B bowing out to y=0.2 through observed space; cross edges join them."""
+    x = np.linspace(0, 1, 11)
+    A = np.stack([x, np.zeros(11), np.ones(11)], 1)
+    B = np.stack([x, 0.2 * np.sin(np.pi * x), np.ones(11)], 1)
+    rm = Roadmap.from_poses([np.array([pose(p) for p in A]), np.array([pose(p) for p in B])],
+                            [np.zeros((11, 2)), np.ones((11, 2))], k=3, radius=0.3)
+    sensed = grid_map(0.02, [-0.5, -0.5, 0.5], [1.5, 0.5, 1.5], [0.3, -0.05, 0.9], [0.7, 0.05, 1.1])
+    return connect_poses(rm, pose([-0.05, 0, 1]), pose([1.05, 0, 1]), np.zeros(2), np.ones(2), sensed, connect_k=2)
+
+
+def truthful_critique(g, guidance):
+    """What an oracle would say if the unseen slab were an obstacle: segments of unknown edges are bad."""
+    bad_edge = g.features[guidance.edges, 4] > 0
+    return Critique(False, ~bad_edge[guidance.edge_of_segment(T)])
+
+
+def route_b_guidance(g):
+    demo_b = np.flatnonzero(g.demo == 1)
+    vertices = np.concatenate([[g.start], demo_b, [g.goal]])
+    edges = np.array([np.flatnonzero((g.edges[:, 0] == a) & (g.edges[:, 1] == b))[0] for a, b in zip(vertices[:-1], vertices[1:])])
+    return Guidance(vertices, edges, np.round(np.linspace(0, T, len(vertices))).astype(int), g.poses(vertices),
+                    g.configurations[vertices])
+
+
+# ------------------------------------------------------------------------- BIRL
+
+
+def test_first_guidance_takes_route_a_the_short_one(routes):
+    g = routes
+    costs = BIRL(BIRL.Options(seed=0)).reset(g, np.random.default_rng(0))
+    assert np.array_equal(costs, base_costs(g))
+    gd = guidance_search(g, costs, T + 1)
+    assert set(g.demo[gd.vertices[1:-1]]) == {0}
+    assert (g.features[gd.edges, 4] > 0).any()  # it runs through the unseen slab
+
+
+@pytest.mark.parametrize("estimate", ["mean", "sample"])
+def test_birl_learns_to_avoid_the_unseen_route(routes, estimate):
+    g = routes
+    learner = BIRL(BIRL.Options(seed=1, estimate=estimate))
+    costs = learner.reset(g, np.random.default_rng(0))
+    gd_a = guidance_search(g, costs, T + 1)
+    critique = truthful_critique(g, gd_a)
+    costs = learner.update(g, gd_a, critique)
+    w = learner.samples.mean(axis=0)
+    assert w[3] - w[4] > 0.2  # posterior mean rewards "in M" over "not in M"
+    gd = guidance_search(g, costs, T + 1)
+    bad = gd_a.edges[~edge_labels(gd_a, critique)]
+    assert not set(gd.edges) & set(bad)
+    assert np.all(g.features[gd.edges, 4] == 0)  # the next guidance stays in the observed region
+    # a good label on route B after a bad one on route A: still route B, more confidently
+    gd_b = route_b_guidance(g)
+    costs = learner.update(g, gd_b, Critique(True, np.ones(T, bool)))
+    w2 = learner.samples.mean(axis=0)
+    assert w2[3] - w2[4] > 0.2
+    assert np.all(g.features[guidance_search(g, costs, T + 1).edges, 4] == 0)
+    assert learner.stats["labels"] > 0 and 0 < learner.stats["acceptance"] < 1
+
+
+def test_birl_is_seeded_and_reset_forgets(routes):
+    g = routes
+    gd = guidance_search(g, base_costs(g), T + 1)
+    critique = truthful_critique(g, gd)
+    runs = []
+    for _ in range(2):
+        learner = BIRL(BIRL.Options(chains=8, samples=10, burn_in=5))
+        learner.reset(g, np.random.default_rng(7))
+        runs.append(learner.update(g, gd, critique))
+    assert np.array_equal(runs[0], runs[1])
+    other = BIRL(BIRL.Options(chains=8, samples=10, burn_in=5))
+    other.reset(g, np.random.default_rng(8))
+    assert not np.array_equal(other.update(g, gd, critique), runs[0])
+    assert np.array_equal(learner.reset(g, np.random.default_rng(7)), base_costs(g))
+    assert learner._edges == []
+
+
+def test_log_likelihood_matches_the_formula_term_by_term(routes):
+    """The vectorised likelihood against a plain loop over labels and actions (paper Sec. III-B)."""
+    g = routes
+    rng = np.random.default_rng(3)
+    gd = guidance_search(g, base_costs(g), T + 1)
+    good = edge_labels(gd, truthful_critique(g, gd))
+    evidence = Evidence.build(g, gd.edges, good)
+    alpha = 2.5
+    W = rng.normal(size=(g.features.shape[1], 4))
+    costs = base_costs(g)[:, None] - g.features @ W  # (E,4)
+    got = log_likelihood(g, costs[g.dp.perm], evidence, alpha)
+    for c in range(4):
+        ctg = cost_to_go(g, costs[:, c])
+        total = 0.0
+        for e, ok in zip(gd.edges, good):
+            s = g.edges[e, 0]
+            actions = [b for b in g.out_of(s) if np.isfinite(ctg[g.edges[b, 1]])]
+            q = {b: -(costs[b, c] + ctg[g.edges[b, 1]]) for b in actions}
+            p = np.exp(alpha * q[e]) / sum(np.exp(alpha * q[b]) for b in actions)
+            if ok:
+                total += np.log(p)
+            elif len(actions) > 1:
+                total += np.log(1 - p)
+        assert np.isclose(got[c], total, rtol=1e-9, atol=1e-9)
+
+
+def test_policy_walk_samples_the_target_distribution():
+    target = np.array([1.0, 2.0, 4.0, 2.0, 1.0])  # on the grid z in -2..2
+    log_target = lambda z: np.log(target[z[0] + 2])
+    samples, _, acceptance, _ = policy_walk(log_target, np.zeros((1, 400), int), 2, 60, 20, np.random.default_rng(0))
+    freq = np.bincount(samples[:, 0] + 2, minlength=5) / len(samples)
+    assert np.allclose(freq, target / target.sum(), atol=0.03)
+    assert 0.2 < acceptance < 1
+
+
+def test_birl_options_are_strict():
+    with pytest.raises(ValidationError):
+        BIRL.Options(alpah=3)
+    with pytest.raises(ValidationError):
+        BIRL.Options(estimate="median")
+
+
+# ------------------------------------------------------------------------- penalty and random
+
+
+def test_penalty_raises_exactly_the_bad_edges_and_accumulates(routes):
+    g = routes
+    learner = Penalty(Penalty.Options(penalty=50.0))
+    base = learner.reset(g, np.random.default_rng(0))
+    gd = guidance_search(g, base, T + 1)
+    critique = truthful_critique(g, gd)
+    bad = gd.edges[~edge_labels(gd, critique)]
+    costs = learner.update(g, gd, critique)
+    assert len(bad) > 0
+    assert np.allclose(costs - base, np.isin(np.arange(g.n_edges), bad) * 50.0)
+    gd2 = guidance_search(g, costs, T + 1)
+    assert not set(gd2.edges) & set(bad)
+    first_edge_bad = Critique(False, np.arange(T) >= gd2.timesteps[1])  # every edge but the first
+    more = gd2.edges[~edge_labels(gd2, first_edge_bad)]
+    costs2 = learner.update(g, gd2, first_edge_bad)
+    assert np.allclose(costs2 - base, np.isin(np.arange(g.n_edges), np.concatenate([bad, more])) * 50.0)
+    assert np.array_equal(learner.reset(g, None), base)
+
+
+def test_random_changes_every_query_ignores_critiques_and_is_seeded(routes):
+    g = routes
+    gd = guidance_search(g, base_costs(g), T + 1)
+    all_bad, all_good = Critique(False, np.zeros(T, bool)), Critique(False, np.ones(T, bool))
+    a, b = RandomCosts(), RandomCosts()
+    ca = [a.reset(g, np.random.default_rng(5)), a.update(g, gd, all_bad), a.update(g, gd, all_bad)]
+    cb = [b.reset(g, np.random.default_rng(5)), b.update(g, gd, all_good), b.update(g, gd, all_good)]
+    for x, y in zip(ca, cb):
+        assert np.array_equal(x, y)  # the critique makes no difference
+    assert not np.array_equal(ca[0], ca[1]) and not np.array_equal(ca[1], ca[2])
+    assert all(np.all(c >= base_costs(g)) and np.all(c < base_costs(g) + 1.0) for c in ca)
+    fixed = RandomCosts(RandomCosts.Options(seed=3))
+    assert np.array_equal(fixed.reset(g, np.random.default_rng(1)), fixed.reset(g, np.random.default_rng(2)))
+
+
+def test_learners_are_registered_plugins():
+    assert registry.get("learners", "birl") is BIRL
+    assert registry.get("learners", "penalty") is Penalty
+    assert registry.get("learners", "random") is RandomCosts
+    for cls in (BIRL, Penalty, RandomCosts):
+        assert cls.Options.model_config["extra"] == "forbid"
+        assert all(f.description for f in cls.Options.model_fields.values())
