@@ -1,0 +1,212 @@
+"""Demonstrations for the task model G (paper Sec. IV, Fig. 3a).
+
+"To create the task-model graph G we generated 10 environments with the aforementioned
+procedure and used [a planner] only with the incomplete sensed information to generate 10
+trajectories." Here: N training problems (seeds disjoint from the benchmark's test seeds), each
+planned with OMPL against its SENSED map only (the planner is handed ``problem.planning``), and
+the roadmap built from the trajectories by :meth:`blind_cli.roadmap.Roadmap.from_demos`.
+
+A demonstration planned on the sensed map may still hit the part of the box the sensor never saw:
+such demos are kept (the paper's roadmap is built the same way, and its misleading guidance is what
+the critiques correct) and counted in the roadmap's metadata, ``demos_colliding_with_truth``.
+
+Seeds. Demo i first tries the i-th training seed; when its plan fails (timeout, a start or goal invalid
+on the sensed map, no problem sampled) it retries with the (i + N)-th, then the (i + 2N)-th: which seeds a
+demo uses never depends on the other demos or on the number of workers. Every demo runs in a
+fresh worker process forked from a clean server, so OMPL's process-wide generator is seeded by the
+demo's own problem seed (see :mod:`blind_cli.planners.ompl`) and the roadmap is the same for any
+``jobs`` — unless a plan only just finishes within its timeout, where the wall clock decides.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import resource
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from blind_cli.errors import BlindError
+from blind_cli.scenario import Scenario
+
+TRUTH_JOINT_STEP = 0.01  # rad; the truth check is finer than the planner's 0.02
+TRUTH_POINT_STEP = 0.01  # m
+
+
+@dataclass
+class Attempt:
+    seed: int
+    status: str  # exact | invalid_start | invalid_goal | timeout | recheck_failed | no_problem
+    seconds: float
+    message: str = ""
+
+
+@dataclass
+class Demo:
+    """One demonstration slot: the path of its successful attempt (None if all failed) and how it went."""
+
+    index: int
+    path: np.ndarray | None  # (T+1, d)
+    seed: int | None = None
+    attempts: list[Attempt] = field(default_factory=list)
+    solve_seconds: float = 0.0  # OMPL solve, every attempt
+    plan_seconds: float = 0.0  # the whole OMPL call (solve, simplify, re-check), every attempt
+    check_seconds: float = 0.0  # validity checks on the sensed map within it
+    seconds: float = 0.0  # the whole slot, problem sampling included
+    collides_with_truth: bool | None = None
+    truth_clearance: float | None = None  # smallest swept sphere–obstacle distance in the TRUE scene (m)
+    peak_memory_mb: float = 0.0  # largest resident set of the worker process
+
+    @property
+    def status(self) -> str:
+        return self.attempts[-1].status if self.attempts else "not_run"
+
+    def record(self) -> dict:
+        """JSON-ready summary (no path)."""
+        return {"index": self.index, "seed": self.seed, "status": self.status,
+                "attempts": [asdict(a) for a in self.attempts], "solve_seconds": self.solve_seconds,
+                "plan_seconds": self.plan_seconds, "check_seconds": self.check_seconds, "seconds": self.seconds,
+                "collides_with_truth": self.collides_with_truth, "truth_clearance": self.truth_clearance,
+                "peak_memory_mb": self.peak_memory_mb}
+
+
+def attempt_seeds(seeds: list[int], n_demos: int, index: int) -> list[int]:
+    """The problem seeds demo ``index`` tries in order: seeds[index], seeds[index + N], ..."""
+    return list(seeds[index::n_demos])
+
+
+def training_seeds(scenario: Scenario, seed: int, count: int) -> list[int]:
+    """``count`` training seeds starting from ``seed`` (the scenario's ``seeds.train`` by default)."""
+    from blind_cli.world.problems import train_seeds
+
+    shifted = scenario.model_copy(update={"seeds": scenario.seeds.model_copy(update={"train": int(seed)})})
+    return [int(s) for s in train_seeds(shifted, count)]
+
+
+def truth_check(problem, path: np.ndarray) -> tuple[bool, float | None]:
+    """Does the demo hit the TRUE scene? (collides, smallest swept clearance) — bookkeeping only."""
+    from blind_cli.collision import Boxes, path_is_free
+
+    ok, sd = path_is_free(problem.robot, path, Boxes.from_obstacles(problem.scene.obstacles), 0.0,
+                          TRUTH_JOINT_STEP, TRUTH_POINT_STEP)
+    least = float(sd.min(initial=np.inf))
+    return (not ok), (least if np.isfinite(least) else None)
+
+
+def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
+    """Plan demo slot ``index``: sample a problem, plan on its sensed map, retry with the next seed."""
+    from blind_cli.planners.ompl import SensedValidity, plan_on_sensed_map
+    from blind_cli.world.problems import load_robot, sample_problem
+
+    t0 = time.perf_counter()
+    spec = scenario.roadmap
+    robot = load_robot(scenario)
+    demo = Demo(index, None)
+    for seed in seeds:
+        t = time.perf_counter()
+        try:
+            problem = sample_problem(scenario, robot, seed)
+        except BlindError as exc:  # e.g. no IK solution for this scene's start or goal
+            demo.attempts.append(Attempt(seed, "no_problem", time.perf_counter() - t, str(exc)))
+            continue
+        planning = problem.planning  # the planner sees the sensed map, nothing of the true scene
+        validity = SensedValidity(robot, planning.sensed.boxes, 0.0, spec.check_resolution)
+        plan = plan_on_sensed_map(planning, planning.start, planning.goal, scenario.planner.waypoints, validity,
+                                  spec.demo_planner, spec.demo_timeout, seed)
+        demo.solve_seconds += plan.solve_seconds
+        demo.plan_seconds += plan.seconds
+        demo.check_seconds += validity.seconds
+        demo.attempts.append(Attempt(seed, plan.status, time.perf_counter() - t))
+        if plan.path is not None:
+            demo.path, demo.seed = plan.path, seed
+            demo.collides_with_truth, demo.truth_clearance = truth_check(problem, plan.path)
+            break
+    demo.seconds = time.perf_counter() - t0
+    demo.peak_memory_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return demo
+
+
+def _run_demo_task(task: tuple) -> Demo:
+    return run_demo(*task)
+
+
+def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progress: bool = False) -> list[Demo]:
+    """All demo slots, in index order, each in a fresh process of a pool of ``jobs`` workers."""
+    seeds = training_seeds(scenario, seed, n_demos * (scenario.roadmap.demo_retries + 1))
+    tasks = [(scenario, i, attempt_seeds(seeds, n_demos, i)) for i in range(n_demos)]
+    ctx = multiprocessing.get_context("forkserver")
+    # the server imports this module once; each demo is then a cheap fork of a process that has
+    # never drawn from OMPL's generator (ignored if another caller already started the server)
+    ctx.set_forkserver_preload(["blind_cli.demos", "blind_cli.planners.ompl", "blind_cli.world.problems"])
+    demos: list[Demo] = []
+    with ctx.Pool(max(1, min(jobs, n_demos)), maxtasksperchild=1) as pool:
+        results = pool.imap_unordered(_run_demo_task, tasks)
+        if progress:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            columns = (TextColumn("demos"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                       TextColumn("{task.fields[note]}"))
+            with Progress(*columns, transient=False) as bar:
+                job = bar.add_task("demos", total=n_demos, note="")
+                for demo in results:
+                    demos.append(demo)
+                    failed = sum(d.path is None for d in demos)
+                    retried = sum(len(d.attempts) - 1 for d in demos)
+                    bar.update(job, advance=1, note=f"{retried} retried, {failed} failed" if retried or failed else "")
+        else:
+            demos.extend(results)
+    return sorted(demos, key=lambda d: d.index)
+
+
+def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int = 1, progress: bool = False):
+    """The task model G from ``n_demos`` demonstrations: (Roadmap, summary dict).
+
+    ``robot`` builds the roadmap's vertices (FK of the demos); the workers load their own robot
+    from the scenario. A demo whose every attempt failed is left out and reported; if none
+    succeeded a :class:`BlindError` says why.
+    """
+    from blind_cli.roadmap import Roadmap
+
+    if n_demos < 1:
+        raise BlindError(f"--demos must be at least 1, got {n_demos}")
+    t0 = time.perf_counter()
+    demos = run_demos(scenario, n_demos, seed, jobs, progress)
+    good = [d for d in demos if d.path is not None]
+    if not good:
+        statuses = sorted({a.status for d in demos for a in d.attempts})
+        raise BlindError(f"{scenario.source or scenario.name}: no demonstration could be planned in "
+                         f"{scenario.roadmap.demo_retries + 1} attempts each (statuses: {', '.join(statuses)}); "
+                         f"try a larger roadmap.demo_timeout or roadmap.demo_retries")
+    colliding = sum(bool(d.collides_with_truth) for d in good)
+    metadata = {
+        "scenario": scenario.name,
+        "seed": int(seed),
+        "demo_planner": scenario.roadmap.demo_planner,
+        "demo_seeds": [d.seed for d in good],
+        "demos_colliding_with_truth": colliding,
+        "demo_collides_with_truth": [bool(d.collides_with_truth) for d in good],
+        "demo_truth_clearance": [d.truth_clearance for d in good],
+        "demos_failed": len(demos) - len(good),
+    }
+    roadmap = Roadmap.from_demos([d.path for d in good], robot, scenario.roadmap, metadata=metadata)
+    solve = [d.solve_seconds for d in demos]
+    planning = sum(d.plan_seconds for d in demos)
+    summary = {
+        "scenario": scenario.name,
+        "seed": int(seed),
+        "jobs": int(jobs),
+        "n_requested": n_demos,
+        "n_demos": len(good),
+        "n_failed": len(demos) - len(good),
+        "n_retried": sum(len(d.attempts) > 1 for d in demos),
+        "n_vertices": int(roadmap.n_vertices),
+        "n_edges": int(roadmap.n_edges),
+        "demos_colliding_with_truth": colliding,
+        "seconds": time.perf_counter() - t0,
+        "median_solve_seconds": float(np.median(solve)),
+        "collision_check_share": float(sum(d.check_seconds for d in demos) / planning) if planning > 0 else 0.0,
+        "peak_worker_memory_mb": max(d.peak_memory_mb for d in demos),
+        "demos": [d.record() for d in demos],
+    }
+    return roadmap, summary

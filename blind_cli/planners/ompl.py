@@ -1,0 +1,466 @@
+"""OMPL in joint space: the demonstrations of the task model, and a guided OMPL planner.
+
+The paper builds its roadmap G from trajectories planned on the sensed map of training scenes
+(Sec. IV; "a sampling-based motion planner [16]" is named in Sec. III as one way). Here that
+planner is any geometric planner of OMPL's Python binding (2.0.1), wrapped by
+:func:`plan_joint_path`, which needs nothing but validity callables.
+
+OMPL's interpolated states are not guaranteed valid, so the path OMPL returns is simplified,
+resampled here to the requested number of waypoints, and RE-CHECKED: every waypoint and every
+segment between consecutive waypoints, at a fixed joint resolution, against the same validity
+test. Only a path that passes is returned.
+
+Reproducibility. OMPL 2.0.1 draws every internal generator's seed from one process-wide seed
+generator that can be seeded only before its first draw (``ou.RNG.setSeed``); the binding does
+not expose a planner's or a state sampler's own generator. What is guaranteed:
+
+* the first plan of a process is seeded with its ``seed``: the same inputs give the same path;
+* every later plan of that process is deterministic given the sequence of plans before it;
+* :func:`blind_cli.demos.build_roadmap` plans each demonstration in a fresh worker process, so
+  each demo depends only on its own seed, whatever the number of workers;
+* a plan that reaches its timeout is not reproducible (the wall clock decides where it stops),
+  and neither are the optimising planners that use their whole time budget (RRTstar, BITstar...).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from blind_cli import collision
+from blind_cli.contracts import Guidance, PlanningProblem, PlanResult
+from blind_cli.errors import BlindError
+
+ou.setLogLevel(ou.LogLevel.LOG_WARN)  # the default prints debug lines on every solve
+
+#: Every geometric planner the installed binding exposes, by class name.
+GEOMETRIC_PLANNERS: tuple[str, ...] = tuple(
+    sorted(n for n in dir(og) if isinstance(getattr(og, n), type) and issubclass(getattr(og, n), ob.Planner))
+)
+
+#: The swept capsules of the checks are chords of the spheres' arcs: the checks keep this much
+#: extra distance (m) from the sensed boxes, and sub-steps are short enough (:data:`BEND`) that no
+#: arc leaves its chord by more.
+ARC_TOLERANCE = 5e-3
+#: Largest distance (m) of any robot sphere from any joint axis that moves it (Fetch: ~1.1 m).
+REACH = 1.5
+#: ℓ1 joint step (rad) of a sub-step at which an arc stays within ARC_TOLERANCE of its chord:
+#: |c''| ≤ ρ |δ|₁² for a point at distance ≤ ρ from revolute axes, sagitta ≤ |c''| / 8.
+BEND = float(np.sqrt(8 * ARC_TOLERANCE / REACH))
+
+_process_seed: int | None = None
+
+
+def seed_ompl(seed: int) -> bool:
+    """Seed OMPL's process-wide generator; only the first call of a process can (True if it did)."""
+    global _process_seed
+    if _process_seed is not None:
+        return False
+    ou.RNG.setSeed(int(seed) % (2**31 - 2) + 1)  # OMPL rejects 0
+    _process_seed = int(seed)
+    return True
+
+
+def planner_class(name: str):
+    """The OMPL geometric planner class of that name; an unknown name lists the bound ones."""
+    if name not in GEOMETRIC_PLANNERS:
+        raise BlindError(f"unknown OMPL planner {name!r}; this OMPL binding has: {', '.join(GEOMETRIC_PLANNERS)}")
+    return getattr(og, name)
+
+
+# --- resampling and checking -------------------------------------------------------------------
+
+
+def waypoints_along(vertices: np.ndarray, n: int) -> np.ndarray:
+    """n waypoints evenly spaced in joint-space arc length along a polyline, keeping its vertices.
+
+    Every vertex of the (simplified) path stays a waypoint when there are at most n of them, so
+    the resampled path is the same polyline and its segments lie on segments already checked;
+    the remaining waypoints go, one at a time, to the segment whose pieces are longest (this
+    minimises the largest spacing). With more than n vertices the polyline is sampled at n even
+    arc-length positions, and its corners are cut: the re-check decides.
+    """
+    V = np.asarray(vertices, dtype=float)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(V, axis=0), axis=1) > 1e-12])
+    V = V[keep]
+    if len(V) == 1:
+        return np.repeat(V, n, axis=0)
+    length = np.linalg.norm(np.diff(V, axis=0), axis=1)
+    if len(V) > n:
+        s = np.concatenate([[0.0], np.cumsum(length)])
+        u = np.linspace(0.0, s[-1], n)
+        return np.stack([np.interp(u, s, V[:, j]) for j in range(V.shape[1])], axis=1)
+    pieces = np.ones(len(length), dtype=int)
+    for _ in range(n - 1 - len(length)):  # at most n steps, once per plan
+        pieces[np.argmax(length / pieces)] += 1
+    seg = np.repeat(np.arange(len(length)), pieces)
+    frac = (np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces)) / np.repeat(pieces, pieces)
+    return np.vstack([V[seg] + frac[:, None] * (V[seg + 1] - V[seg]), V[-1:]])
+
+
+def subdivide(q0: np.ndarray, q1: np.ndarray, resolution: float) -> np.ndarray:
+    """Configurations on the segment q0 → q1, both ends included, no joint moving more than ``resolution``."""
+    n = max(int(np.ceil(np.max(np.abs(q1 - q0)) / resolution)), 1)
+    return q0 + np.linspace(0.0, 1.0, n + 1)[:, None] * (q1 - q0)
+
+
+def recheck(path: np.ndarray, is_valid: Callable, resolution: float, segment_valid: Callable | None) -> bool:
+    """Every waypoint and every segment between consecutive waypoints valid at ``resolution``."""
+    if not all(is_valid(q) for q in path):
+        return False
+    for q0, q1 in zip(path[:-1], path[1:]):
+        if segment_valid is not None:
+            if not segment_valid(q0, q1):
+                return False
+        elif not all(is_valid(q) for q in subdivide(q0, q1, resolution)[1:-1]):
+            return False
+    return True
+
+
+# --- the OMPL wrapper --------------------------------------------------------------------------
+
+
+def simplify(simplifier, path) -> None:
+    """Shortcut the path between random pairs of its states, then merge states that nearly coincide.
+
+    Step-bounded, not time-bounded (unlike ``SimpleSetup.simplifySolution``), so the result does
+    not depend on the clock; OMPL's full ``simplifyMax`` (B-spline smoothing, partial shortcuts)
+    costs ~10x more segment checks for paths that are already 2-4 vertices long here.
+    """
+    simplifier.reduceVertices(path)
+    simplifier.collapseCloseVertices(path)
+
+
+class _SegmentValidator(ob.MotionValidator):
+    """OMPL's motion check delegated to a (vectorised) segment test."""
+
+    def __init__(self, si, dim: int, segment_valid: Callable):
+        super().__init__(si)
+        self.dim = dim
+        self.segment_valid = segment_valid
+
+    def checkMotion(self, s1, s2) -> bool:
+        return bool(self.segment_valid(np.array(s1[0 : self.dim]), np.array(s2[0 : self.dim])))
+
+
+@dataclass
+class JointPlan:
+    """A plan and how it went: ``path`` is None unless ``status == "exact"``."""
+
+    path: np.ndarray | None  # (n_waypoints, d)
+    status: str  # exact | invalid_start | invalid_goal | timeout | recheck_failed
+    attempts: int = 0
+    solve_seconds: float = 0.0  # inside OMPL's solve (incl. the validity callbacks it makes)
+    simplify_seconds: float = 0.0
+    seconds: float = 0.0  # the whole call
+    vertices: int = 0  # of the simplified OMPL path
+
+
+def solve_joint_path(lower, upper, start, goal, is_valid: Callable, planner: str = "RRTConnect",
+                     timeout: float = 2.0, n_waypoints: int = 21, seed: int = 0,
+                     check_resolution: float = 0.02, segment_valid: Callable | None = None,
+                     attempts: int = 3) -> JointPlan:
+    """Plan start → goal in the box [lower, upper] with an OMPL geometric planner.
+
+    ``is_valid(q) -> bool`` tests one configuration; ``segment_valid(q0, q1) -> bool``, if given,
+    tests the straight segment between two (q0 assumed valid) and replaces OMPL's discrete
+    motion check. Each attempt: solve within ``timeout`` s, simplify, resample to
+    ``n_waypoints``, re-check; a re-check failure starts a new attempt, a timeout ends the call.
+    """
+    t_call = time.perf_counter()
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    start, goal = np.asarray(start, float), np.asarray(goal, float)
+    d = len(lower)
+    cls = planner_class(planner)
+    result = JointPlan(None, "timeout")
+    if not is_valid(start):
+        result.status = "invalid_start"
+    elif not is_valid(goal):
+        result.status = "invalid_goal"
+    if result.status != "timeout":
+        result.seconds = time.perf_counter() - t_call
+        return result
+    seed_ompl(seed)
+
+    space = ob.RealVectorStateSpace(d)
+    bounds = ob.RealVectorBounds(d)
+    for j in range(d):
+        bounds.setLow(j, float(lower[j]))
+        bounds.setHigh(j, float(upper[j]))
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+    ss.setStateValidityChecker(lambda s: bool(is_valid(np.array(s[0:d]))))
+    si = ss.getSpaceInformation()
+    if segment_valid is not None:
+        si.setMotionValidator(_SegmentValidator(si, d, segment_valid))
+    else:  # OMPL's step is a fraction of the space's diagonal, an L2 length ≥ any one joint's move
+        si.setStateValidityCheckingResolution(check_resolution / space.getMaximumExtent())
+    s0, s1 = space.allocState(), space.allocState()
+    s0[0:d] = start.tolist()
+    s1[0:d] = goal.tolist()
+    ss.setStartAndGoalStates(s0, s1)
+    ss.setPlanner(cls(si))
+    ss.setup()
+
+    for attempt in range(1, attempts + 1):
+        result.attempts = attempt
+        ss.clear()  # a fresh search each attempt: a re-check failure asks for a different path
+        t = time.perf_counter()
+        ss.solve(ob.timedPlannerTerminationCondition(float(timeout)))
+        result.solve_seconds += time.perf_counter() - t
+        if not ss.haveExactSolutionPath():
+            result.status = "timeout"
+            break
+        path = ss.getSolutionPath()
+        t = time.perf_counter()
+        simplify(og.PathSimplifier(si), path)
+        result.simplify_seconds += time.perf_counter() - t
+        vertices = np.array([st[0:d] for st in path.getStates()])
+        vertices[0], vertices[-1] = start, goal
+        result.vertices = len(vertices)
+        waypoints = waypoints_along(vertices, n_waypoints)
+        if recheck(waypoints, is_valid, check_resolution, segment_valid):
+            result.path, result.status = waypoints, "exact"
+            break
+        result.status = "recheck_failed"
+    result.seconds = time.perf_counter() - t_call
+    return result
+
+
+def plan_joint_path(lower, upper, start, goal, is_valid: Callable, planner: str = "RRTConnect",
+                    timeout: float = 2.0, n_waypoints: int = 21, seed: int = 0,
+                    check_resolution: float = 0.02, segment_valid: Callable | None = None) -> np.ndarray | None:
+    """(n_waypoints, d) joint path start → goal, valid at ``check_resolution``, or None.
+
+    See :func:`solve_joint_path` for the procedure and the module docstring for what ``seed``
+    guarantees.
+    """
+    return solve_joint_path(lower, upper, start, goal, is_valid, planner, timeout, n_waypoints, seed,
+                            check_resolution, segment_valid).path
+
+
+# --- validity on the sensed map ----------------------------------------------------------------
+
+
+@dataclass
+class SensedValidity:
+    """Validity of configurations and segments on the SENSED map alone.
+
+    A configuration is valid when every robot sphere keeps ``clearance`` + :data:`ARC_TOLERANCE`
+    from every box of the sensed map and every allowed sphere pair keeps ``self_margin``.
+
+    A segment q0 → q1 is cut into sub-steps δ with |δ|∞ ≤ ``joint_step`` and |δ|₁ ≤ ``bend``,
+    and each sub-step is checked as the capsules its spheres sweep along their chords
+    (:func:`blind_cli.collision.swept_sphere_box_sd`). A sphere centre c(q) leaves its chord by at
+    most max|c''|/8 ≤ ρ |δ|₁² / 8 (ρ ≤ :data:`REACH`: its distance from the joint axes), which
+    :data:`BEND` keeps below :data:`ARC_TOLERANCE`: with that extra distance the chord check is a
+    continuous check. Self distances are checked at the sub-steps only (IK puts some goals within
+    2 mm of self contact, so no margin is asked by default).
+    Spheres whose bounding ball cannot come within the margin of a box's circumscribed ball skip
+    the exact distance (broad phase). Time spent here accumulates in ``seconds``.
+    """
+
+    robot: object
+    boxes: collision.Boxes
+    clearance: float = 0.0
+    joint_step: float = 0.02
+    bend: float = BEND
+    self_margin: float = 0.0
+    seconds: float = 0.0
+    calls: int = 0
+
+    def __post_init__(self):
+        self.box_radius = np.linalg.norm(self.boxes.half, axis=1)  # (B,) circumradius of each box
+
+    @property
+    def margin(self) -> float:
+        return self.clearance + ARC_TOLERANCE
+
+    def _configurations_valid(self, Q: np.ndarray, C: np.ndarray) -> bool:
+        """Discrete check of configurations Q (n,d) with sphere centres C (n,S,3)."""
+        if len(self.boxes):
+            c, r = C.reshape(-1, 3), np.tile(self.robot.sphere_radii, len(Q))
+            near = self._near(c, r)
+            if len(near) and collision.sphere_box_sd(c[near], r[near], self.boxes)[0].min() < self.margin:
+                return False
+        return bool(collision.self_clearance(self.robot, Q).min() >= self.self_margin)
+
+    def _near(self, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """Rows of balls (N,3), (N,) that may come within the margin of some box (broad phase)."""
+        b = self.boxes.centers
+        d2 = np.sum(centers**2, axis=1)[:, None] - 2.0 * centers @ b.T + np.sum(b**2, axis=1)[None]
+        reach = radii[:, None] + self.box_radius[None] + self.margin
+        return np.flatnonzero(np.any(d2 < reach * reach, axis=1))
+
+    def is_valid(self, q) -> bool:
+        t = time.perf_counter()
+        Q = np.asarray(q, dtype=float)[None]
+        ok = self._configurations_valid(Q, self.robot.sphere_centers(Q))
+        self.seconds += time.perf_counter() - t
+        self.calls += 1
+        return ok
+
+    def substeps(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """q0 … q1 with no sub-step moving a joint more than ``joint_step`` or all joints more than ``bend`` (ℓ1)."""
+        delta = np.asarray(q1, float) - np.asarray(q0, float)
+        n = max(int(np.ceil(max(np.abs(delta).max() / self.joint_step, np.abs(delta).sum() / self.bend))), 1)
+        return q0 + np.linspace(0.0, 1.0, n + 1)[:, None] * delta
+
+    def segment_valid(self, q0, q1) -> bool:
+        """The straight segment q0 → q1 (both ends included) is free, swept, on the sensed map."""
+        t = time.perf_counter()
+        Q = self.substeps(np.asarray(q0, float), np.asarray(q1, float))
+        C = self.robot.sphere_centers(Q)  # (n,S,3)
+        ok = self._configurations_valid(Q, C)
+        if ok and len(self.boxes):
+            c0, c1 = C[:-1].reshape(-1, 3), C[1:].reshape(-1, 3)
+            r = np.tile(self.robot.sphere_radii, len(Q) - 1)
+            near = self._near((c0 + c1) / 2, r + np.linalg.norm(c1 - c0, axis=1) / 2)  # ball around each capsule
+            if len(near):
+                sd, _, _ = collision.swept_sphere_box_sd(c0[near], c1[near], r[near], self.boxes)
+                ok = bool(sd.min() >= self.margin)
+        self.seconds += time.perf_counter() - t
+        self.calls += 1
+        return ok
+
+    def path_clearance(self, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per segment of a whole path, densely (collision.path_clearance): smallest swept obstacle
+        distance and smallest self distance, (T,) each."""
+        t = time.perf_counter()
+        out = collision.path_clearance(self.robot, W, self.boxes, self.joint_step)
+        self.seconds += time.perf_counter() - t
+        return out
+
+
+def plan_on_sensed_map(problem: PlanningProblem, start, goal, n_waypoints: int, validity: SensedValidity,
+                       planner: str = "RRTConnect", timeout: float = 2.0, seed: int = 0) -> JointPlan:
+    """:func:`solve_joint_path` for a planning problem: its robot's limits, the sensed map's validity."""
+    robot = problem.robot
+    return solve_joint_path(robot.lower, robot.upper, start, goal, validity.is_valid, planner, timeout,
+                            n_waypoints, seed, validity.joint_step, validity.segment_valid)
+
+
+# --- the guided planner ------------------------------------------------------------------------
+
+
+def _rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
+    """Angle of Raᵀ Rb for stacks of rotations (K,3,3) → (K,)."""
+    c = (np.einsum("kij,kij->k", Ra, Rb) - 1.0) / 2.0
+    return np.arccos(np.clip(c, -1.0, 1.0))
+
+
+class GuidedOMPL:
+    """GuidedMP of Alg. 1 line 4 with OMPL: through the guidance poses in order, sensed map only.
+
+    Each interior guidance pose F_k becomes a configuration by IK seeded from the configuration
+    its roadmap vertex came from; poses whose IK fails, or lands in collision with the sensed map,
+    are skipped. OMPL then plans leg by leg between consecutive configurations, each leg
+    resampled to the waypoints between the poses' timesteps τ_k, so the trajectory passes the
+    kept poses at their timesteps. A leg OMPL cannot plan drops its end pose and the leg is
+    planned on to the next one. Without guidance: one OMPL plan start → goal.
+    """
+
+    class Options(BaseModel):
+        model_config = ConfigDict(extra="forbid")
+
+        planner: str = Field(default="RRTConnect", description="OMPL geometric planner (class name)")
+        timeout: float = Field(default=1.0, gt=0, description="seconds per OMPL solve (one leg)")
+        ik_attempts: int = Field(default=20, gt=0, description="IK restarts per guidance pose")
+        position_only: bool = Field(default=False, description="IK to the guidance positions only, not orientations")
+        clearance: float = Field(default=0.0, ge=0, description="distance kept from sensed obstacles (m)")
+        check_resolution: float = Field(default=0.02, gt=0, description="joint step of every validity check (rad)")
+
+        @field_validator("planner")
+        @classmethod
+        def _bound(cls, name: str) -> str:
+            if name not in GEOMETRIC_PLANNERS:
+                raise ValueError(f"unknown OMPL planner; this OMPL binding has: {', '.join(GEOMETRIC_PLANNERS)}")
+            return name
+
+    def __init__(self, options: "GuidedOMPL.Options | None" = None, scenario=None):
+        self.options = options if options is not None else GuidedOMPL.Options()
+        self.scenario = scenario
+
+    def anchors(self, problem: PlanningProblem, guidance: Guidance | None, validity: SensedValidity,
+                rng: np.random.Generator) -> tuple[list[np.ndarray], list[int]]:
+        """Configurations to pass and their timesteps, start and goal included (skipped poses left out)."""
+        T = problem.waypoints - 1
+        if guidance is None:
+            return [problem.start, problem.goal], [0, T]
+        tau = np.asarray(guidance.timesteps, dtype=int)
+        if len(tau) < 2 or tau[0] != 0 or tau[-1] != T or np.any(np.diff(tau) <= 0):
+            raise BlindError(f"guidance timesteps must rise strictly from 0 to T={T}, got {tau.tolist()}")
+        qs, ts = [np.asarray(problem.start, float)], [0]
+        for k in range(1, len(tau) - 1):
+            q = problem.robot.ik(guidance.poses[k], rng, seed_q=guidance.configurations[k],
+                                 position_only=self.options.position_only, attempts=self.options.ik_attempts)
+            if q is None or not validity.is_valid(q):
+                continue
+            qs.append(np.asarray(q, float))
+            ts.append(int(tau[k]))
+        qs.append(np.asarray(problem.goal, float))
+        ts.append(T)
+        return qs, ts
+
+    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator) -> PlanResult:
+        """T+1 waypoints through the guidance (see the class docstring), validated densely on the
+        sensed map. ``solver_failure``: no path to the goal was found (the straight line start →
+        goal is returned, for the record); ``constraint_violation``: the path is not free on the
+        sensed map. Guidance poses that were skipped show in ``violations["pose_position"]``."""
+        o = self.options
+        t0 = time.perf_counter()
+        validity = SensedValidity(problem.robot, problem.sensed.boxes, o.clearance, o.check_resolution)
+        qs, ts = self.anchors(problem, guidance, validity, rng)
+        t_ik = time.perf_counter() - t0
+        ompl_s = simplify_s = 0.0
+        legs, i, failed = [], 0, False
+        while i < len(qs) - 1:
+            j = i + 1
+            while True:  # plan qs[i] → qs[j]; a failed leg drops its end pose and aims at the next
+                jp = plan_on_sensed_map(problem, qs[i], qs[j], ts[j] - ts[i] + 1, validity, o.planner, o.timeout,
+                                        int(rng.integers(2**31 - 1)))
+                ompl_s += jp.solve_seconds
+                simplify_s += jp.simplify_seconds
+                if jp.path is not None or j == len(qs) - 1:
+                    break
+                j += 1
+            if jp.path is None:
+                failed = True
+                break
+            legs.append(jp.path if not legs else jp.path[1:])
+            i = j
+        T = problem.waypoints - 1
+        if failed:
+            s = np.linspace(0.0, 1.0, T + 1)[:, None]
+            W = (1.0 - s) * problem.start + s * problem.goal
+        else:
+            W = np.vstack(legs)
+        obstacle, self_d = validity.path_clearance(W)
+        violations = {
+            "collision": max(0.0, o.clearance - float(obstacle.min(initial=np.inf))),
+            "self_collision": max(0.0, -float(self_d.min(initial=np.inf))),
+            "joint_limits": float(np.max(np.maximum(problem.robot.lower - W, 0) + np.maximum(W - problem.robot.upper, 0))),
+        }
+        if guidance is not None and len(guidance) > 2:
+            tau = np.asarray(guidance.timesteps, dtype=int)[1:-1]
+            F = problem.robot.fk_many(W[tau])
+            target = np.asarray(guidance.poses, float)[1:-1]
+            violations["pose_position"] = float(np.linalg.norm(F[:, :3, 3] - target[:, :3, 3], axis=1).max())
+            if not o.position_only:
+                violations["pose_orientation"] = float(_rotation_angle(target[:, :3, :3], F[:, :3, :3]).max())
+        valid = bool(np.all(obstacle >= o.clearance) and np.all(self_d >= 0.0))
+        status = PlanResult.FAILURE if failed else (PlanResult.CONVERGED if valid else PlanResult.VIOLATION)
+        total = time.perf_counter() - t0
+        return PlanResult(
+            waypoints=W, status=status, violations=violations, iterations=len(legs),
+            timings={"total": total, "ik": t_ik, "ompl": ompl_s, "simplify": simplify_s,
+                     "collision": validity.seconds},
+            valid_on_sensed_map=valid,
+        )

@@ -1,0 +1,100 @@
+"""``blind build-roadmap`` end to end, and the reproducibility of the demonstrations."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from blind_cli.app import app
+from blind_cli.roadmap import Roadmap
+from blind_cli.scenario import load_scenario, resolve_scenario
+
+import blind_cli.commands.roadmap  # noqa: F401  (attaches build-roadmap to the app)
+
+N_DEMOS = 2
+SUMMARY_KEYS = {"n_demos", "n_vertices", "n_edges", "demos_colliding_with_truth", "seconds", "demos",
+                "median_solve_seconds", "collision_check_share"}
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(resolve_scenario("fetch_box"))
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """One CLI run, 2 demos, one worker: the files and the roadmap it wrote."""
+    out = tmp_path_factory.mktemp("roadmap") / "box.roadmap.npz"
+    result = CliRunner().invoke(app, ["build-roadmap", "fetch_box", "-o", str(out), "--demos", str(N_DEMOS),
+                                      "--jobs", "1"])
+    assert result.exit_code == 0, result.output + repr(result.exception)
+    return out, result.output
+
+
+def same_roadmap(a: Roadmap, b: Roadmap) -> bool:
+    arrays = ("positions", "quaternions", "t", "demo", "index", "configurations", "edges")
+    return all(np.array_equal(getattr(a, n), getattr(b, n)) for n in arrays)
+
+
+def test_cli_writes_roadmap_summary_and_picture(built, scenario):
+    out, output = built
+    summary_path = out.with_name("box.roadmap.summary.json")
+    png = out.with_name("box.roadmap.png")
+    assert out.exists() and summary_path.exists() and png.exists()
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    summary = json.loads(summary_path.read_text())
+    assert SUMMARY_KEYS <= set(summary)
+    roadmap = Roadmap.load(out)
+    assert summary["n_demos"] == N_DEMOS == roadmap.n_demos
+    assert summary["n_vertices"] == roadmap.n_vertices == N_DEMOS * scenario.roadmap.keyposes
+    assert summary["n_edges"] == roadmap.n_edges >= N_DEMOS * (scenario.roadmap.keyposes - 1)
+    assert len(summary["demos"]) == N_DEMOS and all(d["status"] == "exact" for d in summary["demos"])
+    assert 0 < summary["collision_check_share"] <= 1 and summary["median_solve_seconds"] > 0
+    # the truth check is bookkeeping written into the roadmap, not a filter
+    meta = roadmap.metadata
+    assert meta["demos_colliding_with_truth"] == summary["demos_colliding_with_truth"]
+    assert meta["demos_colliding_with_truth"] == sum(meta["demo_collides_with_truth"])
+    assert len(meta["demo_collides_with_truth"]) == N_DEMOS
+    assert "vertices" in output and "true scene" in output
+
+
+def test_same_seed_same_roadmap_and_jobs_do_not_matter(built, scenario):
+    from blind_cli.demos import build_roadmap
+    from blind_cli.world.problems import load_robot
+
+    robot = load_robot(scenario)
+    first = Roadmap.load(built[0])
+    parallel, summary = build_roadmap(scenario, robot, N_DEMOS, scenario.seeds.train, jobs=2)
+    assert summary["jobs"] == 2
+    assert same_roadmap(first, parallel)
+    assert [d["seed"] for d in summary["demos"]] == first.metadata["demo_seeds"]
+
+
+def test_another_seed_gives_another_roadmap(built, scenario):
+    from blind_cli.demos import build_roadmap
+    from blind_cli.world.problems import load_robot
+
+    other, _ = build_roadmap(scenario, load_robot(scenario), 1, scenario.seeds.train + 7, jobs=1)
+    assert not np.allclose(other.configurations, Roadmap.load(built[0]).configurations[: len(other.t)])
+
+
+def test_failed_demos_are_retried_with_new_problems_and_reported(scenario):
+    from blind_cli.demos import run_demo
+    from blind_cli.errors import BlindError
+
+    hopeless = scenario.model_copy(update={"roadmap": scenario.roadmap.model_copy(update={"demo_timeout": 1e-6})})
+    demo = run_demo(hopeless, 0, [scenario.seeds.train, scenario.seeds.train + 1])
+    assert demo.path is None
+    assert [a.seed for a in demo.attempts] == [scenario.seeds.train, scenario.seeds.train + 1]
+    assert all(a.status == "timeout" for a in demo.attempts)
+    assert demo.record()["status"] == "timeout"
+
+    from blind_cli.demos import build_roadmap
+    from blind_cli.world.problems import load_robot
+
+    one_try = hopeless.model_copy(update={"roadmap": hopeless.roadmap.model_copy(update={"demo_retries": 0})})
+    with pytest.raises(BlindError, match="no demonstration could be planned"):
+        build_roadmap(one_try, load_robot(scenario), 1, scenario.seeds.train, jobs=1)
