@@ -1,0 +1,54 @@
+"""``blind benchmark`` and ``blind report``: the paper's Table I and Fig. 4 (Sec. IV)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.console import Console
+
+from blind_cli.app import app
+
+console = Console()
+
+
+@app.command()
+def benchmark(
+    scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
+    methods: str = typer.Option("all", "--methods", "-m", help="all (the scenario's benchmark.methods) or a comma-separated list"),
+    problems: int = typer.Option(None, "--problems", "-n", min=1, help="test problems (default: scenario benchmark.problems)"),
+    seed: int = typer.Option(0, "--seed", "-s", min=0, help="skip this many test seeds (a different window of test problems)"),
+    max_queries: int = typer.Option(None, "--max-queries", "-q", min=1, help="max_q (default: scenario benchmark.max_queries)"),
+    jobs: int = typer.Option(None, "--jobs", "-j", min=1, help="parallel episodes (default: all CPUs)"),
+    executor: str = typer.Option("process", "--executor", "-e", help="process (a local process pool) or ray"),
+    address: str = typer.Option(None, "--address", help="ray: address of an existing cluster (default: start a local one)"),
+    critic: str = typer.Option(None, "--critic", "-c", help="an automatic critic (default: the scenario's, oracle)"),
+    roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap for every method (default: build once into the output directory)"),
+    output: Path = typer.Option(None, "--output", "-o", help="results directory (default: out/benchmark/<scenario>)"),
+) -> None:
+    """Every method on the same test problems and roadmap; results in DIR/results.sqlite.
+
+    Re-running the same command resumes: finished episodes are skipped, crashed ones retried.
+    """
+    from blind_cli.benchmark.runner import check_executor, plan_benchmark, run_benchmark
+    from blind_cli.scenario import resolve_scenario
+
+    check_executor(executor)
+    run = plan_benchmark(resolve_scenario(scenario), methods, problems, seed, max_queries, critic, roadmap, output,
+                         console=console)
+    try:
+        run_benchmark(run, jobs=jobs, executor=executor, address=address, console=console)
+    except KeyboardInterrupt:
+        raise SystemExit(130) from None  # typer (standalone_mode=False) would turn Ctrl-C into a returned 130
+
+
+@app.command()
+def report(
+    directory: Path = typer.Argument(..., help="a benchmark results directory (or its results.sqlite)"),
+) -> None:
+    """Table I, summary.json, episodes.csv and queries.png (Fig. 4) from a results store, at any time."""
+    from blind_cli.benchmark.report import write_report
+    from blind_cli.benchmark.store import ResultsStore
+
+    with ResultsStore.open(directory) as store:
+        write_report(store, store.path.parent, console=console)
