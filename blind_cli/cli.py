@@ -19,27 +19,10 @@ for _mod in pkgutil.iter_modules(commands.__path__):
 
 def main() -> None:
     try:
-        code = app(standalone_mode=False)  # click returns typer.Exit's code here instead of exiting
-        if isinstance(code, int) and code:
-            sys.exit(code)
+        app()  # standalone: usage errors print themselves and exit 2; typer.Exit codes are kept
     except BlindError as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
-    except KeyboardInterrupt:
-        print("interrupted; finished work is kept", file=sys.stderr)
-        sys.exit(130)
-    except SystemExit:
-        raise
-    except Exception as exc:  # click's usage errors
-        import click
-
-        if isinstance(exc, click.exceptions.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
-        if isinstance(exc, click.exceptions.Abort):
-            print("aborted", file=sys.stderr)
-            sys.exit(1)
-        raise
 
 
 if __name__ == "__main__":

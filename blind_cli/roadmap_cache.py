@@ -22,7 +22,7 @@ def roadmap_key(scenario: Scenario) -> str:
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def cached_roadmap(scenario: Scenario, robot, console=None):
+def cached_roadmap(scenario: Scenario, robot, console=None, jobs: int | None = None):
     """The scenario's roadmap from the cache, built (and cached) when missing."""
     from blind_cli.demos import build_roadmap
     from blind_cli.roadmap import Roadmap
@@ -34,7 +34,7 @@ def cached_roadmap(scenario: Scenario, robot, console=None):
         return Roadmap.load(path)
     if console is not None:
         console.print(f"roadmap: building {scenario.roadmap.demos} demonstrations (cached afterwards in {path})")
-    roadmap, _summary = build_roadmap(scenario, robot, scenario.roadmap.demos, scenario.seeds.train, jobs=os.cpu_count() or 1,
+    roadmap, _summary = build_roadmap(scenario, robot, scenario.roadmap.demos, scenario.seeds.train, jobs=jobs or os.cpu_count() or 1,
                                       progress=console is not None)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npz")

@@ -197,7 +197,7 @@ def _paper_methods() -> dict[str, MethodSpec]:
 
 class BenchmarkSpec(Strict):
     problems: int = Field(default=100, gt=0)
-    max_queries: int = Field(default=10, gt=0)
+    max_queries: int = Field(default=10, gt=0, description="max_q of Algorithm 1 (also for blind solve)")
     methods: list[str] = Field(default_factory=lambda: ["p-trajopt", "r-blind", "p-blind", "blind"])
 
 
@@ -225,7 +225,6 @@ class Scenario(Strict):
     methods: dict[str, MethodSpec] = Field(
         default_factory=_paper_methods, description="named methods; the paper's four unless given"
     )
-    max_queries: int = Field(default=10, gt=0, description="max_q of Algorithm 1")
 
     @field_validator("methods")
     @classmethod

@@ -30,6 +30,7 @@ def solve(
     max_queries: int = typer.Option(None, "--max-queries", "-q", help="max_q of Algorithm 1 (default: the scenario's)"),
 ) -> None:
     """Run BLIND (Algorithm 1) on one problem: guidance, guided TrajOpt, critique, learning."""
+    from blind_cli.benchmark.runner import episode_rng
     from blind_cli.loop import solve as run_algorithm_1
     from blind_cli.methods import build_critic, build_method
     from blind_cli.record import episode_record
@@ -44,7 +45,7 @@ def solve(
     judge = build_critic(sc, critic, {"output_dir": str(out)} if (critic or sc.critic.name) == "terminal" else None)
     robot = load_robot(sc)
     seed = test_seeds(sc, 1)[0] if seed is None else seed
-    max_q = max_queries or sc.max_queries
+    max_q = max_queries or sc.benchmark.max_queries
 
     task_model = None
     if m.uses_roadmap:
@@ -63,7 +64,7 @@ def solve(
         )
         plot_critique(out / f"query_{q.index:02d}.png", problem, q.plan.waypoints, q.guidance, q.critique)
 
-    rng = np.random.default_rng(seed)
+    rng = episode_rng(seed, method)  # the same stream as benchmark episode (seed, method)
     episode = run_algorithm_1(problem, m.planner, judge, max_q, rng, roadmap=task_model, learner=m.learner,
                               roadmap_spec=sc.roadmap, method=method, on_query=show)
     (out / "episode.json").write_text(json.dumps(episode_record(episode, problem, sc.name), indent=1))
