@@ -1,0 +1,402 @@
+"""The robot: planning joints, forward kinematics, Jacobians, IK and a collision model of spheres.
+
+Kinematics come from pinocchio. A robot is loaded from its URDF, then every joint that is not
+planned (head, fingers) is locked at the scenario's ``robot.fixed_joints`` value
+(``buildReducedModel``), so ``q`` holds the planning joints only, in ``joint_names`` order.
+Continuous joints are plain angles in ``q`` (pinocchio stores them as cos/sin) with limits
+[-pi, pi].
+
+Collision geometry is spheres fixed to links (VAMP and cuRobo model Fetch the same way): a
+sphere is cheap to move and its distance to anything is a point distance minus a radius, so the
+optimiser can evaluate all spheres at all waypoints in a few numpy operations. Fetch's spheres
+are fitted to the real meshes by ``tools/fit_fetch_spheres.py``; Panda's capsules become chains
+of spheres.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from importlib.metadata import PackageNotFoundError, distribution
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from blind_cli.errors import BlindError
+from blind_cli.scenario import RobotSpec
+
+FETCH_DIR = Path(__file__).resolve().parent / "robots" / "fetch"
+FETCH_GROUP = ["torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
+               "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint"]
+FETCH_FIXED = {"head_pan_joint": 0.0, "head_tilt_joint": 0.0,
+               "l_gripper_finger_joint": 0.05, "r_gripper_finger_joint": 0.05}
+FETCH_TUCK = np.array([0.1, 1.32, 1.4, -0.2, 1.72, 0.0, 1.66, 0.0])  # NOTES-deps.md
+
+PANDA_URDF = "cmeel.prefix/share/example-robot-data/robots/panda_description/urdf/panda_collision.urdf"
+PANDA_SRDF = "cmeel.prefix/share/example-robot-data/robots/panda_description/srdf/panda.srdf"
+PANDA_GROUP = [f"panda_joint{i}" for i in range(1, 8)]
+PANDA_FIXED = {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}
+# The Panda has no head: a virtual camera 1.2 m above its base, looking forward (+x) and tilted
+# 0.75 rad down like Fetch's head in the box scenario.
+PANDA_CAMERA = "camera_frame"
+PANDA_CAMERA_POSE = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.75, 0.0), np.array([0.0, 0.0, 1.2]))
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class Robot:
+    """A robot as the planners see it (docs/internals.md): planning joints, frames, spheres.
+
+    ``model``/``data`` are the reduced pinocchio model (planning joints only); ``geometry`` is a
+    pinocchio ``GeometryModel`` holding one ``coal.Sphere`` per sphere, in sphere order.
+    """
+
+    def __init__(self, name: str, urdf: Path, spec: RobotSpec, *, group: list[str], fixed: dict[str, float],
+                 ee_frame: str, camera_frame: str, disabled_pairs: set[frozenset[str]],
+                 extra_frames: dict[str, tuple[str, pin.SE3]] | None = None, loader=None):
+        """Load ``urdf``, lock every joint outside ``spec.planning_joints`` (default ``group``) at
+        ``spec.fixed_joints`` (default ``fixed``, else 0), index joints and spheres.
+
+        ``extra_frames`` adds named frames (parent frame, placement) before the reduction;
+        ``loader(spec)`` rebuilds the robot after pickling.
+        """
+        self.name, self.spec, self._loader = name, spec, loader
+        full = pin.buildModelFromUrdf(str(urdf))
+        for frame, (parent, placement) in (extra_frames or {}).items():
+            parent_id = full.getFrameId(parent)
+            full.addFrame(pin.Frame(frame, full.frames[parent_id].parentJoint, parent_id,
+                                    full.frames[parent_id].placement * placement, pin.FrameType.OP_FRAME))
+        spheres = _sphere_geometry(full, pin.buildGeomFromUrdf(full, str(urdf), pin.COLLISION), name)
+        self.joint_names = list(spec.planning_joints or group)
+        _check_joints(name, full, self.joint_names, spec.fixed_joints)
+        q_ref, locked = pin.neutral(full), []
+        for jid in range(1, full.njoints):
+            if full.names[jid] not in self.joint_names:
+                value = spec.fixed_joints.get(full.names[jid], fixed.get(full.names[jid], 0.0))
+                _set_joint(name, full, q_ref, jid, value)
+                locked.append(jid)
+        self.model, self.geometry = pin.buildReducedModel(full, spheres, locked, q_ref)
+        self.data = self.model.createData()
+
+        self.ee_frame = spec.end_effector_frame or ee_frame
+        self.camera_frame = spec.camera_frame or camera_frame
+        self._frames: dict[str, int] = {}
+        for setting, frame in (("end_effector_frame", self.ee_frame), ("camera_frame", self.camera_frame)):
+            if not self.model.existFrame(frame):
+                raise BlindError(f"robot {name!r}: robot.{setting}: {frame!r} is not a frame of the model")
+        self._index_joints()
+        self._index_spheres(_adjacent_links(urdf) | disabled_pairs)
+
+    def _index_joints(self) -> None:
+        """Where each planning joint sits in pinocchio's q and v, and its limits."""
+        joints = [self.model.joints[self.model.getJointId(j)] for j in self.joint_names]
+        self.dof = len(joints)
+        self._v_index = np.array([j.idx_v for j in joints])
+        q_index = np.array([j.idx_q for j in joints])
+        self._continuous = np.array([j.nq == 2 for j in joints])  # pinocchio stores (cos, sin)
+        self._lin_u, self._lin_q = np.flatnonzero(~self._continuous), q_index[~self._continuous]
+        self._rot_u, self._rot_q = np.flatnonzero(self._continuous), q_index[self._continuous]
+        self.lower = np.where(self._continuous, -np.pi, self.model.lowerPositionLimit[q_index])
+        self.upper = np.where(self._continuous, np.pi, self.model.upperPositionLimit[q_index])
+        self._revolute = np.array([j.shortname().startswith("JointModelR") for j in joints])  # any axis, continuous too
+
+    def _index_spheres(self, disabled: set[frozenset[str]]) -> None:
+        """Per sphere: radius, link, parent joint of the reduced model, centre in that joint's
+        frame, and which planning joints move it; then the self-collision pairs."""
+        objects = list(self.geometry.geometryObjects)
+        self.sphere_radii = np.array([g.geometry.radius for g in objects])
+        self.sphere_links = [self.model.frames[g.parentFrame].name for g in objects]
+        joint = np.array([g.parentJoint for g in objects])
+        local = np.array([g.placement.translation for g in objects])
+        self._sphere_local_h = np.vstack([local.T, np.ones(len(objects))])  # (4, S) homogeneous
+        self._sphere_index = np.arange(len(objects))
+        self._moving = [int(j) for j in np.unique(joint)]  # joints whose placement the spheres need
+        self._slot = np.searchsorted(self._moving, joint)
+        support = np.zeros((self.model.njoints, self.model.nv), dtype=bool)
+        for jid in range(1, self.model.njoints):
+            for a in self.model.supports[jid][1:]:
+                support[jid, self.model.joints[a].idx_v] = True
+        self._sphere_support = support[joint][:, self._v_index]  # (S, d): does joint k move sphere s?
+        self._turning = np.flatnonzero((self._sphere_support & self._revolute).any(axis=1))
+        self.self_pairs = _self_pairs(self.sphere_links, joint, disabled)
+        self._pair_radii = self.sphere_radii[self.self_pairs].sum(axis=1)
+
+    def __reduce__(self):
+        # pinocchio and coal objects do not pickle reliably: a robot travels as its loader + spec
+        if self._loader is None:
+            raise TypeError(f"robot {self.name!r} was built without a loader and cannot be pickled")
+        return self._loader, (self.spec,)
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, dof={self.dof}, spheres={len(self.sphere_radii)}, self_pairs={len(self.self_pairs)})"
+
+    # ----- configurations ------------------------------------------------------------------------
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        return rng.uniform(self.lower, self.upper)
+
+    def _pin_q(self, Q: np.ndarray) -> np.ndarray:
+        """Planning configurations (n, d) → pinocchio configurations (n, nq): angles → (cos, sin)."""
+        out = np.empty((len(Q), self.model.nq))
+        out[:, self._lin_q] = Q[:, self._lin_u]
+        out[:, self._rot_q] = np.cos(Q[:, self._rot_u])
+        out[:, self._rot_q + 1] = np.sin(Q[:, self._rot_u])
+        return out
+
+    def _project(self, q: np.ndarray) -> np.ndarray:
+        """Into the limits: continuous joints wrap to [-pi, pi), the others are clipped."""
+        q = np.clip(q, self.lower, self.upper)
+        q[self._continuous] = (q[self._continuous] + np.pi) % (2 * np.pi) - np.pi
+        return q
+
+    def _frame_id(self, frame: str | None) -> int:
+        frame = frame or self.ee_frame
+        fid = self._frames.get(frame)
+        if fid is None:
+            if not self.model.existFrame(frame):
+                raise BlindError(f"robot {self.name!r}: no frame named {frame!r}")
+            fid = self._frames[frame] = self.model.getFrameId(frame)
+        return fid
+
+    # ----- kinematics ----------------------------------------------------------------------------
+
+    def fk(self, q, frame: str | None = None) -> np.ndarray:
+        """Pose (4, 4) of a frame in the base frame; frame None = the end effector."""
+        fid = self._frame_id(frame)
+        pin.forwardKinematics(self.model, self.data, self._pin_q(np.atleast_2d(q))[0])
+        return pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+
+    def fk_many(self, Q, frame: str | None = None) -> np.ndarray:
+        fid = self._frame_id(frame)
+        out = np.empty((len(Q), 4, 4))
+        for k, qp in enumerate(self._pin_q(np.asarray(Q, dtype=float))):
+            pin.forwardKinematics(self.model, self.data, qp)
+            out[k] = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+        return out
+
+    def jacobian(self, q, frame: str | None = None) -> np.ndarray:
+        """(6, d) frame Jacobian [v; w] in LOCAL_WORLD_ALIGNED (origin of the frame, base axes)."""
+        fid = self._frame_id(frame)
+        qp = self._pin_q(np.atleast_2d(q))[0]
+        return pin.computeFrameJacobian(self.model, self.data, qp, fid, LWA)[:, self._v_index]
+
+    def ik(self, target, rng: np.random.Generator, seed_q=None, position_only: bool = False, attempts: int = 20,
+           tol_pos: float = 1e-3, tol_rot: float = 1e-2, iterations: int = 100) -> np.ndarray | None:
+        """A configuration within the limits whose end effector reaches ``target`` (4, 4), or None.
+
+        Damped least squares from ``seed_q`` (if given), then from random configurations.
+        """
+        goal = pin.SE3(np.asarray(target, dtype=float))
+        fid = self._frame_id(None)
+        for attempt in range(attempts):
+            start = seed_q if attempt == 0 and seed_q is not None else self.random_configuration(rng)
+            q = _dls(self, self._project(np.array(start, dtype=float)), goal, fid, position_only,
+                     tol_pos, tol_rot, iterations)
+            if q is not None:
+                return q
+        return None
+
+    # ----- collision spheres ---------------------------------------------------------------------
+
+    def sphere_centers(self, Q) -> np.ndarray:
+        """(n, S, 3) sphere centres in the base frame; Q is (n, d) (or (d,) for n = 1)."""
+        R, t = self._placements(np.atleast_2d(np.asarray(Q, dtype=float)), jacobians=False)
+        return self._centers(R, t)
+
+    def sphere_centers_and_jacobians(self, Q) -> tuple[np.ndarray, np.ndarray]:
+        """Centres (n, S, 3) and their point Jacobians d c / d q (n, S, 3, d).
+
+        With the world-frame joint Jacobian [v₀; ω] (v₀: velocity of the point at the base
+        origin) a point c on the link moves with v₀ + ω × c, i.e. J_point = J_lin − [c]ₓ J_ang,
+        restricted to the joints that support the sphere's link. Only spheres behind a revolute
+        joint need the cross product (the others, on the base or behind the torso lift, do not).
+        """
+        R, t, J = self._placements(np.atleast_2d(np.asarray(Q, dtype=float)), jacobians=True)
+        c = self._centers(R, t)
+        jac = np.empty(c.shape + (self.dof,))
+        jac[...] = J[:, None, :3]
+        rot = self._turning
+        w, (cx, cy, cz) = J[:, None, 3:], (c[:, rot, i, None] for i in range(3))  # (n,1,3,d); (n,S',1)
+        jac[:, rot, 0] += w[:, :, 1] * cz - w[:, :, 2] * cy
+        jac[:, rot, 1] += w[:, :, 2] * cx - w[:, :, 0] * cz
+        jac[:, rot, 2] += w[:, :, 0] * cy - w[:, :, 1] * cx
+        jac *= self._sphere_support[None, :, None, :]
+        return c, jac
+
+    def _centers(self, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Centres from joint placements: every joint moves every local centre in one matrix
+        product (n, m·3, 4) @ (4, S), then each sphere keeps its own joint's result."""
+        n, m = R.shape[:2]
+        A = np.concatenate([R, t[..., None]], axis=-1).reshape(n, 3 * m, 4)
+        every = (A @ self._sphere_local_h).reshape(n, m, 3, -1)
+        return every[:, self._slot, :, self._sphere_index].transpose(1, 0, 2)
+
+    def _placements(self, Q: np.ndarray, jacobians: bool):
+        """Per waypoint one pinocchio pass: rotations (n, m, 3, 3) and translations (n, m, 3) of
+        the joints that carry spheres, and the world-frame joint Jacobian (n, 6, d) if asked."""
+        model, data, moving = self.model, self.data, self._moving
+        H = np.empty((len(Q), len(moving), 4, 4))
+        J = np.empty((len(Q), 6, model.nv)) if jacobians else None
+        for k, qp in enumerate(self._pin_q(Q)):
+            if jacobians:
+                pin.computeJointJacobians(model, data, qp)  # also runs forward kinematics
+                J[k] = data.J
+            else:
+                pin.forwardKinematics(model, data, qp)
+            placements = data.oMi.tolist()  # one conversion of the vector: much cheaper than indexing
+            for m, jid in enumerate(moving):
+                H[k, m] = placements[jid].homogeneous
+        R, t = H[:, :, :3, :3], H[:, :, :3, 3]
+        return (R, t, J[:, :, self._v_index]) if jacobians else (R, t)
+
+    def self_distances(self, Q) -> np.ndarray:
+        """(n, P) |c_i − c_j| − r_i − r_j over ``self_pairs`` (negative: the spheres overlap)."""
+        c = self.sphere_centers(Q)
+        i, j = self.self_pairs[:, 0], self.self_pairs[:, 1]
+        diff = c[:, i] - c[:, j]
+        return np.sqrt(np.einsum("npk,npk->np", diff, diff)) - self._pair_radii
+
+    def in_self_collision(self, q, margin: float = 0.0) -> bool:
+        return bool(len(self.self_pairs)) and bool((self.self_distances(np.atleast_2d(q))[0] < margin).any())
+
+
+def _dls(robot: Robot, q, goal: pin.SE3, fid: int, position_only: bool, tol_pos: float, tol_rot: float,
+         iterations: int, damping: float = 1e-4, max_step: float = 0.5) -> np.ndarray | None:
+    """Damped least squares: q ← q + Jᵀ(J Jᵀ + λI)⁻¹ e, projected into the joint limits.
+
+    e is the position error (position only) or the pose error log6(oMf⁻¹ · goal), with
+    J = Jlog6((oMf⁻¹ · goal)⁻¹) · J_local (as in pinocchio's CLIK example).
+    """
+    model, data = robot.model, robot.data
+    for _ in range(iterations):
+        qp = robot._pin_q(q[None])[0]
+        pin.forwardKinematics(model, data, qp)
+        oMf = pin.updateFramePlacement(model, data, fid)
+        dp = goal.translation - oMf.translation
+        if position_only:
+            if np.linalg.norm(dp) <= tol_pos:
+                return q
+            err = dp
+            J = pin.computeFrameJacobian(model, data, qp, fid, LWA)[:3, robot._v_index]
+        else:
+            iMd = oMf.actInv(goal)
+            err = pin.log6(iMd).vector
+            if np.linalg.norm(dp) <= tol_pos and np.linalg.norm(err[3:]) <= tol_rot:
+                return q
+            J_local = pin.computeFrameJacobian(model, data, qp, fid, pin.ReferenceFrame.LOCAL)[:, robot._v_index]
+            J = pin.Jlog6(iMd.inverse()) @ J_local  # d err / d q = −J: the step below solves err − J dq = 0
+        dq = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(len(err)), err)
+        dq *= min(1.0, max_step / (np.abs(dq).max() + 1e-12))
+        q = robot._project(q + dq)
+    return None
+
+
+def _check_joints(name: str, model: pin.Model, planned: list[str], fixed: dict[str, float]) -> None:
+    names = set(model.names[1:])
+    for joint in planned:
+        if joint not in names:
+            raise BlindError(f"robot {name!r}: robot.planning_joints: no joint named {joint!r}")
+        if model.joints[model.getJointId(joint)].nv != 1:
+            raise BlindError(f"robot {name!r}: robot.planning_joints: {joint!r} is not a 1-DOF joint")
+    if len(set(planned)) != len(planned):
+        raise BlindError(f"robot {name!r}: robot.planning_joints: a joint is listed twice")
+    for joint in fixed:
+        if joint not in names:
+            raise BlindError(f"robot {name!r}: robot.fixed_joints: no joint named {joint!r}")
+        if joint in planned:
+            raise BlindError(f"robot {name!r}: robot.fixed_joints: {joint!r} is also a planning joint")
+
+
+def _set_joint(name: str, model: pin.Model, q: np.ndarray, jid: int, value: float) -> None:
+    joint = model.joints[jid]
+    i = joint.idx_q
+    if joint.nq == 2:  # continuous: any angle
+        q[i:i + 2] = np.cos(value), np.sin(value)
+        return
+    lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+    if not lo - 1e-9 <= value <= hi + 1e-9:
+        raise BlindError(f"robot {name!r}: robot.fixed_joints: {model.names[jid]} = {value:g} is outside "
+                         f"its limits [{lo:g}, {hi:g}]")
+    q[i] = value
+
+
+def _sphere_geometry(model: pin.Model, geom: pin.GeometryModel, name: str) -> pin.GeometryModel:
+    """Spheres only: URDF spheres as they are, cylinders (capsule bodies) as chains of spheres.
+
+    A cylinder of radius r and length L is cut into n = ⌈L / r⌉ slices; the sphere around each
+    slice has radius √(r² + (L / 2n)²), so the chain encloses the cylinder.
+    """
+    out = pin.GeometryModel()
+    count: dict[str, int] = {}
+    for g in geom.geometryObjects:
+        link = model.frames[g.parentFrame].name
+        shape = g.geometry
+        if isinstance(shape, coal.Sphere):
+            centers, radius = [g.placement.translation], shape.radius
+        elif isinstance(shape, coal.Cylinder):
+            r, length = shape.radius, 2 * shape.halfLength
+            n = max(1, int(np.ceil(length / r - 1e-9)))
+            offsets = (np.arange(n) + 0.5) / n * length - length / 2
+            axis = g.placement.rotation[:, 2]
+            centers = [g.placement.translation + s * axis for s in offsets]
+            radius = float(np.hypot(r, length / (2 * n)))
+        else:
+            raise BlindError(f"robot {name!r}: link {link!r} has a {type(shape).__name__} collision shape; "
+                             "only spheres and cylinders are supported")
+        for c in centers:
+            i = count[link] = count.get(link, -1) + 1
+            out.addGeometryObject(pin.GeometryObject(f"{link}_{i}", g.parentJoint, g.parentFrame,
+                                                     pin.SE3(np.eye(3), np.array(c)), coal.Sphere(radius)))
+    return out
+
+
+def _adjacent_links(urdf: Path) -> set[frozenset[str]]:
+    """Link pairs joined by a joint in the URDF."""
+    root = ET.parse(urdf).getroot()
+    return {frozenset((j.find("parent").get("link"), j.find("child").get("link"))) for j in root.iter("joint")}
+
+
+def read_disabled_pairs(srdf: Path) -> set[frozenset[str]]:
+    """The ``<disable_collisions>`` link pairs of an SRDF (MoveIt's format)."""
+    root = ET.parse(srdf).getroot()
+    return {frozenset((d.get("link1"), d.get("link2"))) for d in root.iter("disable_collisions")}
+
+
+def _self_pairs(links: list[str], joints: np.ndarray, disabled: set[frozenset[str]]) -> np.ndarray:
+    """Sphere pairs that are checked: on different links, whose link pair is not disabled, and on
+    different joints of the reduced model (spheres on one rigid body keep their distance)."""
+    i, j = np.triu_indices(len(links), k=1)
+    keep = [a for a in range(len(i))
+            if joints[i[a]] != joints[j[a]] and frozenset((links[i[a]], links[j[a]])) not in disabled
+            and links[i[a]] != links[j[a]]]
+    return np.stack([i[keep], j[keep]], axis=1) if keep else np.zeros((0, 2), dtype=int)
+
+
+def load_fetch(spec: RobotSpec | None = None) -> Robot:
+    """Fetch from our URDF (spheres fitted to the real meshes), planning torso + 7 arm joints."""
+    spec = spec or RobotSpec(name="fetch")
+    return Robot("fetch", FETCH_DIR / "fetch.urdf", spec, group=FETCH_GROUP, fixed=FETCH_FIXED,
+                 ee_frame="gripper_link", camera_frame="head_camera_depth_frame",
+                 disabled_pairs=read_disabled_pairs(FETCH_DIR / "fetch.srdf"), loader=load_fetch)
+
+
+def panda_files() -> tuple[Path, Path]:
+    """URDF and SRDF of the Panda in the example-robot-data wheel."""
+    try:
+        dist = distribution("example-robot-data")
+    except PackageNotFoundError:
+        raise BlindError("robot 'panda' needs the example-robot-data wheel: pip install 'blind[panda]'") from None
+    urdf, srdf = Path(dist.locate_file(PANDA_URDF)), Path(dist.locate_file(PANDA_SRDF))
+    if not urdf.exists():
+        raise BlindError(f"robot 'panda': {urdf} is missing from the example-robot-data wheel")
+    return urdf, srdf
+
+
+def load_panda(spec: RobotSpec | None = None) -> Robot:
+    """Panda from example-robot-data (capsules → spheres), fingers locked, a virtual camera frame."""
+    spec = spec or RobotSpec(name="panda")
+    urdf, srdf = panda_files()
+    return Robot("panda", urdf, spec, group=PANDA_GROUP, fixed=PANDA_FIXED, ee_frame="panda_hand_tcp",
+                 camera_frame=PANDA_CAMERA, disabled_pairs=read_disabled_pairs(srdf),
+                 extra_frames={PANDA_CAMERA: ("universe", PANDA_CAMERA_POSE)}, loader=load_panda)
