@@ -1,0 +1,84 @@
+"""``blind plan``: one planning problem, one plan (guided when a roadmap is given), plan.json + plan.png."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.console import Console
+
+from blind_cli.app import app
+
+console = Console()
+
+
+def plan_record(problem, result, guidance, seed: int, planner: str, scenario: str) -> dict:
+    """The ``plan.json`` of ``blind plan``."""
+    from blind_cli.record import guidance_record
+
+    return {
+        "scenario": scenario,
+        "planner": planner,
+        "seed": int(seed),
+        "joint_names": list(problem.robot.joint_names),
+        "waypoints": np.asarray(result.waypoints).tolist(),
+        "guidance": guidance_record(guidance),
+        "status": result.status,
+        "valid_on_sensed_map": bool(result.valid_on_sensed_map),
+        "iterations": int(result.iterations),
+        "violations": {k: float(v) for k, v in result.violations.items()},
+        "timings": {k: float(v) for k, v in result.timings.items()},
+    }
+
+
+@app.command()
+def plan(
+    scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
+    seed: int = typer.Option(None, "--seed", "-s", help="problem seed (default: the scenario's first test seed)"),
+    planner: str = typer.Option(None, "--planner", "-p", help="trajopt, ompl, or any installed planner (default: the scenario's)"),
+    roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap file: plan guided by its least-cost path"),
+    out: Path = typer.Option(Path("out/plan"), "--out", "-o", help="output directory"),
+) -> None:
+    """Plan one problem on the sensed map and write plan.json and plan.png."""
+    from blind_cli import registry
+    from blind_cli.roadmap import Roadmap, connect, guidance_search
+    from blind_cli.scenario import load_scenario, resolve_scenario
+    from blind_cli.viz.plan import plot_plan
+    from blind_cli.world.problems import load_robot, sample_problem, test_seeds
+
+    sc = load_scenario(resolve_scenario(scenario))
+    name = planner or sc.planner.name
+    # another plugin's options would not validate against this one's Options
+    section = sc.planner.model_copy(update={"name": name, "options": sc.planner.options if name == sc.planner.name else {}})
+    the_planner = registry.create("planners", section, sc)
+    task_model = Roadmap.load(roadmap) if roadmap is not None else None
+    robot = load_robot(sc)
+    seed = test_seeds(sc, 1)[0] if seed is None else seed
+    problem = sample_problem(sc, robot, seed)
+    plan_rng, learn_rng = np.random.default_rng(seed).spawn(2)
+
+    guidance = None
+    if task_model is not None:
+        g = connect(task_model, problem.planning, sc.roadmap)
+        costs = registry.create("learners", sc.learner, sc).reset(g, learn_rng)
+        guidance = guidance_search(g, costs, problem.planning.waypoints)
+
+    result = the_planner.plan(problem.planning, guidance, plan_rng)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "plan.json").write_text(json.dumps(plan_record(problem, result, guidance, seed, name, sc.name), indent=1))
+    plot_plan(out / "plan.png", problem, result, guidance, name)
+
+    how = f"guided by {len(guidance)} poses" if guidance is not None else "unguided"
+    colour = "green" if result.status == "converged" else "red"
+    valid = "[green]free[/]" if result.valid_on_sensed_map else "[red]in collision[/]"
+    t = result.timings
+    console.print(f"[bold]{sc.name}[/] · seed {seed} · {name}, {how}")
+    console.print(f"[{colour}]{result.status}[/] after {result.iterations} iterations · {valid} on the sensed map"
+                  f" · {t.get('total', 0.0) * 1e3:.0f} ms (qp {t.get('qp', 0.0) * 1e3:.0f}, collision"
+                  f" {t.get('collision', 0.0) * 1e3:.0f}, fk {t.get('fk', 0.0) * 1e3:.0f}, other {t.get('other', 0.0) * 1e3:.0f})")
+    worst = {k: v for k, v in result.violations.items() if v > 1e-4}  # above the constraint tolerance
+    if worst:
+        console.print("largest violations: " + ", ".join(f"{k} {v:.4g}" for k, v in worst.items()))
+    console.print(f"wrote {out / 'plan.json'} and {out / 'plan.png'}")

@@ -1,0 +1,206 @@
+"""Guided / plain TrajOpt (paper eq. 1) on the real Fetch model, real collision code and real piqp."""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from blind_cli.app import app
+from blind_cli.collision import Boxes, path_is_free
+from blind_cli.contracts import Guidance, PlanningProblem, PlanResult
+from blind_cli.errors import BlindError
+from blind_cli.planners.trajopt import ConvexQP, Terms, Timer, TrajOpt, smoothness_hessian
+from blind_cli.scenario import load_scenario, resolve_scenario
+from blind_cli.world.problems import load_robot
+from blind_cli.world.sensor import SensedMap
+
+# the arm reaches forward and swings from the left (+y) to the right; its end effector passes
+# x ≈ 0.79, y = 0, z ≈ 0.5 half way
+START = np.array([0.2, 0.9, 0.0, 0.0, 0.6, 0.0, 0.9, 0.0])
+GOAL = np.array([0.2, -0.9, 0.0, 0.0, 0.6, 0.0, 0.9, 0.0])
+
+
+@cache
+def robot():
+    return load_robot(load_scenario(resolve_scenario("fetch_box")))
+
+
+def sensed(boxes: Boxes) -> SensedMap:
+    return SensedMap(0.04, boxes.centers.copy(), boxes, np.eye(4), np.zeros(3, np.int64),
+                     np.zeros((1, 1, 1), np.uint8), np.zeros((0, 3)))
+
+
+def thin_wall() -> Boxes:
+    """1 cm thick (y), across the middle of the swing: the straight line runs through it."""
+    p = robot().fk(0.5 * (START + GOAL))[:3, 3]
+    return Boxes.aabb([[p[0] - 0.25, -0.005, p[2] - 0.35]], [[p[0] + 0.15, 0.005, p[2] + 0.15]])
+
+
+def problem(boxes: Boxes, waypoints: int = 11) -> PlanningProblem:
+    return PlanningProblem(robot(), START, GOAL, sensed(boxes), waypoints, 0.02)
+
+
+def guidance_through(pb: PlanningProblem, q_via: np.ndarray, tau: int) -> Guidance:
+    """One guidance pose in the middle, the end-effector pose of ``q_via``, at timestep ``tau``."""
+    T = pb.waypoints - 1
+    configs = np.stack([pb.start, q_via, pb.goal])
+    return Guidance(np.arange(3), np.arange(2), np.array([0, tau, T]), robot().fk_many(configs), configs)
+
+
+def rotation_angle(Ra, Rb) -> float:
+    return float(np.arccos(np.clip((np.trace(Ra.T @ Rb) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def test_free_space_gives_the_straight_line():
+    pb = problem(Boxes.empty())
+    result = TrajOpt().plan(pb, None, np.random.default_rng(0))
+    assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map
+    # the random initial trajectory is forgotten: (1a) alone is minimised by the straight line
+    assert np.abs(result.waypoints - TrajOpt.straight_line(START, GOAL, 11)).max() < 1e-4
+    assert set(result.violations) == {"collision", "swept_collision", "self_collision", "pose_position",
+                                      "pose_orientation", "joint_limits"}
+    assert set(result.timings) == {"total", "qp", "collision", "fk", "other"}
+    assert result.timings["total"] >= result.timings["qp"] > 0
+
+
+def test_swept_constraint_keeps_segments_clear_of_a_thin_wall():
+    wall = thin_wall()
+    pb = problem(wall, waypoints=5)  # few waypoints: the wall fits between them
+    swept = TrajOpt().plan(pb, None, np.random.default_rng(0))
+    assert swept.status == PlanResult.CONVERGED
+    ok, clearance = path_is_free(robot(), swept.waypoints, wall, 0.0, 0.02, 0.01)
+    assert ok and swept.valid_on_sensed_map
+    assert clearance.min() > 0.0
+    # the same problem with the waypoint constraint only: every waypoint is clear, a segment is not
+    discrete = TrajOpt(TrajOpt.Options(swept=False, restarts=0)).plan(pb, None, np.random.default_rng(0))
+    assert discrete.violations["collision"] <= 1e-4
+    ok, clearance = path_is_free(robot(), discrete.waypoints, wall, 0.0, 0.02, 0.01)
+    assert not ok and clearance.min() < 0.0
+    assert not discrete.valid_on_sensed_map
+
+
+def test_guidance_pose_is_reached_around_the_wall():
+    wall = thin_wall()
+    pb = problem(wall, waypoints=11)
+    q_via = 0.5 * (START + GOAL) + np.array([0.0, 0.0, -0.5, 0.0, 0.3, 0.0, 0.0, 0.0])  # above the wall
+    g = guidance_through(pb, q_via, 4)
+    result = TrajOpt().plan(pb, g, np.random.default_rng(0))
+    assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map
+    F = robot().fk(result.waypoints[4])
+    assert np.linalg.norm(F[:3, 3] - g.poses[1][:3, 3]) < 0.01
+    assert rotation_angle(F[:3, :3], g.poses[1][:3, :3]) < 0.05
+    assert result.violations["pose_position"] < 0.01 and result.violations["pose_orientation"] < 0.05
+    # position-only mode leaves the orientation free
+    loose = TrajOpt(TrajOpt.Options(position_only=True)).plan(pb, g, np.random.default_rng(0))
+    assert np.linalg.norm(robot().fk(loose.waypoints[4])[:3, 3] - g.poses[1][:3, 3]) < 0.01
+    assert loose.violations["pose_orientation"] == 0.0
+
+
+def test_linearisation_matches_finite_differences():
+    """Every row of the QP model (waypoint, swept and self collision, pose) against central differences.
+
+    The block sits below the swing, clear of it: inside an obstacle the swept distance of a
+    capsule through a plate is its (constant) depth, where only a subgradient exists.
+    """
+    p = robot().fk(0.5 * (START + GOAL))[:3, 3]
+    block = Boxes.aabb([p + [-0.1, -0.1, -0.35]], [p + [0.1, 0.1, -0.15]])
+    pb = problem(block, waypoints=7)
+    T, d = 6, robot().dof
+    rng = np.random.default_rng(4)
+    X = TrajOpt.straight_line(START, GOAL, T + 1)
+    X[1:T] += rng.normal(0.0, 0.05, (T - 1, d))
+    assert path_is_free(robot(), X, block, 0.0, 0.02, 0.01)[0]
+    g = guidance_through(pb, X[3] + rng.normal(0.0, 0.2, d), 3)
+    options = TrajOpt.Options(check_distance=0.5)  # far pairs too: many rows of every kind
+    terms = Terms(pb, g, options, Timer())
+    lin = terms.evaluate(X).linear
+    kinds = {"a": (lin.a_rows, lin.a_cols, lin.a_vals, len(lin.v)), "b": (lin.b_rows, lin.b_cols, lin.b_vals, len(lin.h))}
+    assert len(lin.v) > 100 and len(lin.h) == 6
+    dense = {}
+    for key, (rows, cols, vals, m) in kinds.items():
+        A = np.zeros((m, (T - 1) * d))
+        np.add.at(A, (rows, cols), vals)
+        dense[key] = A
+    h = 1e-6
+    for k in range((T - 1) * d):
+        t, j = divmod(k, d)
+        Xp, Xm = X.copy(), X.copy()
+        Xp[t + 1, j] += h
+        Xm[t + 1, j] -= h
+        lp, lm = terms.evaluate(Xp).linear, terms.evaluate(Xm).linear
+        assert len(lp.v) == len(lm.v) == len(lin.v)  # the same pairs on both sides
+        np.testing.assert_allclose((lp.v - lm.v) / (2 * h), dense["a"][:, k], atol=2e-5)
+        np.testing.assert_allclose((lp.h - lm.h) / (2 * h), dense["b"][:, k], atol=2e-5)
+
+
+def test_unreachable_guidance_is_reported_not_raised():
+    pb = problem(Boxes.empty(), waypoints=9)
+    g = guidance_through(pb, 0.5 * (START + GOAL), 4)
+    poses = g.poses.copy()
+    poses[1, :3, 3] = [3.0, 0.0, 0.5]  # 3 m away: no configuration reaches it
+    far = Guidance(g.vertices, g.edges, g.timesteps, poses, g.configurations)
+    result = TrajOpt(TrajOpt.Options(restarts=1)).plan(pb, far, np.random.default_rng(0))
+    assert result.status == PlanResult.VIOLATION
+    assert result.violations["pose_position"] > 1.0
+    assert result.waypoints.shape == (9, robot().dof)
+    np.testing.assert_allclose(result.waypoints[[0, -1]], [START, GOAL])
+
+
+def test_plain_trajopt_differs_between_seeds_around_an_obstacle():
+    pb = problem(thin_wall(), waypoints=11)
+    planner = TrajOpt()
+    a = planner.plan(pb, None, np.random.default_rng(1))
+    b = planner.plan(pb, None, np.random.default_rng(2))
+    again = planner.plan(pb, None, np.random.default_rng(1))
+    assert np.abs(a.waypoints - b.waypoints).max() > 1e-2
+    np.testing.assert_array_equal(a.waypoints, again.waypoints)  # seeded: reproducible
+
+
+def test_qp_the_solver_cannot_solve_is_a_failed_step():
+    pb = problem(Boxes.empty(), waypoints=5)
+    lin = Terms(pb, None, TrajOpt.Options(), Timer()).evaluate(TrajOpt.straight_line(START, GOAL, 5)).linear
+    qp = ConvexQP((2.0 * smoothness_hessian(4, robot().dof)).tocsc(), np.zeros(3 * robot().dof), lin, 10.0)
+    n = 3 * robot().dof
+    assert qp.solve(np.full(n, 1.0), np.full(n, -1.0), "piqp") is None  # lower bound above upper
+    assert qp.solve(np.full(n, -0.1), np.full(n, 0.1), "piqp") is not None
+
+
+def test_options_are_checked():
+    with pytest.raises(Exception):
+        TrajOpt.Options(trust_box=0.2)  # unknown key
+    with pytest.raises(BlindError, match="qp_solver"):
+        TrajOpt(TrajOpt.Options(qp_solver="no-such-solver"))
+    pb = problem(Boxes.empty(), waypoints=5)
+    bad = Guidance(np.arange(3), np.arange(2), np.array([0, 4, 4]), np.tile(np.eye(4), (3, 1, 1)),
+                   np.stack([START, START, GOAL]))
+    with pytest.raises(BlindError, match="timesteps"):
+        TrajOpt().plan(pb, bad, np.random.default_rng(0))
+
+
+def test_plan_command_writes_plan_json_and_picture(tmp_path):
+    from blind_cli.roadmap import Roadmap
+    from blind_cli.scenario import RoadmapSpec
+
+    sc = load_scenario(resolve_scenario("fetch_box"))
+    demo = np.stack([np.linspace(a, b, 12) for a, b in zip(START, GOAL)], axis=1)
+    rm = Roadmap.from_demos([demo, demo + 0.01], robot(), RoadmapSpec(keyposes=5, k=1))
+    rm_path = rm.save(tmp_path / "rm.npz")
+    runner = CliRunner()
+    for extra, out in (([], tmp_path / "plain"), (["--roadmap", str(rm_path)], tmp_path / "guided")):
+        res = runner.invoke(app, ["plan", "fetch_box", "--seed", "3", "-o", str(out), *extra])
+        assert res.exit_code == 0, res.output
+        record = json.loads((out / "plan.json").read_text())
+        assert (out / "plan.png").stat().st_size > 10_000
+        assert record["joint_names"] == robot().joint_names and record["seed"] == 3
+        assert len(record["waypoints"]) == sc.planner.waypoints
+        assert record["status"] in ("converged", "constraint_violation", "solver_failure")
+        assert set(record["timings"]) >= {"total", "qp", "collision", "fk", "other"}
+        assert "violations" in record and "iterations" in res.output
+    guided = json.loads((tmp_path / "guided" / "plan.json").read_text())
+    assert guided["guidance"] and {"timestep", "position", "orientation"} <= set(guided["guidance"][0])
+    assert len(guided["guidance"][0]["orientation"]) == 4
+    assert json.loads((tmp_path / "plain" / "plan.json").read_text())["guidance"] is None
