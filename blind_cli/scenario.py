@@ -128,6 +128,8 @@ class ProblemSpec(Strict):
     goal: RegionSpec
     orientation_tolerance: float = Field(default=0.0, ge=0, description="random tilt (rad) allowed")
     ik_attempts: int = Field(default=200, gt=0, description="IK samples before giving up")
+    ik_candidates: int = Field(
+        default=1, gt=0, description="IK solutions per sampled pose; the one farthest from the true obstacles is kept")
 
 
 class RoadmapSpec(Strict):

@@ -124,6 +124,8 @@ def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.r
                   accept) -> tuple[np.ndarray, int]:
     """A configuration whose end effector lies in the ``which`` region and that ``accept`` takes.
 
+    Of ``problems.ik_candidates`` IK solutions for the sampled pose, the one farthest from the
+    true obstacles is kept: a person posing the arm would not press the elbow against a wall.
     Raises BlindError after ``problems.ik_attempts`` sampled poses without one.
     """
     spec = scenario.problems
@@ -131,8 +133,16 @@ def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.r
     for attempt in range(1, spec.ik_attempts + 1):
         target = region_pose(region, scene, rng, spec.orientation_tolerance)
         q = robot.ik(target, rng, attempts=IK_RESTARTS)
-        if q is not None and accept(q):
-            return q, attempt
+        if q is None or not accept(q):
+            continue
+        found = [q]
+        for _ in range(spec.ik_candidates - 1):
+            other = robot.ik(target, rng, attempts=IK_RESTARTS)
+            if other is not None and accept(other):
+                found.append(other)
+        best = found[int(np.argmax(scene_clearance(robot, np.array(found), scene)))]
+        accept(best)  # re-run: accept may record what it measured for the one kept
+        return best, attempt
     raise BlindError(
         f"{scenario.source or scenario.name}: problems.{which}: no collision-free IK solution in "
         f"{spec.ik_attempts} attempts (region centre {list(region.center)} ± {list(region.tolerance)}, "
