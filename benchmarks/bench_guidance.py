@@ -17,6 +17,7 @@ import numpy as np
 from blind_cli.collision import Boxes
 from blind_cli.roadmap import Roadmap, base_costs, connect_poses, cost_to_go, guidance_search
 from blind_cli.world.sensor import FREE, UNKNOWN, SensedMap
+from timing import median_seconds  # benchmarks/timing.py (scripts run from this folder)
 
 START, GOAL = np.array([0.75, 0.6, 0.9]), np.array([0.8, 0.0, 0.72])
 
@@ -57,12 +58,7 @@ def connected(n_demos: int, keyposes: int, connect_k: int = 10, seed: int = 0):
 
 
 def median_ms(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(times))
+    return 1e3 * median_seconds(fn, repeats)
 
 
 def main() -> None:

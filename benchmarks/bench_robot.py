@@ -10,16 +10,11 @@ import time
 import numpy as np
 
 from blind_cli.robot import load_fetch
+from timing import median_seconds  # benchmarks/timing.py (scripts run from this folder)
 
 
 def median_us(fn, repeat: int = 200) -> float:
-    fn()  # warm up
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e6 * float(np.median(times))
+    return 1e6 * median_seconds(fn, repeat, warmup=True)
 
 
 def main() -> None:

@@ -17,15 +17,11 @@ from blind_cli.errors import BlindError
 from blind_cli.scenario import load_scenario, resolve_scenario
 from blind_cli.world.problems import load_robot, sample_problem, test_seeds
 from blind_cli.world.sensor import depth_readings, merge_voxels, octomap_cells, sense
+from timing import median_seconds  # benchmarks/timing.py (scripts run from this folder)
 
 
 def median_ms(fn, repeat: int = 7) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1e3 * float(np.median(times))
+    return 1e3 * median_seconds(fn, repeat)
 
 
 def main() -> None:

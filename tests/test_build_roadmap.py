@@ -20,11 +20,6 @@ SUMMARY_KEYS = {"n_demos", "n_vertices", "n_edges", "demos_colliding_with_truth"
 
 
 @pytest.fixture(scope="module")
-def scenario():
-    return load_scenario(resolve_scenario("fetch_box"))
-
-
-@pytest.fixture(scope="module")
 def built(tmp_path_factory):
     """One CLI run, 2 demos, one worker: the files and the roadmap it wrote."""
     out = tmp_path_factory.mktemp("roadmap") / "box.roadmap.npz"

@@ -22,16 +22,6 @@ from blind_cli.world.sensor import sense
 
 
 @pytest.fixture(scope="module")
-def scenario():
-    return load_scenario(resolve_scenario("fetch_box"))
-
-
-@pytest.fixture(scope="module")
-def robot(scenario):
-    return load_robot(scenario)
-
-
-@pytest.fixture(scope="module")
 def problem(scenario, robot):
     return sample_problem(scenario, robot, 0)
 

@@ -22,11 +22,6 @@ PLUGIN = Path(__file__).resolve().parents[1] / "plugins" / "blind-noisy-critic"
 
 
 @pytest.fixture(scope="module")
-def scenario():
-    return load_scenario(resolve_scenario("fetch_box"))
-
-
-@pytest.fixture(scope="module")
 def problem(scenario):
     return sample_problem(scenario, load_robot(scenario), 0)
 

@@ -20,16 +20,6 @@ from blind_cli.world.sensor import SensedMap, merge_voxels, ray_cast, sense
 
 
 @pytest.fixture(scope="module")
-def scenario():
-    return load_scenario(resolve_scenario("fetch_box"))
-
-
-@pytest.fixture(scope="module")
-def robot(scenario):
-    return load_robot(scenario)
-
-
-@pytest.fixture(scope="module")
 def problems(scenario, robot):
     return [sample_problem(scenario, robot, s) for s in test_seeds(scenario, 3)]
 

@@ -178,8 +178,7 @@ def run_process_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[tuple[Epi
                 except BrokenProcessPool:
                     raise WorkerDied("a worker process died (killed, out of memory, or a crash in native code)") from None
                 except Exception as exc:  # e.g. a result that did not unpickle
-                    row = {"seed": job.seed, "method": job.method, "max_queries": job.max_queries, "success": False,
-                           "queries": 0, "error": error_message(exc), "query_rows": []}
+                    row = error_row(job, exc)
                 yield job, row
         clean = True
     finally:
@@ -188,6 +187,12 @@ def run_process_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[tuple[Epi
             # marks the rest broken. Killed workers break the pool, which ends its manager thread.
             _terminate(pool)
         pool.shutdown(wait=True)
+
+
+def error_row(job: "EpisodeJob", exc: BaseException) -> dict:
+    """The row of an episode that failed outside ``run_episode``: recorded, retried on a re-run."""
+    return {"seed": job.seed, "method": job.method, "max_queries": job.max_queries, "success": False,
+            "queries": 0, "error": error_message(exc), "query_rows": []}
 
 
 def run_ray(jobs: list[EpisodeJob], workers: int | None, address: str | None) -> Iterator[tuple[EpisodeJob, dict]]:
@@ -220,8 +225,7 @@ def run_ray(jobs: list[EpisodeJob], workers: int | None, address: str | None) ->
             try:
                 row = ray.get(done[0])
             except Exception as exc:  # the worker died or the task failed outside run_episode
-                row = {"seed": job.seed, "method": job.method, "max_queries": job.max_queries, "success": False,
-                       "queries": 0, "error": error_message(exc), "query_rows": []}
+                row = error_row(job, exc)
             yield job, row
         clean = True
     finally:
