@@ -1,0 +1,76 @@
+"""``blind solve`` end to end: Algorithm 1 with the oracle, the episode record, the pictures."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from blind_cli.app import app
+from blind_cli.collision import Boxes, path_is_free
+from blind_cli.loop import solve
+from blind_cli.methods import build_critic, build_method
+from blind_cli.scenario import load_scenario, resolve_scenario
+from blind_cli.world.problems import sample_problem
+
+runner = CliRunner()
+
+
+def run_solve(tmp_path, *args):
+    out = tmp_path / "solve"
+    result = runner.invoke(app, ["solve", *args, "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    return out, json.loads((out / "episode.json").read_text())
+
+
+def check_record(record, max_queries):
+    assert 1 <= record["n_queries"] == len(record["queries"]) <= max_queries
+    for key in ("scenario", "method", "seed", "success", "joint_names", "true_scene", "start", "goal", "final_trajectory"):
+        assert key in record
+    assert {"type", "size", "position", "quaternion_xyzw"} <= set(record["true_scene"][0])
+    for i, q in enumerate(record["queries"]):
+        assert {"guidance", "waypoints", "labels", "plan_status", "timings"} <= set(q)
+        assert len(q["labels"]) == len(q["waypoints"]) - 1
+        # the oracle accepts exactly the trajectories it labels all good; only the last may be accepted
+        assert q["accepted"] == all(q["labels"])
+        assert q["accepted"] == (record["success"] and i == len(record["queries"]) - 1)
+
+
+def test_solve_blind_with_the_oracle_writes_the_episode(tmp_path):
+    out, record = run_solve(tmp_path, "fetch_box", "--seed", "3", "--max-queries", "3")
+    check_record(record, 3)
+    assert record["method"] == "blind" and record["queries"][0]["guidance"] is not None
+    assert len(list(out.glob("query_*.png"))) == record["n_queries"]
+
+
+def test_solve_with_a_third_party_critic(tmp_path):
+    _, record = run_solve(tmp_path, "fetch_box", "--critic", "noisy-oracle", "--method", "p-trajopt",
+                          "--seed", "1", "--max-queries", "2")
+    assert 1 <= record["n_queries"] <= 2 and record["queries"][0]["guidance"] is None
+
+
+@pytest.fixture(scope="module")
+def open_scene(tmp_path_factory):
+    """fetch_box's regions with the box taken away but one wall piece, where an accepted plan is likely."""
+    data = yaml.safe_load(resolve_scenario("fetch_box").read_text())
+    data["scene"]["objects"] = [o for o in data["scene"]["objects"] if o["name"] == "right_wall"]
+    path = tmp_path_factory.mktemp("open") / "open_scene.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load_scenario(path)
+
+
+def test_accepted_trajectory_is_free_of_the_true_scene(open_scene, robot):
+    method = build_method(open_scene, "p-trajopt")
+    critic = build_critic(open_scene, "oracle")
+    accepted = 0
+    for seed in (0, 1, 2):
+        problem = sample_problem(open_scene, robot, seed)
+        episode = solve(problem, method.planner, critic, 3, np.random.default_rng(seed), method="p-trajopt")
+        if episode.success:
+            accepted += 1
+            # checked again with the numpy sphere model: independent of the oracle's coal code
+            ok, clearance = path_is_free(robot, episode.final_trajectory, Boxes.from_obstacles(problem.scene.obstacles),
+                                         0.0, 0.01, 0.005)
+            assert ok, clearance.min()
+    assert accepted >= 1
