@@ -93,3 +93,11 @@ def test_failed_demos_are_retried_with_new_problems_and_reported(scenario):
     one_try = hopeless.model_copy(update={"roadmap": hopeless.roadmap.model_copy(update={"demo_retries": 0})})
     with pytest.raises(BlindError, match="no demonstration could be planned"):
         build_roadmap(one_try, load_robot(scenario), 1, scenario.seeds.train, jobs=1)
+
+
+def test_inspect_draws_the_roadmap_and_a_guidance_over_the_problem(built, tmp_path):
+    out, _ = built
+    result = CliRunner().invoke(app, ["inspect", "fetch_box", "--roadmap", str(out), "-o", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    png = tmp_path / "roadmap.png"
+    assert png.exists() and png.stat().st_size > 10_000

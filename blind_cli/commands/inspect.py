@@ -89,6 +89,8 @@ def inspect(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
     seed: int = typer.Option(None, "--seed", "-s", help="problem seed (default: the scenario's first test seed)"),
     out: Path = typer.Option(Path("out/inspect"), "--out", "-o", help="output directory for inspect.png"),
+    roadmap: Path = typer.Option(None, "--roadmap", "-r",
+                                 help="also draw this task-model roadmap connected to the problem, with its first guidance"),
 ) -> None:
     """Show one problem's world: true scene, sensed map, start and goal; write inspect.png."""
     from blind_cli.scenario import load_scenario, resolve_scenario
@@ -134,3 +136,13 @@ def inspect(
 
     png = plot_inspect(out / "inspect.png", sc, problem)
     console.print(f"wrote {png}")
+    if roadmap is not None:
+        from blind_cli.roadmap import Roadmap, base_costs, connect, guidance_search
+        from blind_cli.viz.roadmap import plot_roadmap
+
+        g = connect(Roadmap.load(roadmap), problem.planning, sc.roadmap)
+        guidance = guidance_search(g, base_costs(g), problem.planning.waypoints)
+        png = plot_roadmap(out / "roadmap.png", g, guidance=guidance, obstacles=scene,
+                           title=f"{sc.name} · problem {seed}: task model ({g.n_vertices} vertices, {g.n_edges} edges)"
+                                 f" and the first guidance ({len(guidance)} poses)")
+        console.print(f"wrote {png}")
