@@ -37,11 +37,15 @@ def check_record(record, max_queries):
         assert q["accepted"] == (record["success"] and i == len(record["queries"]) - 1)
 
 
-def test_solve_blind_with_the_oracle_writes_the_episode(tmp_path):
+def test_solve_blind_with_the_oracle_writes_the_episode_and_repeats_itself(tmp_path):
     out, record = run_solve(tmp_path, "fetch_box", "--seed", "3", "--max-queries", "3")
     check_record(record, 3)
     assert record["method"] == "blind" and record["queries"][0]["guidance"] is not None
     assert len(list(out.glob("query_*.png"))) == record["n_queries"]
+    _, again = run_solve(tmp_path / "again", "fetch_box", "--seed", "3", "--max-queries", "3")
+    for a, b in zip(record["queries"], again["queries"], strict=True):
+        assert a["labels"] == b["labels"] and a["guidance"] == b["guidance"]
+        assert np.allclose(a["waypoints"], b["waypoints"])
 
 
 def test_solve_with_a_third_party_critic(tmp_path):
