@@ -100,6 +100,18 @@ class SensorSpec(Strict):
     min_range: float = Field(default=0.35, ge=0)
     max_range: float = Field(default=4.5, gt=0)
     resolution: float = Field(default=0.04, gt=0, description="OctoMap voxel edge (m)")
+    scan_pan_deg: list[float] = Field(
+        default_factory=lambda: [0.0], min_length=1,
+        description="head scan: pan offsets (deg) about the pan frame's z axis; every (pan, tilt) view is fused into one OctoMap")
+    scan_tilt_deg: list[float] = Field(
+        default_factory=lambda: [0.0], min_length=1,
+        description="head scan: tilt offsets (deg) about the tilt frame's y axis (negative looks up)")
+    pan_frame: str = Field(default="head_pan_link", description="frame whose z axis the head pans about")
+    tilt_frame: str = Field(default="head_tilt_link", description="frame whose y axis the head tilts about")
+
+    @property
+    def scanning(self) -> bool:
+        return any(a != 0.0 for a in self.scan_pan_deg) or any(a != 0.0 for a in self.scan_tilt_deg)
 
     @model_validator(mode="after")
     def _ranges(self) -> "SensorSpec":

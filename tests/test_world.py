@@ -111,7 +111,8 @@ def test_octomap_free_cells_match_the_tree_leaf_volumes(problems):
     """extractPointCloud expands pruned leaves: our free count equals the tree's free volume."""
     m = problems[0].planning.sensed
     tree = octomap.OcTree(m.resolution)
-    tree.insertPointCloud(m.hits, m.camera_pose[:3, 3].copy(), maxrange=-1.0)
+    for k, pose in enumerate(m.camera_poses):  # every view of the head scan, in order
+        tree.insertPointCloud(np.ascontiguousarray(m.hits[m.hit_views == k]), pose[:3, 3].copy(), maxrange=-1.0)
     free_volume = occupied_volume = 0.0
     for leaf in tree.begin_leafs():
         v = (leaf.getSize() / m.resolution) ** 3

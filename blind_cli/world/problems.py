@@ -23,7 +23,7 @@ from blind_cli.contracts import PlanningProblem, Problem
 from blind_cli.errors import BlindError
 from blind_cli.scenario import RegionSpec, RobotSpec, Scenario
 from blind_cli.world.scene import Obstacle, Scene, pose_matrix, sample_scene
-from blind_cli.world.sensor import SensedMap, sense
+from blind_cli.world.sensor import SensedMap, scan_poses, sense
 
 IK_RESTARTS = 3  # DLS restarts per sampled end-effector pose (robot.ik's own random restarts)
 
@@ -121,8 +121,9 @@ def region_pose(region: RegionSpec, scene: Scene, rng: np.random.Generator, tilt
 
 
 def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.random.Generator,
-                  accept) -> tuple[np.ndarray, int]:
-    """A configuration whose end effector lies in the ``which`` region and that ``accept`` takes.
+                  accept, confirm=None) -> tuple[np.ndarray, int]:
+    """A configuration whose end effector lies in the ``which`` region that ``accept`` and
+    ``confirm`` take (``confirm``: a costlier test, e.g. sensing, asked only of the best candidates).
 
     Of ``problems.ik_candidates`` IK solutions for the sampled pose, the one farthest from the
     true obstacles is kept: a person posing the arm would not press the elbow against a wall.
@@ -130,6 +131,7 @@ def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.r
     """
     spec = scenario.problems
     region: RegionSpec = getattr(spec, which)
+    confirm = confirm or (lambda q: True)
     for attempt in range(1, spec.ik_attempts + 1):
         target = region_pose(region, scene, rng, spec.orientation_tolerance)
         q = robot.ik(target, rng, attempts=IK_RESTARTS)
@@ -140,9 +142,10 @@ def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.r
             other = robot.ik(target, rng, attempts=IK_RESTARTS)
             if other is not None and accept(other):
                 found.append(other)
-        best = found[int(np.argmax(scene_clearance(robot, np.array(found), scene)))]
-        accept(best)  # re-run: accept may record what it measured for the one kept
-        return best, attempt
+        # the farthest from the obstacles that ``confirm`` takes = the first of them in that order
+        for i in np.argsort(-scene_clearance(robot, np.array(found), scene), kind="stable"):
+            if confirm(found[i]):
+                return found[i], attempt
     raise BlindError(
         f"{scenario.source or scenario.name}: problems.{which}: no collision-free IK solution in "
         f"{spec.ik_attempts} attempts (region centre {list(region.center)} ± {list(region.tolerance)}, "
@@ -167,16 +170,14 @@ def sample_problem(scenario: Scenario, robot, seed: int) -> Problem:
 
     sensed_at: dict[str, SensedMap] = {}
 
-    def start_ok(q) -> bool:
-        if not clear_of_truth(q):
-            return False
-        sensed = sense(scenario, robot.fk(q, robot.camera_frame), scene)
+    def clear_of_what_it_sees(q) -> bool:  # the camera looks from the start configuration
+        sensed = sense(scenario, scan_poses(robot, q, scenario.sensor), scene)
         if robot_clearance(robot, q, sensed.boxes)[0] < d_s:
             return False
         sensed_at["start"] = sensed
         return True
 
-    start, _ = _ik_in_region(scenario, robot, scene, "start", rng, start_ok)
+    start, _ = _ik_in_region(scenario, robot, scene, "start", rng, clear_of_truth, clear_of_what_it_sees)
     sensed = sensed_at["start"]
 
     def goal_ok(q) -> bool:

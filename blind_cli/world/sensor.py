@@ -8,6 +8,12 @@ hit gives no reading, as on a real depth camera. The result, :class:`SensedMap`,
 arrays only and no reference to the scene it was measured in.
 
 The planner's obstacles are the occupied voxels merged greedily into few axis-aligned boxes.
+
+Head scan. A single view from Fetch's head, about 0.3 m from the box's front wall at low torso,
+misses the wall's top edge and its ends. MoveIt users fuse several head poses into one OctoMap;
+:func:`scan_poses` turns the sensor's pan/tilt offsets into camera poses (rotations about the
+head's pan and tilt axes at the start configuration) and :func:`sense` inserts every view into
+the same tree. Objects that are not ``sensed`` stay invisible from every view.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from typing import Iterable
 
 import numpy as np
 import octomap
+from scipy.spatial.transform import Rotation
 
 from blind_cli.collision import Boxes
 from blind_cli.scenario import Scenario, SensorSpec
@@ -42,6 +49,8 @@ class SensedMap:
     grid_origin: np.ndarray  # (3,) int: cell index of grid[0, 0, 0]
     grid: np.ndarray  # (nx, ny, nz) uint8: UNKNOWN, FREE or OCCUPIED
     hits: np.ndarray  # (H,3) the depth readings (ray end points) that went into the OctoMap
+    camera_poses: np.ndarray | None = None  # (K,4,4) every view of a head scan; camera_pose is the first
+    hit_views: np.ndarray | None = None  # (H,) int: which view of camera_poses each reading came from
 
     def cells(self, points) -> np.ndarray:
         """Integer cell index of points (n,3)."""
@@ -187,6 +196,11 @@ def octomap_cells(points: np.ndarray, origin: np.ndarray, resolution: float) -> 
     if len(points):
         tree.insertPointCloud(np.ascontiguousarray(points, dtype=float), np.asarray(origin, dtype=float),
                               maxrange=-1.0)  # every reading kept is within range already
+    return _tree_cells(tree, resolution)
+
+
+def _tree_cells(tree, resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Integer indices of an OctoMap's occupied and free finest-resolution cells."""
     occ, free = tree.extractPointCloud()
     to_index = lambda c: np.round(np.asarray(c, dtype=float).reshape(-1, 3) / resolution - 0.5).astype(np.int64)
     return to_index(occ), to_index(free)
@@ -232,12 +246,51 @@ def merge_voxels(cells: np.ndarray, resolution: float) -> Boxes:
     return Boxes.aabb(corners[:, 0], corners[:, 1])
 
 
+def _rotation_about(frame: np.ndarray, axis: int, angle: float) -> np.ndarray:
+    """(4,4) rigid motion turning space by ``angle`` about axis ``axis`` of ``frame`` (through its origin)."""
+    R = np.eye(4)
+    R[:3, :3] = Rotation.from_rotvec(angle * np.eye(3)[axis]).as_matrix()
+    return frame @ R @ np.linalg.inv(frame)
+
+
+def scan_poses(robot, q, sensor: SensorSpec) -> np.ndarray:
+    """(K,4,4) camera poses of the head scan at configuration ``q``: the camera's own first, then
+    one per other (pan, tilt) offset.
+
+    The tilt turns the camera about the tilt frame's y axis, then the pan turns camera and tilt
+    frame together about the pan frame's z axis, as the head's two joints would. Without a scan
+    (all offsets zero) this is the camera pose alone and the robot needs no head frames.
+    """
+    camera = robot.fk(q, robot.camera_frame)
+    if not sensor.scanning:
+        return camera[None]
+    pan_frame, tilt_frame = robot.fk(q, sensor.pan_frame), robot.fk(q, sensor.tilt_frame)
+    out = [camera]  # the head's own pose first: SensedMap.camera_pose
+    for pan in sensor.scan_pan_deg:
+        turn = _rotation_about(pan_frame, 2, np.deg2rad(pan))
+        for tilt in sensor.scan_tilt_deg:
+            if pan != 0.0 or tilt != 0.0:
+                out.append(turn @ _rotation_about(tilt_frame, 1, np.deg2rad(tilt)) @ camera)
+    return np.array(out)
+
+
 def sense(scenario: Scenario, camera_pose: np.ndarray, scene: Scene) -> SensedMap:
-    """What the robot's depth camera at ``camera_pose`` learns about ``scene``: a SensedMap."""
+    """What the robot's depth camera at ``camera_pose`` (4,4) — or at each of the views (K,4,4) of
+    a head scan, fused into one OctoMap — learns about ``scene``: a SensedMap."""
     sensor = scenario.sensor
-    camera_pose = np.array(camera_pose, dtype=float)
-    hits = depth_readings(sensor, camera_pose, scene.sensed)
-    occ, free = octomap_cells(hits, camera_pose[:3, 3], sensor.resolution)
+    poses = np.array(camera_pose, dtype=float).reshape(-1, 4, 4)
+    camera_pose = poses[0]
+    tree = octomap.OcTree(sensor.resolution)
+    readings = []
+    for pose in poses:
+        hits = depth_readings(sensor, pose, scene.sensed)
+        if len(hits):
+            tree.insertPointCloud(np.ascontiguousarray(hits, dtype=float), np.asarray(pose[:3, 3], dtype=float),
+                                  maxrange=-1.0)  # every reading kept is within range already
+        readings.append(hits)
+    hits = np.concatenate(readings)
+    hit_views = np.repeat(np.arange(len(poses)), [len(r) for r in readings])
+    occ, free = _tree_cells(tree, sensor.resolution)
     known = np.concatenate([occ, free])
     if len(known):
         lo = known.min(axis=0)
@@ -254,4 +307,6 @@ def sense(scenario: Scenario, camera_pose: np.ndarray, scene: Scene) -> SensedMa
         grid_origin=lo,
         grid=grid,
         hits=hits,
+        camera_poses=poses,
+        hit_views=hit_views,
     )
