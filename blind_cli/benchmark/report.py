@@ -131,14 +131,15 @@ def table(summary: dict[str, MethodSummary], scenario: str):
     from rich import box
     from rich.table import Table
 
-    both = any(s.queries_mean != s.queries_mean_solved for s in summary.values())
+    both = any(s.queries_mean_solved is not None and s.queries_mean != s.queries_mean_solved
+               for s in summary.values())
     caps = {s.max_queries for s in summary.values()}
     cap = caps.pop() if len(caps) == 1 else None
     t = Table(title=f"{scenario}: human queries and success rate (Table I)", box=box.SIMPLE_HEAD,
               collapse_padding=True, pad_edge=False,
               caption=f"queries: mean ± sample std, a failure counted at the cap{f' ({cap})' if cap else ''}"
                       + ("; solved only: over accepted problems" if both else "")
-                      + "; times: median per planner call and per episode",
+                      + "; times: median per planner call and per episode; memory: largest worker peak resident set",
               caption_justify="left")
     t.add_column("method", style="bold", no_wrap=True)
     t.add_column("n", justify="right")
@@ -149,6 +150,7 @@ def table(summary: dict[str, MethodSummary], scenario: str):
     t.add_column("plan", justify="right", no_wrap=True)
     t.add_column("episode", justify="right", no_wrap=True)
     t.add_column("errors", justify="right")
+    t.add_column("memory", justify="right", no_wrap=True)
     for s in summary.values():
         cells = [s.method, str(s.n), _fmt(s.queries_mean, s.queries_std)]
         if both:
@@ -156,7 +158,8 @@ def table(summary: dict[str, MethodSummary], scenario: str):
         cells += ["—" if s.success_rate is None else f"{s.success_rate:.2f}",
                   "—" if s.plan_time_median_s is None else f"{s.plan_time_median_s:.2f} s",
                   "—" if s.episode_time_median_s is None else f"{s.episode_time_median_s:.1f} s",
-                  f"[red]{s.n_errors}[/]" if s.n_errors else "0"]
+                  f"[red]{s.n_errors}[/]" if s.n_errors else "0",
+                  "—" if s.peak_memory_mb_max is None else f"{s.peak_memory_mb_max:.0f} MB"]
         t.add_row(*cells)
     return t
 
