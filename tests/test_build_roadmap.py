@@ -10,7 +10,6 @@ from typer.testing import CliRunner
 
 from blind_cli.app import app
 from blind_cli.roadmap import Roadmap
-from blind_cli.scenario import load_scenario, resolve_scenario
 
 import blind_cli.commands.roadmap  # noqa: F401  (attaches build-roadmap to the app)
 

@@ -15,8 +15,7 @@ from blind_cli.collision import Boxes, path_clearance
 from blind_cli.contracts import Guidance, PlanningProblem, Problem
 from blind_cli.critics.oracle import Oracle
 from blind_cli.critics.terminal import CriticInputError, TerminalCritic, parse_labels
-from blind_cli.scenario import load_scenario, resolve_scenario
-from blind_cli.world.problems import load_robot, sample_problem
+from blind_cli.world.problems import sample_problem
 from blind_cli.world.scene import Obstacle, Scene, pose_matrix
 from blind_cli.world.sensor import sense
 

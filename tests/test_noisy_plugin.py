@@ -14,7 +14,7 @@ import blind_cli.cli  # noqa: F401  attaches every command
 from blind_cli import registry
 from blind_cli.app import app
 from blind_cli.critics.oracle import Oracle
-from blind_cli.scenario import CriticSection, load_scenario, resolve_scenario
+from blind_cli.scenario import CriticSection
 from blind_cli.world.problems import load_robot, sample_problem
 
 noisy = pytest.importorskip("blind_noisy_critic", reason="pip install -e plugins/blind-noisy-critic")

@@ -13,8 +13,7 @@ from typer.testing import CliRunner
 from blind_cli.app import app
 from blind_cli.collision import Boxes, self_clearance
 from blind_cli.errors import BlindError
-from blind_cli.scenario import load_scenario, resolve_scenario
-from blind_cli.world.problems import load_robot, sample_problem, scene_clearance, test_seeds, train_seeds
+from blind_cli.world.problems import sample_problem, scene_clearance, test_seeds, train_seeds
 from blind_cli.world.scene import Obstacle, Scene, nominal_scene, pose_matrix, sample_scene
 from blind_cli.world.sensor import SensedMap, merge_voxels, ray_cast, sense
 

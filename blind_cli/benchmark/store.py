@@ -31,7 +31,7 @@ DB_NAME = "results.sqlite"
 # runs.status (Planner Arena draws an ENUM column as a stacked bar with these descriptions)
 STATUS = {0: "accepted", 1: "not accepted within max queries", 2: "crash"}
 
-SCHEMA = f"""
+SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS episodes (
     id INTEGER PRIMARY KEY AUTOINCREMENT,
