@@ -276,13 +276,45 @@ def densify(robot: "Robot", Q, max_joint_step: float, max_point_step: float, ref
     return Qd, Cd, seg
 
 
-def swept_pairs_sd(c0, c1, radii, boxes: Boxes, box_index) -> np.ndarray:
-    """Swept sd for a list of (capsule, box) pairs: capsule p from c0[p] to c1[p] vs box box_index[p]: (P,)."""
+def sphere_box_pairs_sd(centers, radii, boxes: Boxes, box_index) -> tuple[np.ndarray, np.ndarray]:
+    """``sphere_box_sd`` for a list of (sphere, box) pairs: sphere p vs box box_index[p]: sd (P,), normal (P,3)."""
     R = boxes.rotations[box_index]
-    a = np.einsum("pji,pj->pi", R, np.asarray(c0, dtype=float) - boxes.centers[box_index])
-    b = np.einsum("pji,pj->pi", R, np.asarray(c1, dtype=float) - np.asarray(c0, dtype=float))
-    sd, _ = segment_box_sd_local(a, b, boxes.half[box_index])
-    return sd - radii
+    local = np.einsum("pji,pj->pi", R, np.asarray(centers, dtype=float) - boxes.centers[box_index])
+    sd, grad = box_sd_local(local, boxes.half[box_index])
+    return sd - radii, np.einsum("pij,pj->pi", R, grad)
+
+
+def swept_pairs_sd(c0, c1, radii, boxes: Boxes, box_index) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``swept_sphere_box_sd`` for a list of (capsule, box) pairs: capsule p from c0[p] to c1[p]
+    vs box box_index[p]: sd (P,), s (P,), normal (P,3)."""
+    R = boxes.rotations[box_index]
+    c0 = np.asarray(c0, dtype=float)
+    a = np.einsum("pji,pj->pi", R, c0 - boxes.centers[box_index])
+    b = np.einsum("pji,pj->pi", R, np.asarray(c1, dtype=float) - c0)
+    half = boxes.half[box_index]
+    sd, s = segment_box_sd_local(a, b, half)
+    _, grad = box_sd_local(a + s[:, None] * b, half)
+    return sd - radii, s, np.einsum("pij,pj->pi", R, grad)
+
+
+def point_signed_distance(points: np.ndarray, obstacles) -> np.ndarray:
+    """Exact signed distance from points (..., 3) to each convex obstacle (box, cylinder, sphere): (..., O).
+
+    A sphere of radius r at c is at exactly ``point_signed_distance(c) - r`` from a convex body,
+    penetration included.
+    """
+    out = np.empty(points.shape[:-1] + (len(obstacles),))
+    for o, ob in enumerate(obstacles):
+        pose = np.asarray(ob.pose, dtype=float)
+        p = (points - pose[:3, 3]) @ pose[:3, :3]  # in the obstacle frame
+        if ob.type == "box":
+            q = np.abs(p) - 0.5 * np.asarray(ob.size, dtype=float)
+        elif ob.type == "cylinder":
+            q = np.stack([np.linalg.norm(p[..., :2], axis=-1) - ob.size[0], np.abs(p[..., 2]) - 0.5 * ob.size[1]], axis=-1)
+        else:  # sphere
+            q = np.linalg.norm(p, axis=-1, keepdims=True) - ob.size[0]
+        out[..., o] = np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
+    return out
 
 
 def path_clearance(robot: "Robot", Q, boxes: Boxes, max_joint_step: float = 0.02,
@@ -310,7 +342,7 @@ def path_clearance(robot: "Robot", Q, boxes: Boxes, max_joint_step: float = 0.02
         half_len = np.linalg.norm(Cd[1:] - Cd[:-1], axis=2)[..., None] / 2  # (M-1,S,1)
         k, sph, box = np.nonzero(ends - half_len <= obstacle[seg][:, None, None])
         if len(k):
-            sd = swept_pairs_sd(Cd[k, sph], Cd[k + 1, sph], robot.sphere_radii[sph], boxes, box)
+            sd, _, _ = swept_pairs_sd(Cd[k, sph], Cd[k + 1, sph], robot.sphere_radii[sph], boxes, box)
             np.minimum.at(obstacle, seg[k], sd)
     self_d = np.full(T, np.inf)
     if T and len(robot.self_pairs):

@@ -144,3 +144,29 @@ def test_path_is_free_catches_a_thin_wall_between_waypoints(fetch):
     ok, seg = path_is_free(fetch, Q, far, margin=0.0, max_joint_step=0.05, max_point_step=0.05)
     obstacle, self_d = path_clearance(fetch, Q, far, 0.05, 0.05)
     assert ok == bool(self_d.min() >= 0) and seg[0] > 1.0
+
+
+def test_point_signed_distance_matches_coal_for_every_primitive():
+    from blind_cli.collision import point_signed_distance
+    from blind_cli.world.scene import Obstacle, pose_matrix
+
+    rng = np.random.default_rng(7)
+    obstacles = [Obstacle("b", "box", (0.3, 0.2, 0.1), pose_matrix((0.1, 0.0, 0.2), (0.3, -0.2, 0.5)), True),
+                 Obstacle("c", "cylinder", (0.1, 0.4), pose_matrix((-0.2, 0.1, 0.0), (0.4, 0.1, 0.0)), True),
+                 Obstacle("s", "sphere", (0.15,), pose_matrix((0.0, -0.3, 0.1), (0.0, 0.0, 0.0)), True)]
+    shapes = {"box": lambda s: coal.Box(*s), "cylinder": lambda s: coal.Cylinder(*s), "sphere": lambda s: coal.Sphere(*s)}
+    points = rng.uniform(-0.5, 0.5, (40, 3))
+    r = 0.05  # a sphere of radius r: its signed distance is the centre's minus r, penetration included
+    got = point_signed_distance(points, obstacles) - r
+    req = coal.DistanceRequest()
+    req.enable_signed_distance = True
+    for o, ob in enumerate(obstacles):
+        tf = coal.Transform3s(ob.pose[:3, :3].copy(), ob.pose[:3, 3].copy())
+        for i, p in enumerate(points):
+            t = coal.Transform3s()
+            t.setTranslation(p)
+            want = coal.distance(coal.Sphere(r), t, shapes[ob.type](ob.size), tf, req, coal.DistanceResult())
+            if want > 0:
+                assert got[i, o] == pytest.approx(want, abs=1e-6)
+            else:  # coal's EPA depth is approximate inside; ours is the exact sdf(c) - r
+                assert got[i, o] <= 0 and got[i, o] == pytest.approx(want, abs=0.01), (ob.type, got[i, o], want)

@@ -25,6 +25,7 @@ import coal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from blind_cli.collision import point_signed_distance
 from blind_cli.contracts import Critique, Guidance, Problem
 from blind_cli.errors import BlindError
 from blind_cli.scenario import Scenario
@@ -100,25 +101,6 @@ def obstacle_geometry(obstacle) -> tuple[coal.ShapeBase, coal.Transform3s]:
         raise BlindError(f"obstacle {obstacle.name!r}: unknown type {obstacle.type!r} (expected box, cylinder or sphere)")
     pose = np.asarray(obstacle.pose, dtype=float)
     return shape, coal.Transform3s(pose[:3, :3].copy(), pose[:3, 3].copy())
-
-
-def point_signed_distance(points: np.ndarray, obstacles) -> np.ndarray:
-    """Exact signed distance from points (..., 3) to each convex obstacle: (..., O).
-
-    Used only as a bound to cull pairs before coal (it is 1-Lipschitz in the point).
-    """
-    out = np.empty(points.shape[:-1] + (len(obstacles),))
-    for o, ob in enumerate(obstacles):
-        pose = np.asarray(ob.pose, dtype=float)
-        p = (points - pose[:3, 3]) @ pose[:3, :3]  # in the obstacle frame
-        if ob.type == "box":
-            q = np.abs(p) - 0.5 * np.asarray(ob.size, dtype=float)
-        elif ob.type == "cylinder":
-            q = np.stack([np.linalg.norm(p[..., :2], axis=-1) - ob.size[0], np.abs(p[..., 2]) - 0.5 * ob.size[1]], axis=-1)
-        else:  # sphere
-            q = np.linalg.norm(p, axis=-1, keepdims=True) - ob.size[0]
-        out[..., o] = np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
-    return out
 
 
 def _frames_along(u: np.ndarray) -> np.ndarray:

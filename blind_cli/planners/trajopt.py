@@ -45,6 +45,7 @@ import pinocchio as pin
 import scipy.sparse as sp
 from pydantic import BaseModel, ConfigDict, Field
 
+from blind_cli.collision import sphere_box_pairs_sd, swept_pairs_sd
 from blind_cli.contracts import Guidance, PlanningProblem, PlanResult
 from blind_cli.errors import BlindError
 
@@ -142,34 +143,6 @@ def distances(points: np.ndarray, centers: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(sq, 0.0))
 
 
-def sphere_box_pairs(centers, radii, boxes, b) -> tuple[np.ndarray, np.ndarray]:
-    """sd of sphere m to box b[m], one pair per row (M,): sd and d sd / d centre (M,3).
-
-    The pairwise form of ``collision.sphere_box_sd`` (all spheres × all boxes).
-    """
-    from blind_cli.collision import box_sd_local
-
-    R = boxes.rotations[b]
-    sd, grad = box_sd_local(np.einsum("mji,mj->mi", R, centers - boxes.centers[b]), boxes.half[b])
-    return sd - radii, np.einsum("mij,mj->mi", R, grad)
-
-
-def swept_pairs(c0, c1, radii, boxes, b) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """sd of sphere m swept from c0[m] to c1[m] to box b[m], one pair per row (M,): sd, s, normal.
-
-    The pairwise form of ``collision.swept_sphere_box_sd`` (which is all spheres × all boxes):
-    the optimiser needs only the few pairs that can be near.
-    """
-    from blind_cli.collision import box_sd_local, segment_box_sd_local
-
-    R = boxes.rotations[b]
-    a = np.einsum("mji,mj->mi", R, c0 - boxes.centers[b])
-    v = np.einsum("mji,mj->mi", R, c1 - c0)
-    sd, s = segment_box_sd_local(a, v, boxes.half[b])
-    _, grad = box_sd_local(a + s[:, None] * v, boxes.half[b])
-    return sd - radii, s, np.einsum("mij,mj->mi", R, grad)
-
-
 class Terms:
     """The constraints of eq. (1) for one problem (and guidance): evaluate and linearise at X."""
 
@@ -221,7 +194,7 @@ class Terms:
             # (enough for every use below: they are farther than anything that matters)
             sd = distances(C, self.boxes.centers) - self.circumradius - self.radii[:, None]  # (T+1,S,B)
             t, i, b = np.nonzero(sd < self.near)
-            exact, normal = sphere_box_pairs(C[t, i], self.radii[i], self.boxes, b)
+            exact, normal = sphere_box_pairs_sd(C[t, i], self.radii[i], self.boxes, b)
             sd[t, i, b] = exact
 
             # (1d) at the free waypoints
@@ -241,7 +214,7 @@ class Terms:
                 step = np.sqrt(np.einsum("tsk,tsk->ts", dc := C[1:] - C[:-1], dc))[..., None]
                 bound = 0.5 * (sd[:-1] + sd[1:] - step)
                 t, i, b = np.nonzero(bound - thr < self.near - self.ds)
-                sw, s, n_tib = swept_pairs(C[t, i], C[t + 1, i], self.radii[i], self.boxes, b)
+                sw, s, n_tib = swept_pairs_sd(C[t, i], C[t + 1, i], self.radii[i], self.boxes, b)
                 thr = thr[t, i, b]
                 close = sw - thr < self.near - self.ds
                 t, i, sw, s, n_tib, thr = t[close], i[close], sw[close], s[close, None], n_tib[close], thr[close]

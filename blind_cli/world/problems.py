@@ -13,16 +13,15 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-import coal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from blind_cli import registry
-from blind_cli.collision import Boxes, robot_clearance, self_clearance
+from blind_cli.collision import point_signed_distance, robot_clearance, self_clearance
 from blind_cli.contracts import PlanningProblem, Problem
 from blind_cli.errors import BlindError
 from blind_cli.scenario import RegionSpec, RobotSpec, Scenario
-from blind_cli.world.scene import Obstacle, Scene, pose_matrix, sample_scene
+from blind_cli.world.scene import Scene, pose_matrix, sample_scene
 from blind_cli.world.sensor import SensedMap, scan_poses, sense
 
 IK_RESTARTS = 3  # DLS restarts per sampled end-effector pose (robot.ik's own random restarts)
@@ -74,35 +73,13 @@ def _assert_disjoint(scenario: Scenario, n: int) -> None:
 # --- collision against the true scene ----------------------------------------------------------
 
 
-def _coal_shape(ob: Obstacle):
-    if ob.type == "cylinder":
-        return coal.Cylinder(ob.size[0], ob.size[1])
-    return coal.Sphere(ob.size[0])
-
-
 def scene_clearance(robot, Q, scene: Scene) -> np.ndarray:
-    """Smallest signed distance (n,) between the robot's spheres and the TRUE obstacles.
-
-    Boxes go through the vectorised numpy code; cylinders and spheres through coal (rare in
-    our scenarios, so a loop over sphere × obstacle pairs is acceptable here, off the hot path).
-    """
+    """Smallest signed distance (n,) between the robot's spheres and the TRUE obstacles (any primitive)."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    boxes = [o for o in scene.obstacles if o.type == "box"]
-    out = robot_clearance(robot, Q, Boxes.from_obstacles(boxes))
-    others = [o for o in scene.obstacles if o.type != "box"]
-    if others:
-        req = coal.DistanceRequest()
-        req.enable_signed_distance = True
-        C = robot.sphere_centers(Q)
-        for ob in others:
-            shape, tf = _coal_shape(ob), coal.Transform3s(ob.pose[:3, :3], ob.pose[:3, 3])
-            for n in range(len(Q)):
-                for c, r in zip(C[n], robot.sphere_radii):
-                    res = coal.DistanceResult()
-                    t = coal.Transform3s()
-                    t.setTranslation(c)
-                    out[n] = min(out[n], coal.distance(coal.Sphere(float(r)), t, shape, tf, req, res))
-    return out
+    if not scene.obstacles:
+        return np.full(len(Q), np.inf)
+    sd = point_signed_distance(robot.sphere_centers(Q), scene.obstacles) - robot.sphere_radii[None, :, None]
+    return sd.min(axis=(1, 2))
 
 
 # --- regions and IK ----------------------------------------------------------------------------
