@@ -19,6 +19,7 @@ BLIND's is BIRL. Every planner output is shown to the critic and counts as a que
 
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -28,6 +29,17 @@ import numpy as np
 from blind_cli.contracts import Critic, Critique, Guidance, Learner, Planner, PlanResult, Problem
 from blind_cli.roadmap import ConnectedRoadmap, Roadmap, connect, guidance_search
 from blind_cli.scenario import RoadmapSpec
+
+
+def stable_hash(text: str) -> int:
+    """A 64-bit hash of ``text`` that is the same in every process (unlike ``hash``)."""
+    return int.from_bytes(hashlib.sha256(text.encode("utf-8")).digest()[:8], "little")
+
+
+def episode_rng(seed: int, method: str) -> np.random.Generator:
+    """The generator of episode (problem seed, method), from those two ONLY: ``blind solve`` and
+    every benchmark worker, whatever the executor and order, draw the same stream."""
+    return np.random.default_rng([int(seed), stable_hash(method)])
 
 
 @dataclass

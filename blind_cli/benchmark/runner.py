@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from blind_cli.errors import BlindError
+from blind_cli.loop import episode_rng, stable_hash  # noqa: F401  (re-exported: the episode generator)
 
 # Single-threaded BLAS in workers: J workers share the cores, and a BLAS reduction's rounding
 # must not depend on how many threads happened to run it.
@@ -45,18 +46,6 @@ class EpisodeJob:
     seed: int
     max_queries: int
     critic: str | None
-
-
-def stable_hash(text: str) -> int:
-    """A 64-bit hash of ``text`` that is the same in every process (unlike ``hash``)."""
-    return int.from_bytes(hashlib.sha256(text.encode("utf-8")).digest()[:8], "little")
-
-
-def episode_rng(seed: int, method: str):
-    """The episode's generator, from (problem seed, method) ONLY: independent of worker and order."""
-    import numpy as np
-
-    return np.random.default_rng([int(seed), stable_hash(method)])
 
 
 def peak_memory_mb() -> float:

@@ -30,7 +30,7 @@ def solve(
     max_queries: int = typer.Option(None, "--max-queries", "-q", help="max_q of Algorithm 1 (default: the scenario's)"),
 ) -> None:
     """Run BLIND (Algorithm 1) on one problem: guidance, guided TrajOpt, critique, learning."""
-    from blind_cli.benchmark.runner import episode_rng
+    from blind_cli.loop import episode_rng
     from blind_cli.loop import solve as run_algorithm_1
     from blind_cli.methods import build_critic, build_method
     from blind_cli.record import episode_record
