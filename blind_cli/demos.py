@@ -84,14 +84,14 @@ def training_seeds(scenario: Scenario, seed: int, count: int) -> list[int]:
     return [int(s) for s in train_seeds(shifted, count)]
 
 
-def truth_check(problem, path: np.ndarray) -> tuple[bool, float | None]:
-    """Does the demo hit the TRUE scene? (collides, smallest swept clearance) — bookkeeping only."""
-    from blind_cli.collision import Boxes, path_is_free
+def truth_check(scenario: Scenario, problem, path: np.ndarray) -> tuple[bool, float | None]:
+    """Does the demo hit the TRUE scene? (collides, smallest swept clearance) — bookkeeping only,
+    by the oracle's own check (coal, every primitive), a step finer than the planner's."""
+    from blind_cli.critics.oracle import Oracle
 
-    ok, sd = path_is_free(problem.robot, path, Boxes.from_obstacles(problem.scene.obstacles), 0.0,
-                          TRUTH_JOINT_STEP, TRUTH_POINT_STEP)
-    least = float(sd.min(initial=np.inf))
-    return (not ok), (least if np.isfinite(least) else None)
+    oracle = Oracle(Oracle.Options(max_joint_step=TRUTH_JOINT_STEP, max_point_step=TRUTH_POINT_STEP), scenario)
+    least = float(oracle.clearances(problem, path).scene.min(initial=np.inf))
+    return least < 0, (least if np.isfinite(least) else None)
 
 
 def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
@@ -120,7 +120,7 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
         demo.attempts.append(Attempt(seed, plan.status, time.perf_counter() - t))
         if plan.path is not None:
             demo.path, demo.seed = plan.path, seed
-            demo.collides_with_truth, demo.truth_clearance = truth_check(problem, plan.path)
+            demo.collides_with_truth, demo.truth_clearance = truth_check(scenario, problem, plan.path)
             break
     demo.seconds = time.perf_counter() - t0
     demo.peak_memory_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

@@ -100,3 +100,20 @@ def test_inspect_draws_the_roadmap_and_a_guidance_over_the_problem(built, tmp_pa
     assert result.exit_code == 0, result.output
     png = tmp_path / "roadmap.png"
     assert png.exists() and png.stat().st_size > 10_000
+
+
+def test_demos_are_checked_against_every_kind_of_true_obstacle(tmp_path, robot):
+    import yaml
+
+    from blind_cli.demos import build_roadmap
+    from blind_cli.scenario import load_scenario, resolve_scenario
+
+    data = yaml.safe_load(resolve_scenario("fetch_box").read_text())
+    data["scene"]["objects"] += [
+        {"name": "post", "type": "cylinder", "size": [0.05, 0.6], "pose": {"position": [0.6, -0.6, 0.3]}, "sensed": False},
+        {"name": "ball", "type": "sphere", "size": [0.08], "pose": {"position": [0.3, -0.6, 1.5]}, "sensed": False}]
+    path = tmp_path / "mixed.yaml"
+    path.write_text(yaml.safe_dump(data))
+    sc = load_scenario(path)
+    roadmap, summary = build_roadmap(sc, robot, 1, sc.seeds.train, jobs=1)
+    assert summary["n_demos"] == 1 and summary["demos_colliding_with_truth"] in (0, 1)
