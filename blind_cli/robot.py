@@ -100,6 +100,7 @@ class Robot:
         self.lower = np.where(self._continuous, -np.pi, self.model.lowerPositionLimit[q_index])
         self.upper = np.where(self._continuous, np.pi, self.model.upperPositionLimit[q_index])
         self._revolute = np.array([j.shortname().startswith("JointModelR") for j in joints])  # any axis, continuous too
+        self.wrist_flips = _roll_flex_roll(self.model, [self.model.getJointId(j) for j in self.joint_names])
 
     def _index_spheres(self, disabled: set[frozenset[str]]) -> None:
         """Per sphere: radius, link, parent joint of the reduced model, centre in that joint's
@@ -135,6 +136,27 @@ class Robot:
 
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
         return rng.uniform(self.lower, self.upper)
+
+    def equivalent_configurations(self, q) -> np.ndarray:
+        """(m, d) configurations with the same forward kinematics as ``q`` (``q`` first).
+
+        A roll–flex–roll triple (a, b, c) of consecutive joints with the rolls about one axis and
+        the links between them along it satisfies R(a)·R(b)·R(c) = R(a+π)·R(−b)·R(c+π): every
+        frame after c is unchanged and the two links between turn by π about their own axis. Fetch
+        has two (upper-arm roll / elbow / forearm roll and forearm roll / wrist / wrist roll), so
+        a pose has four such twins; IK and demonstrations land on any of them.
+        """
+        q = np.asarray(q, dtype=float)
+        out = [q]
+        for a, b, c in self.wrist_flips:
+            for x in list(out):
+                y = x.copy()
+                y[[a, c]] += np.pi
+                y[b] = -y[b]
+                y[self._continuous] = (y[self._continuous] + np.pi) % (2 * np.pi) - np.pi
+                if np.all(y >= self.lower - 1e-9) and np.all(y <= self.upper + 1e-9):
+                    out.append(y)
+        return np.array(out)
 
     def _pin_q(self, Q: np.ndarray) -> np.ndarray:
         """Planning configurations (n, d) → pinocchio configurations (n, nq): angles → (cos, sin)."""
@@ -290,6 +312,30 @@ def _dls(robot: Robot, q, goal: pin.SE3, fid: int, position_only: bool, tol_pos:
         dq *= min(1.0, max_step / (np.abs(dq).max() + 1e-12))
         q = robot._project(q + dq)
     return None
+
+
+def _roll_flex_roll(model: pin.Model, jids: list[int]) -> list[tuple[int, int, int]]:
+    """Indices (a, b, c) into ``jids`` of roll–flex–roll triples (see equivalent_configurations):
+    consecutive revolute joints, the rolls about one axis, the flex about a perpendicular one, no
+    rotation between them and every offset along the roll axis."""
+    axes = {"X": np.eye(3)[0], "Y": np.eye(3)[1], "Z": np.eye(3)[2]}
+
+    def axis(jid):
+        name = model.joints[jid].shortname()  # JointModelRX, JointModelRUBX (continuous), ...
+        return axes.get(name[-1]) if name.startswith("JointModelR") and name[-1] in axes else None
+
+    out = []
+    for i in range(len(jids) - 2):
+        a, b, c = jids[i : i + 3]
+        ra, rb, rc = axis(a), axis(b), axis(c)
+        if ra is None or rb is None or rc is None or model.parents[b] != a or model.parents[c] != b:
+            continue
+        placements = [model.jointPlacements[b], model.jointPlacements[c]]
+        straight = all(np.allclose(m.rotation, np.eye(3)) and np.allclose(np.cross(m.translation, ra), 0.0)
+                       for m in placements)
+        if straight and np.allclose(ra, rc) and abs(ra @ rb) < 1e-9:
+            out.append((i, i + 1, i + 2))
+    return out
 
 
 def _check_joints(name: str, model: pin.Model, planned: list[str], fixed: dict[str, float]) -> None:

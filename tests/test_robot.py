@@ -386,3 +386,24 @@ def test_panda_without_the_wheel_says_what_to_install(monkeypatch):
     monkeypatch.setattr(robot_module, "distribution", missing)
     with pytest.raises(BlindError, match=r"needs the example-robot-data wheel: pip install 'blind\[panda\]'"):
         load_panda()
+
+
+def test_fetch_twins_share_the_end_effector_pose_and_lie_in_the_limits():
+    from blind_cli.scenario import load_scenario, resolve_scenario
+    from blind_cli.world.problems import load_robot
+
+    robot = load_robot(load_scenario(resolve_scenario("fetch_box")))
+    names = robot.joint_names
+    # upper-arm roll / elbow flex / forearm roll and forearm roll / wrist flex / wrist roll
+    assert [tuple(names[i] for i in t) for t in robot.wrist_flips] == [
+        ("upperarm_roll_joint", "elbow_flex_joint", "forearm_roll_joint"),
+        ("forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")]
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q = robot.random_configuration(rng)
+        twins = robot.equivalent_configurations(q)
+        assert np.array_equal(twins[0], q) and len(twins) == 4
+        assert np.all(twins >= robot.lower - 1e-9) and np.all(twins <= robot.upper + 1e-9)
+        F = robot.fk_many(twins)
+        assert np.abs(F - F[0]).max() < 1e-9
+        assert np.abs(twins[1:] - q).max(axis=1).min() > 1.0  # genuinely other configurations
