@@ -7,6 +7,7 @@ from functools import cache
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 from typer.testing import CliRunner
 
 from blind_cli.app import app
@@ -204,3 +205,42 @@ def test_plan_command_writes_plan_json_and_picture(tmp_path):
     assert guided["guidance"] and {"timestep", "position", "orientation"} <= set(guided["guidance"][0])
     assert len(guided["guidance"][0]["orientation"]) == 4
     assert json.loads((tmp_path / "plain" / "plan.json").read_text())["guidance"] is None
+
+
+def test_nearest_twins_keep_the_initial_trajectory_on_one_branch():
+    from blind_cli.planners.trajopt import nearest_twins
+
+    r = robot()
+    line = TrajOpt.straight_line(START, GOAL, 5)
+    flipped = line.copy()
+    flipped[2] = r.equivalent_configurations(line[2])[3]  # the same pose, both rolls turned by π
+    tau = np.arange(5)
+    fixed = nearest_twins(r, flipped, tau)
+    assert np.allclose(fixed, line)
+    assert np.allclose(r.fk_many(fixed), r.fk_many(flipped))
+
+
+def test_init_ik_modes_and_the_boolean_form():
+    assert TrajOpt.Options(init_ik=True).init_ik == "line"
+    assert TrajOpt.Options(init_ik=False).init_ik == "off"
+    with pytest.raises(ValidationError, match="init_ik"):
+        TrajOpt.Options(init_ik="sideways")
+    pb = problem(thin_wall(), waypoints=11)
+    q_via = 0.5 * (START + GOAL) + np.array([0.0, 0.0, -0.5, 0.0, 0.3, 0.0, 0.0, 0.0])
+    g = guidance_through(pb, q_via, 4)
+    for mode in ("off", "line", "chain"):
+        result = TrajOpt(TrajOpt.Options(init_ik=mode)).plan(pb, g, np.random.default_rng(0))
+        assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map, mode
+        assert np.linalg.norm(robot().fk(result.waypoints[4])[:3, 3] - g.poses[1][:3, 3]) < 0.01
+
+
+def test_reference_weight_keeps_the_plan_near_the_demonstrated_postures():
+    pb = problem(Boxes.empty(), waypoints=11)
+    q_via = 0.5 * (START + GOAL) + np.array([0.0, 0.0, -0.5, 0.0, 0.3, 0.0, 0.0, 0.0])
+    g = guidance_through(pb, q_via, 5)
+    init = TrajOpt(TrajOpt.Options(init_ik="off")).guided_initial(pb, g, np.random.default_rng(0))
+    far = [TrajOpt(TrajOpt.Options(init_ik="off", reference_weight=w, pose_coeff=0.01)).plan(pb, g, np.random.default_rng(0))
+           for w in (0.0, 10.0)]
+    dist = [float(np.abs(r.waypoints - init).max()) for r in far]
+    assert dist[1] < 0.5 * dist[0]
+    assert all(r.status == PlanResult.CONVERGED for r in far)

@@ -37,13 +37,15 @@ the safe distance enter the QP; a Lipschitz bound picks them without computing t
 
 from __future__ import annotations
 
+from typing import Literal
+
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 import scipy.sparse as sp
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from blind_cli.collision import sphere_box_pairs_sd, swept_pairs_sd
 from blind_cli.contracts import Guidance, PlanningProblem, PlanResult
@@ -165,6 +167,7 @@ class Terms:
         self.lower = np.asarray(self.robot.lower, dtype=float)
         self.upper = np.asarray(self.robot.upper, dtype=float)
         self.tau = np.zeros(0, dtype=int)
+        self.reference = None  # the demonstrated postures the guided plan stays near (reference_weight)
         if guidance is not None:
             tau = np.asarray(guidance.timesteps, dtype=int)
             inner = (tau > 0) & (tau < self.T)  # poses at x_0, x_T are fixed by (1b), (1c)
@@ -251,7 +254,10 @@ class Terms:
         violations["joint_limits"] = float(max(0.0, (self.lower - X).max(), (X - self.upper).max()))
         linear = self.assemble(hinge, absolute)
         penalty = float(linear.w @ np.maximum(linear.v, 0.0) + linear.u @ np.abs(linear.h))
-        return Evaluation(X, path_cost(X), penalty, violations, linear)
+        cost = path_cost(X)
+        if self.reference is not None:
+            cost += self.options.reference_weight * float(np.sum((X[1:T] - self.reference[1:T]) ** 2))
+        return Evaluation(X, cost, penalty, violations, linear)
 
     def pose_error(self, Q: np.ndarray):
         """(1e) at the guidance waypoints Q = X[τ] (K,d): position error p(x) − p_k (K,3) and
@@ -425,12 +431,23 @@ class TrajOpt:
         qp_solver: str = Field(default="piqp", description="qpsolvers solver name")
         pose_correction: bool = Field(
             default=True, description="second-order correction: a Gauss-Newton step back onto the guidance poses after each QP step")
-        init_ik: bool = Field(
-            default=True, description="guided: re-solve guidance poses by IK near the start-goal line for the initial trajectory")
+        reference_weight: float = Field(
+            default=0.0, ge=0,
+            description="guided: weight of Σ‖x_t − x̄_t‖² toward the initial trajectory through the "
+                        "vertices' demonstrated configurations (0: eq. (1a) alone)")
+        init_ik: Literal["off", "line", "chain"] = Field(
+            default="line",
+            description="guided initial trajectory: the vertices' stored configurations (off), or each guidance pose "
+                        "re-solved by IK seeded on the start-goal line (line) or at the previous pose's configuration (chain)")
         restarts: int = Field(default=2, ge=0, description="retries from a perturbed initial trajectory")
         random_init_blend: float = Field(
             default=0.5, ge=0, le=1,
             description="plain mode / restarts: mid-time waypoint moved this far toward a random configuration")
+        @field_validator("init_ik", mode="before")
+        @classmethod
+        def _init_ik_bool(cls, value):  # the earlier boolean form: true = line, false = off
+            return {True: "line", False: "off"}.get(value, value) if isinstance(value, bool) else value
+
         validate_joint_step: float = Field(default=0.05, gt=0, description="dense validation joint step (rad)")
         validate_point_step: float = Field(default=0.03, gt=0, description="dense validation sphere step (m)")
 
@@ -465,13 +482,21 @@ class TrajOpt:
             raise BlindError(f"guidance timesteps must rise strictly from 0 to T={T}, got {tau.tolist()}")
         Q = np.array(guidance.configurations, dtype=float)
         Q[0], Q[-1] = problem.start, problem.goal
-        if self.options.init_ik:
+        Q = nearest_twins(problem.robot, Q, tau)
+        if self.options.init_ik == "line":
             line = self.straight_line(Q[0], Q[-1], T + 1)
             for k in range(1, len(tau) - 1):  # one IK per guidance pose, K is small
                 q = problem.robot.ik(guidance.poses[k], rng, seed_q=line[tau[k]],
                                      position_only=self.options.position_only, attempts=1)
                 if q is not None:
                     Q[k] = q
+        elif self.options.init_ik == "chain":
+            for k in range(1, len(tau) - 1):  # seeded at the previous pose's configuration and at the stored one
+                found = [q for seed in (Q[k - 1], Q[k])
+                         if (q := problem.robot.ik(guidance.poses[k], rng, seed_q=seed,
+                                                   position_only=self.options.position_only, attempts=1)) is not None]
+                if found:
+                    Q[k] = min(found, key=lambda q: float(np.sum((q - Q[k - 1]) ** 2)))
         t = np.arange(T + 1)
         k = np.clip(np.searchsorted(tau, t, side="right") - 1, 0, len(tau) - 2)
         s = ((t - tau[k]) / (tau[k + 1] - tau[k]))[:, None]
@@ -502,6 +527,9 @@ class TrajOpt:
         o = self.options
         T, d = terms.T, terms.d
         H = smoothness_hessian(T, d)
+        w_ref = o.reference_weight if terms.reference is not None else 0.0
+        if w_ref:
+            H = (H + w_ref * sp.identity(H.shape[0], format="csc")).tocsc()
         H2 = (2.0 * H).tocsc()  # qpsolvers minimises ½ zᵀPz + qᵀz
         lower = np.tile(terms.lower, T - 1)
         upper = np.tile(terms.upper, T - 1)
@@ -516,6 +544,8 @@ class TrajOpt:
                 grad = 2.0 * (H @ xbar)
                 grad[:d] -= 2.0 * current.X[0]  # the fixed ends enter (1a) linearly
                 grad[-d:] -= 2.0 * current.X[T]
+                if w_ref:  # H already holds w_ref·I: remove its x̄ part, keep −2w·ref
+                    grad -= 2.0 * w_ref * terms.reference[1:T].ravel()
                 qp = ConvexQP(H2, grad, current.linear, mu)
                 merit = current.merit(mu)
                 accepted = False
@@ -574,6 +604,8 @@ class TrajOpt:
         terms = Terms(problem, guidance, o, timer)
         base = (self.guided_initial(problem, guidance, rng) if guidance is not None
                 else self.straight_line(start, goal, n))
+        if guidance is not None and o.reference_weight > 0:
+            terms.reference = base
         best: Attempt | None = None
         best_valid, iterations = False, 0
         for attempt in range(o.restarts + 1):
@@ -597,6 +629,32 @@ class TrajOpt:
             status = PlanResult.VIOLATION
         return PlanResult(waypoints=ev.X, status=status, violations=dict(ev.violations),
                           iterations=iterations, timings=timer.totals(), valid_on_sensed_map=best_valid)
+
+
+def nearest_twins(robot, Q: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Q (K,d) with every inner configuration replaced by the twin (same end-effector pose,
+    ``robot.equivalent_configurations``) that makes the piecewise-linear trajectory through them
+    shortest in (1a), Σ_k ‖q_{k+1} − q_k‖² / (τ_{k+1} − τ_k); Viterbi over the twins, ends fixed.
+
+    Vertices from different demonstrations sit on different twins: a forearm roll π away would
+    make the initial trajectory spin the wrist through the box between two guidance poses.
+    """
+    twins = getattr(robot, "equivalent_configurations", None)
+    if twins is None or len(Q) < 3:
+        return Q
+    options = [Q[:1]] + [twins(q) for q in Q[1:-1]] + [Q[-1:]]
+    gap = np.diff(np.asarray(tau, dtype=float))
+    cost, back = np.zeros(1), []
+    for k in range(1, len(options)):
+        step = ((options[k][None, :, :] - options[k - 1][:, None, :]) ** 2).sum(axis=2) / gap[k - 1]
+        total = cost[:, None] + step  # (previous twin, this twin)
+        back.append(total.argmin(axis=0))
+        cost = total.min(axis=0)
+    pick = [0]
+    for b in reversed(back):
+        pick.append(int(b[pick[-1]]))
+    pick = pick[::-1]
+    return np.array([options[k][i] for k, i in enumerate(pick)])
 
 
 def _better(a: Attempt, a_valid: bool, b: Attempt, b_valid: bool, tol: float) -> bool:
