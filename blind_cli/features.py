@@ -75,3 +75,12 @@ def paper_plus_features(positions_a: np.ndarray, positions_b: np.ndarray, sensed
     length = np.linalg.norm(b - a, axis=1)
     min_z = np.minimum(a[:, 2], b[:, 2])
     return np.column_stack([spatial, in_m, 1.0 - in_m, length, min_z, 1.0 - frac])
+
+
+@feature_set("paper-path", names=tuple(f"{n}·len" for n in paper_features.names))
+def paper_path_features(positions_a: np.ndarray, positions_b: np.ndarray, sensed) -> np.ndarray:
+    """The paper's five, each times the edge's end-effector length: R(e) = w·φ(e)·‖b − a‖ is then
+    a line integral along the route, so a route does not earn reward by taking more edges (with
+    w·φ > 0 per edge the DAG's best path would otherwise hop as many edges as T allows)."""
+    length = np.linalg.norm(np.asarray(positions_b, dtype=float) - np.asarray(positions_a, dtype=float), axis=1)
+    return paper_features(positions_a, positions_b, sensed) * length[:, None]

@@ -200,3 +200,30 @@ def test_learners_are_registered_plugins():
     for cls in (BIRL, Penalty, RandomCosts):
         assert cls.Options.model_config["extra"] == "forbid"
         assert all(f.description for f in cls.Options.model_fields.values())
+
+
+def test_blame_moves_upstream_from_a_state_without_a_choice(routes):
+    from blind_cli.learners.birl import upstream_blame
+
+    g = routes
+    gd = route_b_guidance(g)
+    live = np.array([int(g.alive[g.edges[g.out_of(int(v)), 1]].sum()) for v in g.edges[gd.edges, 0]])
+    good = np.ones(len(gd.edges), dtype=bool)
+    good[-1] = False  # the edge into the goal
+    blamed = upstream_blame(g, gd.edges, good)
+    k = len(good) - 1
+    while k > 0 and live[k] <= 1:
+        k -= 1
+    # every edge from the last state with a choice to the goal is bad; the rest stay good
+    assert not blamed[k:].any() and blamed[:k].all()
+    assert np.array_equal(upstream_blame(g, gd.edges, np.ones(len(good), bool)), np.ones(len(good), bool))
+
+
+def test_path_features_are_the_paper_features_times_length(routes):
+    from blind_cli.features import get_feature_set
+
+    g = routes
+    a, b = g.positions[g.edges[:, 0]], g.positions[g.edges[:, 1]]
+    sensed = grid_map(0.02, [-0.5, -0.5, 0.5], [1.5, 0.5, 1.5], [0.3, -0.05, 0.9], [0.7, 0.05, 1.1])
+    paper, path = get_feature_set("paper")(a, b, sensed), get_feature_set("paper-path")(a, b, sensed)
+    assert np.allclose(path, paper * np.linalg.norm(b - a, axis=1)[:, None])

@@ -98,6 +98,23 @@ def log_likelihood(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evid
     return np.where(evidence.counts[:, None], per_label, 0.0).sum(axis=0)
 
 
+def upstream_blame(g: ConnectedRoadmap, edges: np.ndarray, good: np.ndarray) -> np.ndarray:
+    """Labels of a guidance's edges with a bad edge's blame also laid on the choice that led to it
+    when its own state offers no other live action.
+
+    Such a label says nothing about the reward (1 − softmax = 0 for every w, see
+    :class:`Evidence`), yet the route was still bad: the last state with a choice chose it. The
+    vertex just before the goal, say, often has the goal edge alone; without this its collision
+    would never move the guidance off the vertex.
+    """
+    good = np.asarray(good, dtype=bool).copy()
+    live = np.array([int(g.alive[g.edges[g.out_of(int(v)), 1]].sum()) for v in g.edges[edges, 0]])
+    for k in range(len(edges) - 1, 0, -1):
+        if not good[k] and live[k] <= 1:
+            good[k - 1] = False
+    return good
+
+
 def policy_walk(log_post, z0: np.ndarray, n_grid: int, steps: int, burn_in: int, rng: np.random.Generator):
     """PolicyWalk (Ramachandran & Amir 2007, Alg. 2) on integer grid coordinates z ∈ [−n, n]^F,
     C chains in the columns of ``z0`` (F,C): move one random coordinate of each chain by ±1 and
@@ -175,8 +192,9 @@ class BIRL:
         chains continue from where the last update left them (a warm start), then burn in again."""
         if self.z is None or self.z.shape[0] != g.features.shape[1]:
             self.reset(g, self.rng)
-        self._edges.append(np.asarray(guidance.edges, dtype=np.int64))
-        self._good.append(edge_labels(guidance, critique))
+        edges = np.asarray(guidance.edges, dtype=np.int64)
+        self._edges.append(edges)
+        self._good.append(upstream_blame(g, edges, edge_labels(guidance, critique)))
         evidence = Evidence.build(g, np.concatenate(self._edges), np.concatenate(self._good))
         o = self.options
         base_s, phi_s = base_costs(g)[g.dp.perm], g.features[g.dp.perm]
