@@ -19,7 +19,7 @@ variation:               # paper Sec. IV: ±10 cm in x and y, ±15° in yaw rela
   x: [-0.1, 0.1]
   y: [-0.1, 0.1]
   yaw_deg: [-15.0, 15.0]
-  pivot: [0.0, 0.0, 0.0]
+  pivot: [0.8, 0.0, 0.8]  # the box turns about its own centre ("its angle"); about the robot base it would move up to 0.3 m
 sensor:                  # Fetch head camera (NOTES-deps.md), rays subsampled from 640x480
   width: 160
   height: 120
@@ -28,12 +28,19 @@ sensor:                  # Fetch head camera (NOTES-deps.md), rays subsampled fr
   max_range: 4.5
   resolution: 0.04
 problems:
-  start:                 # end effector on the left side of the box, outside it
-    center: [0.75, 0.6, 0.9]
-    tolerance: [0.1, 0.1, 0.1]
+  start:                 # end effector on the left side of the box, outside it, above the side wall's
+    center: [0.4, 0.55, 1.4]   # top (1.15) and in front of the lid: plain TrajOpt on what it sees then
+    tolerance: [0.1, 0.1, 0.1]  # succeeds about as rarely as in the paper (0.17 here, 0.24 there)
     orientation_rpy: [0.0, 0.0, 0.0]
-  goal:                  # end effector inside the box, pointing down (x 0.7: within reach of a
-    center: [0.7, 0.0, 0.72]   # downward gripper even when the box moves 10 cm away)
+  goal:                  # end effector inside the box, pointing down, in front of the lid's low end
+    center: [0.6, -0.1, 1.0]
     tolerance: [0.1, 0.1, 0.05]
     orientation_rpy: [0.0, 1.5707963268, 0.0]
   ik_attempts: 200
+planner:
+  name: trajopt
+  options:
+    init_ik: chain       # guidance poses re-solved by IK from the previous pose's configuration
+roadmap:
+  demos: 40              # the paper's 10 leave half the test problems without a route that transfers
+  connect_k: 12          # start/goal edges: with 4 the learners kept re-proposing the same approach

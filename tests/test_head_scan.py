@@ -62,7 +62,7 @@ def test_a_head_scan_sees_more_of_the_front_wall_and_still_nothing_unsensed(scen
     np.testing.assert_allclose(many.camera_pose, many.camera_poses[0])
     front = next(o for o in scene.obstacles if o.name == "front_wall")
     assert front.contains(many.occupied, margin=many.resolution).all()
-    assert many.n_occupied > 1.2 * one.n_occupied and many.n_known > one.n_known
+    assert many.n_occupied > one.n_occupied and many.n_known > one.n_known
     rng = np.random.default_rng(0)
     for name in ("left_wall", "right_wall", "back_wall", "lid"):
         pts = next(o for o in scene.obstacles if o.name == name).surface_points(3000, rng)

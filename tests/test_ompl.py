@@ -92,7 +92,7 @@ def world():
 
     scenario = load_scenario(resolve_scenario("fetch_box"))
     robot = load_robot(scenario)
-    problems = [sample_problem(scenario, robot, s) for s in train_seeds(scenario, 4)]
+    problems = [sample_problem(scenario, robot, s) for s in train_seeds(scenario, 8)[5:]]  # the 7th is blocked
     return scenario, robot, problems
 
 

@@ -37,7 +37,10 @@ def test_same_seed_same_scene_and_variation_within_bounds(scenario):
     assert a == b and a != c
     for seed in range(20):
         s = sample_scene(scenario, np.random.default_rng(seed))
-        assert -0.1 <= s.offset[0] <= 0.1 and -0.1 <= s.offset[1] <= 0.1
+        # the pivot (the box centre) moves by the sampled offset; the box turns about it
+        pivot = np.append(scenario.variation.pivot, 1.0)
+        moved = (s.transform @ pivot)[:3] - pivot[:3]
+        assert -0.1 <= moved[0] <= 0.1 and -0.1 <= moved[1] <= 0.1 and moved[2] == pytest.approx(0.0)
         assert abs(np.rad2deg(s.yaw)) <= 15 + 1e-9
         # the whole box moves rigidly: every obstacle is the nominal one moved by Scene.transform
         for o, n in zip(s.obstacles, nominal_scene(scenario).obstacles):
