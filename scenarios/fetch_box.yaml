@@ -44,3 +44,13 @@ planner:
 roadmap:
   demos: 40              # the paper's 10 leave half the test problems without a route that transfers
   connect_k: 12          # start/goal edges: with 4 the learners kept re-proposing the same approach
+methods:                 # the paper's four (benchmark --methods all), and ours
+  p-trajopt: {planner: trajopt, roadmap: false, learner: null}
+  r-blind: {planner: trajopt, roadmap: true, learner: random}
+  p-blind: {planner: trajopt, roadmap: true, learner: penalty}
+  blind: {planner: trajopt, roadmap: true, learner: birl}
+  blind+:                # BIRL, plus P-BLIND's cost on every edge the person called bad, a posterior sample
+    planner: trajopt
+    roadmap: true
+    learner: birl
+    learner_options: {bad_edge_cost: 100.0, estimate: sample}

@@ -227,3 +227,17 @@ def test_path_features_are_the_paper_features_times_length(routes):
     sensed = grid_map(0.02, [-0.5, -0.5, 0.5], [1.5, 0.5, 1.5], [0.3, -0.05, 0.9], [0.7, 0.05, 1.1])
     paper, path = get_feature_set("paper")(a, b, sensed), get_feature_set("paper-path")(a, b, sensed)
     assert np.allclose(path, paper * np.linalg.norm(b - a, axis=1)[:, None])
+
+
+def test_birl_with_a_bad_edge_cost_never_repeats_a_bad_edge(routes):
+    g = routes
+    plain, plus = BIRL(BIRL.Options(seed=0)), BIRL(BIRL.Options(seed=0, bad_edge_cost=100.0))
+    plain.reset(g, np.random.default_rng(0))
+    costs0 = plus.reset(g, np.random.default_rng(0))
+    assert np.array_equal(costs0, base_costs(g))  # nothing said yet: the paper's costs
+    gd = guidance_search(g, costs0, T + 1)
+    critique = truthful_critique(g, gd)
+    bad = gd.edges[~edge_labels(gd, critique)]
+    learned, penalised = plain.update(g, gd, critique), plus.update(g, gd, critique)
+    assert np.allclose(penalised - learned, 100.0 * np.isin(np.arange(g.n_edges), bad))
+    assert not np.isin(guidance_search(g, penalised, T + 1).edges, bad).any()

@@ -160,6 +160,10 @@ class BIRL:
             default="mean", description="edge costs from the posterior mean of w, or from one posterior sample"
         )
         seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
+        bad_edge_cost: float = Field(
+            default=0.0, ge=0,
+            description="also add this cost to every edge labelled bad (P-BLIND's penalty on top of the "
+                        "learned reward); 0: the paper's BLIND")
 
     def __init__(self, options: "BIRL.Options | None" = None, scenario=None):
         self.options = options or self.Options()
@@ -173,7 +177,13 @@ class BIRL:
         self.stats: dict = {}
 
     def costs(self, g: ConnectedRoadmap, w: np.ndarray) -> np.ndarray:
-        return edge_costs(base_costs(g), g.features, w)
+        costs = edge_costs(base_costs(g), g.features, w)
+        if self.options.bad_edge_cost and self._edges:
+            # the person's own words about an edge outweigh what the linear reward can express
+            bad = np.concatenate(self._edges)[~np.concatenate(self._good)]
+            costs = costs.copy()
+            costs[np.unique(bad)] += self.options.bad_edge_cost
+        return costs
 
     def reset(self, g: ConnectedRoadmap, rng: np.random.Generator | None = None) -> np.ndarray:
         """No critique yet: the prior mean w = 0, i.e. the base costs."""
