@@ -265,3 +265,17 @@ def test_ray_executor_without_ray_says_how_to_install():
     job = EpisodeJob("x.yaml", None, "blind", 0, 1, None)
     with pytest.raises(BlindError, match=r"executor 'ray' needs the ray extra: pip install 'blind\[ray\]'"):
         list(execute([job], "ray"))
+
+
+def test_a_later_run_on_the_same_problems_adds_its_methods_to_the_report():
+    from blind_cli.benchmark.runner import merged_run
+
+    first = {"methods": ["p-trajopt", "blind"], "configs": {"p-trajopt": "a", "blind": "b"},
+             "seeds": [0, 1], "max_queries": 10, "critic": "oracle"}
+    more = {**first, "methods": ["blind+", "blind"], "configs": {"blind+": "c", "blind": "b2"}}
+    merged = merged_run(first, more)
+    assert merged["methods"] == ["p-trajopt", "blind+", "blind"]  # earlier ones first, then this run's order
+    assert merged["configs"] == {"p-trajopt": "a", "blind": "b2", "blind+": "c"}
+    other_problems = {**more, "seeds": [0, 1, 2]}
+    assert merged_run(first, other_problems) == other_problems
+    assert merged_run(None, first) == first

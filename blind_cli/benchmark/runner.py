@@ -276,6 +276,17 @@ def _digest(value: Any) -> str:
     return hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def merged_run(previous: dict | None, current: dict) -> dict:
+    """What the report shows after ``current``: on the same problems, cap and critic, the methods of
+    ``previous`` and ``current`` together (``-m blind+`` after ``--methods all`` adds a row; a
+    method run again shows its newest configuration); anything else replaces ``previous``."""
+    same = previous is not None and all(previous.get(k) == current[k] for k in ("seeds", "max_queries", "critic"))
+    if not same:
+        return current
+    methods = [m for m in previous["methods"] if m not in current["methods"]] + list(current["methods"])
+    return {**current, "methods": methods, "configs": {**previous["configs"], **current["configs"]}}
+
+
 def config_hash(base: dict[str, Any], method_spec: dict[str, Any], roadmap_digest: str | None) -> str:
     """The key an episode is stored under (with scenario, seed, method): resuming means equal hashes."""
     return _digest({"base": base, "method": method_spec, "roadmap": roadmap_digest})
@@ -389,8 +400,9 @@ def run_benchmark(run: BenchmarkRun, jobs: int | None = None, executor: str = "p
                                                 json.dumps(sc.model_dump(mode="json", exclude={"source"}))))
         planner_ids = {m: store.planner_id(m, {**sc.methods[m].model_dump(mode="json"), "config_hash": run.configs[m]})
                        for m in run.methods}
-        store.set_meta("last_run", {"methods": run.methods, "configs": run.configs, "seeds": run.seeds,
-                                    "max_queries": run.max_queries, "critic": run.critic})
+        store.set_meta("last_run", merged_run(store.get_meta("last_run"), {
+            "methods": run.methods, "configs": run.configs, "seeds": run.seeds,
+            "max_queries": run.max_queries, "critic": run.critic}))
         finished = store.finished(sc.name)
         todo = [j for j in run.jobs() if (j.seed, j.method, run.configs[j.method]) not in finished]
         total = len(run.seeds) * len(run.methods)
