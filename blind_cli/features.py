@@ -84,3 +84,23 @@ def paper_path_features(positions_a: np.ndarray, positions_b: np.ndarray, sensed
     w·φ > 0 per edge the DAG's best path would otherwise hop as many edges as T allows)."""
     length = np.linalg.norm(np.asarray(positions_b, dtype=float) - np.asarray(positions_a, dtype=float), axis=1)
     return paper_features(positions_a, positions_b, sensed) * length[:, None]
+
+
+RBF_GRID = (3, 3, 3)  # radial-basis centres per axis over the edges' bounding box
+
+
+@feature_set("paper+rbf", names=paper_features.names + tuple(f"rbf{i}" for i in range(int(np.prod(RBF_GRID)))))
+def paper_rbf_features(positions_a: np.ndarray, positions_b: np.ndarray, sensed) -> np.ndarray:
+    """The paper's five, plus Gaussian radial bases of the edge midpoint on a 3×3×3 grid spanning
+    the connected roadmap's end effector (σ = the grid spacing): a weight per region, so a
+    critique can make the place where a segment collided costly without changing the whole route.
+    """
+    a = np.asarray(positions_a, dtype=float)
+    b = np.asarray(positions_b, dtype=float)
+    mid = 0.5 * (a + b)
+    lo, hi = np.minimum(a, b).min(axis=0), np.maximum(a, b).max(axis=0)
+    axes = [np.linspace(l, h, n) for l, h, n in zip(lo, hi, RBF_GRID)]
+    centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    sigma = np.maximum((hi - lo) / (np.array(RBF_GRID) - 1), 1e-3)
+    rbf = np.exp(-0.5 * ((((mid[:, None, :] - centres[None]) / sigma) ** 2).sum(axis=2)))
+    return np.column_stack([paper_features(a, b, sensed), rbf])

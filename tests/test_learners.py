@@ -241,3 +241,20 @@ def test_birl_with_a_bad_edge_cost_never_repeats_a_bad_edge(routes):
     learned, penalised = plain.update(g, gd, critique), plus.update(g, gd, critique)
     assert np.allclose(penalised - learned, 100.0 * np.isin(np.arange(g.n_edges), bad))
     assert not np.isin(guidance_search(g, penalised, T + 1).edges, bad).any()
+
+
+def test_radial_basis_features_mark_where_an_edge_runs(routes):
+    from blind_cli.features import RBF_GRID, get_feature_set
+
+    g = routes
+    a, b = g.positions[g.edges[:, 0]], g.positions[g.edges[:, 1]]
+    sensed = grid_map(0.02, [-0.5, -0.5, 0.5], [1.5, 0.5, 1.5], [0.3, -0.05, 0.9], [0.7, 0.05, 1.1])
+    phi = get_feature_set("paper+rbf")(a, b, sensed)
+    assert phi.shape == (len(a), 5 + int(np.prod(RBF_GRID)))
+    assert np.allclose(phi[:, :5], get_feature_set("paper")(a, b, sensed))
+    rbf = phi[:, 5:]
+    assert np.all((rbf > 0) & (rbf <= 1))
+    # edges far apart along x light up different bases
+    mid = 0.5 * (a + b)
+    first, last = np.argmin(mid[:, 0]), np.argmax(mid[:, 0])
+    assert np.argmax(rbf[first]) != np.argmax(rbf[last])
