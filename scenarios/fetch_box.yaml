@@ -49,8 +49,8 @@ methods:                 # the paper's four (benchmark --methods all), and ours
   r-blind: {planner: trajopt, roadmap: true, learner: random}
   p-blind: {planner: trajopt, roadmap: true, learner: penalty}
   blind: {planner: trajopt, roadmap: true, learner: birl}
-  blind+:                # BIRL, plus P-BLIND's cost on every edge the person called bad, a posterior sample
+  blind+:                # BIRL, plus P-BLIND's cost on every edge the person called bad
     planner: trajopt
     roadmap: true
     learner: birl
-    learner_options: {bad_edge_cost: 100.0, estimate: sample}
+    learner_options: {bad_edge_cost: 100.0}
