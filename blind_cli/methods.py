@@ -31,6 +31,19 @@ def build_method(scenario: Scenario, name: str) -> Method:
     return Method(name, scenario.methods[name], planner, learner)
 
 
+def resolved_options(scenario: Scenario, name: str) -> dict:
+    """Method ``name`` with every plugin option as the plugin will run it, its defaults included:
+    a changed default is a changed method (the benchmark's resume key hashes this)."""
+    from blind_cli.scenario import validate_plugin_options
+
+    out = {"method": scenario.methods[name].model_dump(mode="json")}
+    for kind, section in zip(("planners", "learners"), method_sections(scenario, name)):
+        if section is not None:
+            options = validate_plugin_options(scenario, kind, section)
+            out[kind] = {"name": section.name, "options": None if options is None else options.model_dump(mode="json")}
+    return out
+
+
 def build_critic(scenario: Scenario, name: str | None = None, options: dict | None = None):
     """The critic plugin ``name`` (default: the scenario's)."""
     return registry.create("critics", critic_section(scenario, name, options), scenario)

@@ -279,3 +279,16 @@ def test_a_later_run_on_the_same_problems_adds_its_methods_to_the_report():
     other_problems = {**more, "seeds": [0, 1, 2]}
     assert merged_run(first, other_problems) == other_problems
     assert merged_run(None, first) == first
+
+
+def test_a_changed_plugin_default_changes_the_resume_key():
+    from blind_cli.learners.birl import BIRL
+    from blind_cli.methods import resolved_options
+    from blind_cli.scenario import load_scenario, resolve_scenario
+
+    scenario = load_scenario(resolve_scenario("fetch_box"))
+    before = resolved_options(scenario, "blind")
+    assert before["learners"]["options"]["estimate"] == BIRL.Options().estimate  # defaults are spelled out
+    other = scenario.model_copy(update={"learner": scenario.learner.model_copy(update={"options": {"estimate": "mean"}})})
+    assert (resolved_options(other, "blind") == before) == (BIRL.Options().estimate == "mean")
+    assert resolved_options(scenario, "p-trajopt").get("learners") is None

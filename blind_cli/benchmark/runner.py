@@ -355,7 +355,7 @@ def plan_benchmark(scenario_path: Path, methods: str = "all", problems: int | No
     """Resolve the command's options against the scenario; build (or reuse) the shared roadmap."""
     from blind_cli import registry
     from blind_cli.benchmark.store import ResultsStore
-    from blind_cli.methods import expand_methods
+    from blind_cli.methods import expand_methods, resolved_options
     from blind_cli.scenario import load_scenario
     from blind_cli.world.problems import test_seeds
 
@@ -379,8 +379,8 @@ def plan_benchmark(scenario_path: Path, methods: str = "all", problems: int | No
     roadmap_path = prepare_roadmap(scenario, directory, roadmap, console) if needs_roadmap else None
     digest = npz_digest(roadmap_path) if roadmap_path is not None else None
     base = base_config(scenario, cap, critic)
-    configs = {m: config_hash(base, scenario.methods[m].model_dump(mode="json"),
-                              digest if scenario.methods[m].roadmap else None) for m in names}
+    configs = {m: config_hash(base, resolved_options(scenario, m), digest if scenario.methods[m].roadmap else None)
+               for m in names}
     return BenchmarkRun(scenario, Path(scenario_path).resolve(), directory, names, seeds, cap, critic, roadmap_path,
                         configs)
 
