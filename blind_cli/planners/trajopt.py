@@ -30,17 +30,16 @@ Two additions to TrajOpt, both measured on fetch_box (benchmarks/bench_trajopt.p
 QP step the guidance waypoints get one Gauss–Newton correction toward the pose error the model
 predicted (a second-order correction; without it the O(Δ²) pose residual of each step piles up
 and the trust box collapses: median 40 instead of ~10 iterations), and the guided initial
-trajectory re-solves each guidance pose by IK near the start–goal line (the roadmap's stored
-configurations are often on another IK branch). Only the pairs within ``check_distance`` of
+trajectory runs through the vertices' stored configurations moved onto one branch
+(:func:`nearest_twins`), each optionally re-solved by IK (``init_ik``). Only the pairs within ``check_distance`` of
 the safe distance enter the QP; a Lipschitz bound picks them without computing the rest.
 """
 
 from __future__ import annotations
 
-from typing import Literal
-
 import time
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
