@@ -490,16 +490,35 @@ class TrajOpt:
                 if q is not None:
                     Q[k] = q
         elif self.options.init_ik == "chain":
-            for k in range(1, len(tau) - 1):  # seeded at the previous pose's configuration and at the stored one
-                found = [q for seed in (Q[k - 1], Q[k])
-                         if (q := problem.robot.ik(guidance.poses[k], rng, seed_q=seed,
-                                                   position_only=self.options.position_only, attempts=1)) is not None]
-                if found:
-                    Q[k] = min(found, key=lambda q: float(np.sum((q - Q[k - 1]) ** 2)))
+            Q = self.chained(problem, guidance, Q, tau, rng)
         t = np.arange(T + 1)
         k = np.clip(np.searchsorted(tau, t, side="right") - 1, 0, len(tau) - 2)
         s = ((t - tau[k]) / (tau[k + 1] - tau[k]))[:, None]
         return (1.0 - s) * Q[k] + s * Q[k + 1]
+
+    def chained(self, problem: PlanningProblem, guidance: Guidance, Q: np.ndarray, tau: np.ndarray,
+                rng: np.random.Generator) -> np.ndarray:
+        """Each inner guidance pose solved by IK twice, along a chain from the start (seeded at the
+        previous pose's solution) and along one back from the goal; per pose the candidates are
+        those two and the stored configuration's twins, and the shortest trajectory through them
+        wins (:func:`shortest_through`). The backward chain keeps the last poses on the goal's
+        branch, so the arm does not switch branches in the final segment."""
+        robot, K = problem.robot, len(Q)
+
+        def solve(k, seed):
+            return robot.ik(guidance.poses[k], rng, seed_q=seed, position_only=self.options.position_only, attempts=1)
+
+        forward, backward = Q.copy(), Q.copy()
+        for k in range(1, K - 1):
+            q = solve(k, forward[k - 1])
+            forward[k] = q if q is not None else Q[k]
+        for k in range(K - 2, 0, -1):
+            q = solve(k, backward[k + 1])
+            backward[k] = q if q is not None else Q[k]
+        options = [Q[:1]] + [np.vstack([forward[k], backward[k], robot.equivalent_configurations(Q[k])])
+                             if hasattr(robot, "equivalent_configurations") else np.stack([forward[k], backward[k], Q[k]])
+                             for k in range(1, K - 1)] + [Q[-1:]]
+        return shortest_through(options, tau)
 
     def perturbed(self, problem: PlanningProblem, X: np.ndarray, rng: np.random.Generator, tries: int = 20) -> np.ndarray:
         """X with its mid-time waypoint pulled toward a random configuration, a hat in between.
@@ -641,7 +660,13 @@ def nearest_twins(robot, Q: np.ndarray, tau: np.ndarray) -> np.ndarray:
     twins = getattr(robot, "equivalent_configurations", None)
     if twins is None or len(Q) < 3:
         return Q
-    options = [Q[:1]] + [twins(q) for q in Q[1:-1]] + [Q[-1:]]
+    return shortest_through([Q[:1]] + [twins(q) for q in Q[1:-1]] + [Q[-1:]], tau)
+
+
+def shortest_through(options: list[np.ndarray], tau: np.ndarray) -> np.ndarray:
+    """One configuration per guidance vertex from its candidates ``options[k]`` (m_k,d), the first
+    and last lists holding the fixed start and goal: the choice minimising (1a) of the
+    piecewise-linear trajectory, Σ_k ‖q_{k+1} − q_k‖² / (τ_{k+1} − τ_k), by Viterbi."""
     gap = np.diff(np.asarray(tau, dtype=float))
     cost, back = np.zeros(1), []
     for k in range(1, len(options)):
