@@ -244,3 +244,28 @@ def test_reference_weight_keeps_the_plan_near_the_demonstrated_postures():
     dist = [float(np.abs(r.waypoints - init).max()) for r in far]
     assert dist[1] < 0.5 * dist[0]
     assert all(r.status == PlanResult.CONVERGED for r in far)
+
+
+def test_shortest_through_picks_the_cheapest_candidates():
+    from blind_cli.planners.trajopt import shortest_through
+
+    start, goal = np.zeros((1, 2)), np.array([[3.0, 0.0]])
+    middle = [np.array([[1.0, 5.0], [1.0, 0.0]]), np.array([[2.0, 0.0], [2.0, -5.0]])]
+    picked = shortest_through([start, *middle, goal], np.arange(4))
+    assert np.allclose(picked, [[0, 0], [1, 0], [2, 0], [3, 0]])
+
+
+def test_chained_initial_trajectory_meets_the_poses_and_is_no_longer_than_the_forward_chain():
+    pb = problem(Boxes.empty(), waypoints=11)
+    vias = [0.5 * (START + GOAL) + d for d in (np.array([0.0, 0.3, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]),
+                                                np.array([0.0, -0.3, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]))]
+    configs = np.stack([START, *vias, GOAL])
+    configs[2] = robot().equivalent_configurations(configs[2])[3]  # stored on the other branch
+    tau = np.array([0, 3, 7, 10])
+    g = Guidance(np.arange(4), np.arange(3), tau, robot().fk_many(configs), configs)
+    planner = TrajOpt(TrajOpt.Options(init_ik="chain"))
+    Q = planner.chained(pb, g, configs.copy(), tau, np.random.default_rng(0))
+    F = robot().fk_many(Q)
+    assert np.abs(F[1:3, :3, 3] - g.poses[1:3, :3, 3]).max() < 0.01
+    cost = lambda X: float(np.sum(np.diff(X, axis=0) ** 2 / np.diff(tau)[:, None]))  # noqa: E731
+    assert cost(Q) <= cost(configs) + 1e-9
