@@ -186,16 +186,23 @@ def depth_readings(sensor: SensorSpec, camera_pose: np.ndarray, obstacles: Itera
 
 
 def octomap_cells(points: np.ndarray, origin: np.ndarray, resolution: float) -> tuple[np.ndarray, np.ndarray]:
-    """Insert a point cloud into a fresh OctoMap; integer indices of its occupied and free cells.
+    """Insert a point cloud into a fresh OctoMap; integer indices of its occupied and free cells."""
+    return fused_cells([(points, origin)], resolution)
+
+
+def fused_cells(clouds, resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Insert every (points (n,3), sensor origin (3,)) cloud into one fresh OctoMap; integer
+    indices of its occupied and free cells.
 
     ``insertPointCloud`` ray-traces every beam from the origin: cells on the beam become free,
     the end cell occupied (occupied wins when both happen in one scan). ``extractPointCloud``
     returns the centres of the finest-resolution cells, also inside pruned (merged) leaves.
     """
     tree = octomap.OcTree(resolution)
-    if len(points):
-        tree.insertPointCloud(np.ascontiguousarray(points, dtype=float), np.asarray(origin, dtype=float),
-                              maxrange=-1.0)  # every reading kept is within range already
+    for points, origin in clouds:
+        if len(points):
+            tree.insertPointCloud(np.ascontiguousarray(points, dtype=float), np.asarray(origin, dtype=float),
+                                  maxrange=-1.0)  # every reading kept is within range already
     return _tree_cells(tree, resolution)
 
 
@@ -280,17 +287,10 @@ def sense(scenario: Scenario, camera_pose: np.ndarray, scene: Scene) -> SensedMa
     sensor = scenario.sensor
     poses = np.array(camera_pose, dtype=float).reshape(-1, 4, 4)
     camera_pose = poses[0]
-    tree = octomap.OcTree(sensor.resolution)
-    readings = []
-    for pose in poses:
-        hits = depth_readings(sensor, pose, scene.sensed)
-        if len(hits):
-            tree.insertPointCloud(np.ascontiguousarray(hits, dtype=float), np.asarray(pose[:3, 3], dtype=float),
-                                  maxrange=-1.0)  # every reading kept is within range already
-        readings.append(hits)
+    readings = [depth_readings(sensor, pose, scene.sensed) for pose in poses]
+    occ, free = fused_cells(zip(readings, poses[:, :3, 3]), sensor.resolution)
     hits = np.concatenate(readings)
     hit_views = np.repeat(np.arange(len(poses)), [len(r) for r in readings])
-    occ, free = _tree_cells(tree, sensor.resolution)
     known = np.concatenate([occ, free])
     if len(known):
         lo = known.min(axis=0)
