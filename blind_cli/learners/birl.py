@@ -43,6 +43,13 @@ def log1mexp(x: np.ndarray) -> np.ndarray:
         return np.where(x > LOG_HALF, np.log(-np.expm1(x)), np.log1p(-np.exp(x)))
 
 
+def live_actions(g: ConnectedRoadmap, states: np.ndarray) -> np.ndarray:
+    """(n,) how many of each state's out-edges lead to a vertex from which the goal is reachable."""
+    alive_out = np.concatenate([[0], np.cumsum(g.alive[g.edges[g.out_edges, 1]])])
+    states = np.asarray(states, dtype=np.int64)
+    return alive_out[g.out_ptr[states + 1]] - alive_out[g.out_ptr[states]]
+
+
 @dataclass(frozen=True)
 class Evidence:
     """Labelled (state, action) pairs laid out for vectorised softmax over each state's actions.
@@ -72,9 +79,8 @@ class Evidence:
         label_of = np.repeat(np.arange(len(edges)), sizes)
         rows = g.out_edges[lo[label_of] + np.arange(sizes.sum()) - starts[label_of]]
         chosen = starts + np.array([np.flatnonzero(rows[s : s + n] == e)[0] for s, n, e in zip(starts, sizes, edges)], dtype=np.int64)
-        live = g.alive[g.edges[rows, 1]]
-        live_count = np.bincount(label_of, weights=live, minlength=len(edges))
-        return cls(inv[rows], label_of, starts, chosen, np.asarray(good, bool), np.asarray(good, bool) | (live_count > 1))
+        good = np.asarray(good, bool)
+        return cls(inv[rows], label_of, starts, chosen, good, good | (live_actions(g, states) > 1))
 
 
 def log_likelihood(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence, alpha: float) -> np.ndarray:
@@ -108,7 +114,7 @@ def upstream_blame(g: ConnectedRoadmap, edges: np.ndarray, good: np.ndarray) -> 
     would never move the guidance off the vertex.
     """
     good = np.asarray(good, dtype=bool).copy()
-    live = np.array([int(g.alive[g.edges[g.out_of(int(v)), 1]].sum()) for v in g.edges[edges, 0]])
+    live = live_actions(g, g.edges[edges, 0])
     for k in range(len(edges) - 1, 0, -1):
         if not good[k] and live[k] <= 1:
             good[k - 1] = False
