@@ -147,7 +147,8 @@ def distances(points: np.ndarray, centers: np.ndarray) -> np.ndarray:
 class Terms:
     """The constraints of eq. (1) for one problem (and guidance): evaluate and linearise at X."""
 
-    def __init__(self, problem: PlanningProblem, guidance: Guidance | None, options: "TrajOpt.Options", timer: Timer):
+    def __init__(self, problem: PlanningProblem, guidance: Guidance | None, options: "TrajOpt.Options", timer: Timer,
+                 reference: np.ndarray | None = None):
         self.robot = problem.robot
         self.boxes = problem.sensed.boxes
         self.n_boxes = len(np.asarray(self.boxes.centers))
@@ -166,7 +167,8 @@ class Terms:
         self.lower = np.asarray(self.robot.lower, dtype=float)
         self.upper = np.asarray(self.robot.upper, dtype=float)
         self.tau = np.zeros(0, dtype=int)
-        self.reference = None  # the demonstrated postures the guided plan stays near (reference_weight)
+        # the demonstrated postures a guided plan stays near (reference_weight > 0)
+        self.reference = reference if guidance is not None and options.reference_weight > 0 else None
         if guidance is not None:
             tau = np.asarray(guidance.timesteps, dtype=int)
             inner = (tau > 0) & (tau < self.T)  # poses at x_0, x_T are fixed by (1b), (1c)
@@ -442,13 +444,13 @@ class TrajOpt:
         random_init_blend: float = Field(
             default=0.5, ge=0, le=1,
             description="plain mode / restarts: mid-time waypoint moved this far toward a random configuration")
+        validate_joint_step: float = Field(default=0.05, gt=0, description="dense validation joint step (rad)")
+        validate_point_step: float = Field(default=0.03, gt=0, description="dense validation sphere step (m)")
+
         @field_validator("init_ik", mode="before")
         @classmethod
         def _init_ik_bool(cls, value):  # the earlier boolean form: true = line, false = off
             return {True: "line", False: "off"}.get(value, value) if isinstance(value, bool) else value
-
-        validate_joint_step: float = Field(default=0.05, gt=0, description="dense validation joint step (rad)")
-        validate_point_step: float = Field(default=0.03, gt=0, description="dense validation sphere step (m)")
 
     def __init__(self, options: "TrajOpt.Options | None" = None, scenario=None):
         import qpsolvers
@@ -515,8 +517,7 @@ class TrajOpt:
         for k in range(K - 2, 0, -1):
             q = solve(k, backward[k + 1])
             backward[k] = q if q is not None else Q[k]
-        options = [Q[:1]] + [np.vstack([forward[k], backward[k], robot.equivalent_configurations(Q[k])])
-                             if hasattr(robot, "equivalent_configurations") else np.stack([forward[k], backward[k], Q[k]])
+        options = [Q[:1]] + [np.vstack([forward[k], backward[k], twins_of(robot, Q[k])])
                              for k in range(1, K - 1)] + [Q[-1:]]
         return shortest_through(options, tau)
 
@@ -619,11 +620,9 @@ class TrajOpt:
         n = int(problem.waypoints)
         if n < 3:
             raise BlindError(f"planner.waypoints must be at least 3, got {n}")
-        terms = Terms(problem, guidance, o, timer)
         base = (self.guided_initial(problem, guidance, rng) if guidance is not None
                 else self.straight_line(start, goal, n))
-        if guidance is not None and o.reference_weight > 0:
-            terms.reference = base
+        terms = Terms(problem, guidance, o, timer, reference=base)
         best: Attempt | None = None
         best_valid, iterations = False, 0
         for attempt in range(o.restarts + 1):
@@ -657,10 +656,15 @@ def nearest_twins(robot, Q: np.ndarray, tau: np.ndarray) -> np.ndarray:
     Vertices from different demonstrations sit on different twins: a forearm roll π away would
     make the initial trajectory spin the wrist through the box between two guidance poses.
     """
-    twins = getattr(robot, "equivalent_configurations", None)
-    if twins is None or len(Q) < 3:
+    if len(Q) < 3:
         return Q
-    return shortest_through([Q[:1]] + [twins(q) for q in Q[1:-1]] + [Q[-1:]], tau)
+    return shortest_through([Q[:1]] + [twins_of(robot, q) for q in Q[1:-1]] + [Q[-1:]], tau)
+
+
+def twins_of(robot, q: np.ndarray) -> np.ndarray:
+    """(m,d) ``robot.equivalent_configurations(q)``; just ``q`` for a robot that has none."""
+    twins = getattr(robot, "equivalent_configurations", None)
+    return twins(q) if twins is not None else np.asarray(q, dtype=float)[None]
 
 
 def shortest_through(options: list[np.ndarray], tau: np.ndarray) -> np.ndarray:
