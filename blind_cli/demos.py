@@ -10,6 +10,13 @@ A demonstration planned on the sensed map may still hit the part of the box the 
 such demos are kept (the paper's roadmap is built the same way, and its misleading guidance is what
 the critiques correct) and counted in the roadmap's metadata, ``demos_colliding_with_truth``.
 
+Vetted demonstrations (``roadmap.vet``, ours): every planned demo is shown to the scenario's critic
+in its OWN training scene, the way a person would watch a demonstration before teaching with it,
+and G is built from the first ``demos`` accepted ones in slot order. The builder gets the critic's
+verdict only, never the training scene's geometry. Slots are then planned in batches of ``demos``
+until enough were accepted or ``vet_slots`` were tried; which demos are kept depends on the slot
+order alone, not on the number of workers.
+
 Seeds. Demo i first tries the i-th training seed; when its plan fails (timeout, a start or goal invalid
 on the sensed map, no problem sampled) it retries with the (i + N)-th, then the (i + 2N)-th: which seeds a
 demo uses never depends on the other demos or on the number of workers. Every demo runs in a
@@ -57,6 +64,7 @@ class Demo:
     collides_with_truth: bool | None = None
     truth_clearance: float | None = None  # smallest swept sphere–obstacle distance in the TRUE scene (m)
     peak_memory_mb: float = 0.0  # largest resident set of the worker process
+    accepted: bool | None = None  # the critic's verdict in the demo's own scene (roadmap.vet), else None
 
     @property
     def status(self) -> str:
@@ -68,7 +76,7 @@ class Demo:
                 "attempts": [asdict(a) for a in self.attempts], "solve_seconds": self.solve_seconds,
                 "plan_seconds": self.plan_seconds, "check_seconds": self.check_seconds, "seconds": self.seconds,
                 "collides_with_truth": self.collides_with_truth, "truth_clearance": self.truth_clearance,
-                "peak_memory_mb": self.peak_memory_mb}
+                "accepted": self.accepted, "peak_memory_mb": self.peak_memory_mb}
 
 
 def attempt_seeds(seeds: list[int], n_demos: int, index: int) -> list[int]:
@@ -121,6 +129,10 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
         if plan.path is not None:
             demo.path, demo.seed = plan.path, seed
             demo.collides_with_truth, demo.truth_clearance = truth_check(scenario, problem, plan.path)
+            if spec.vet:
+                from blind_cli.methods import build_critic
+
+                demo.accepted = build_critic(scenario).review(problem, plan.path).accepted
             break
     demo.seconds = time.perf_counter() - t0
     demo.peak_memory_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -131,32 +143,57 @@ def _run_demo_task(task: tuple) -> Demo:
     return run_demo(*task)
 
 
+def demo_slots(scenario: Scenario, n_demos: int, seed: int) -> list[tuple]:
+    """(scenario, slot, its seeds) for every slot that may be planned: ``n_demos`` slots, or with
+    ``roadmap.vet`` up to ``vet_slots`` of them (only as many as it takes are run)."""
+    spec = scenario.roadmap
+    slots = max(spec.vet_slots, n_demos) if spec.vet else n_demos
+    seeds = training_seeds(scenario, seed, slots * (spec.demo_retries + 1))
+    return [(scenario, i, attempt_seeds(seeds, slots, i)) for i in range(slots)]
+
+
 def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progress: bool = False) -> list[Demo]:
-    """All demo slots, in index order, each in a fresh process of a pool of ``jobs`` workers."""
-    seeds = training_seeds(scenario, seed, n_demos * (scenario.roadmap.demo_retries + 1))
-    tasks = [(scenario, i, attempt_seeds(seeds, n_demos, i)) for i in range(n_demos)]
+    """The demo slots, in index order, each in a fresh process of a pool of ``jobs`` workers: all
+    ``n_demos``, or with ``roadmap.vet`` batches of ``n_demos`` until ``n_demos`` were accepted."""
+    tasks = demo_slots(scenario, n_demos, seed)
+    vet = scenario.roadmap.vet
     ctx = multiprocessing.get_context("forkserver")
     # the server imports this module once; each demo is then a cheap fork of a process that has
     # never drawn from OMPL's generator (ignored if another caller already started the server)
     ctx.set_forkserver_preload(["blind_cli.demos", "blind_cli.planners.ompl", "blind_cli.world.problems"])
     demos: list[Demo] = []
-    with ctx.Pool(max(1, min(jobs, n_demos)), maxtasksperchild=1) as pool:
-        results = pool.imap_unordered(_run_demo_task, tasks)
-        if progress:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    bar = job = None
+    if progress:
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-            columns = (TextColumn("demos"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                       TextColumn("{task.fields[note]}"))
-            with Progress(*columns, transient=False) as bar:
-                job = bar.add_task("demos", total=n_demos, note="")
-                for demo in results:
+        columns = (TextColumn("accepted demos" if vet else "demos"), BarColumn(), MofNCompleteColumn(),
+                   TimeElapsedColumn(), TextColumn("{task.fields[note]}"))
+        bar = Progress(*columns, transient=False)
+        bar.start()
+        job = bar.add_task("demos", total=n_demos, note="")
+    try:
+        with ctx.Pool(max(1, min(jobs, n_demos)), maxtasksperchild=1) as pool:
+            for lo in range(0, len(tasks), n_demos):
+                for demo in pool.imap_unordered(_run_demo_task, tasks[lo: lo + n_demos]):
                     demos.append(demo)
-                    failed = sum(d.path is None for d in demos)
-                    retried = sum(len(d.attempts) - 1 for d in demos)
-                    bar.update(job, advance=1, note=f"{retried} retried, {failed} failed" if retried or failed else "")
-        else:
-            demos.extend(results)
+                    if bar is not None:
+                        bar.update(job, completed=min(n_demos, sum(bool(d.accepted) for d in demos)) if vet else len(demos),
+                                   note=_progress_note(demos, vet))
+                if not vet or sum(bool(d.accepted) for d in demos) >= n_demos:
+                    break
+    finally:
+        if bar is not None:
+            bar.stop()
     return sorted(demos, key=lambda d: d.index)
+
+
+def _progress_note(demos: list[Demo], vet: bool) -> str:
+    failed = sum(d.path is None for d in demos)
+    retried = sum(len(d.attempts) - 1 for d in demos)
+    notes = [f"{len(demos)} planned, {sum(d.accepted is False for d in demos)} rejected"] if vet else []
+    if retried or failed:
+        notes.append(f"{retried} retried, {failed} failed")
+    return " · ".join(notes)
 
 
 def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int = 1, progress: bool = False):
@@ -178,6 +215,12 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
         raise BlindError(f"{scenario.source or scenario.name}: no demonstration could be planned in "
                          f"{scenario.roadmap.demo_retries + 1} attempts each (statuses: {', '.join(statuses)}); "
                          f"try a larger roadmap.demo_timeout or roadmap.demo_retries")
+    planned = len(good)
+    if scenario.roadmap.vet:
+        good = [d for d in good if d.accepted][:n_demos]
+        if not good:
+            raise BlindError(f"{scenario.source or scenario.name}: the critic accepted none of {planned} demonstrations "
+                             f"(roadmap.vet); try a larger roadmap.vet_slots or roadmap.vet: false")
     colliding = sum(bool(d.collides_with_truth) for d in good)
     metadata = {
         "scenario": scenario.name,
@@ -187,7 +230,9 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
         "demos_colliding_with_truth": colliding,
         "demo_collides_with_truth": [bool(d.collides_with_truth) for d in good],
         "demo_truth_clearance": [d.truth_clearance for d in good],
-        "demos_failed": len(demos) - len(good),
+        "demos_failed": len(demos) - planned,
+        "vetted": scenario.roadmap.vet,
+        "demos_planned": planned,
     }
     roadmap = Roadmap.from_demos([d.path for d in good], robot, scenario.roadmap, metadata=metadata)
     solve = [d.solve_seconds for d in demos]
@@ -198,7 +243,10 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
         "jobs": int(jobs),
         "n_requested": n_demos,
         "n_demos": len(good),
-        "n_failed": len(demos) - len(good),
+        "n_failed": len(demos) - planned,
+        "n_planned": planned,
+        "n_rejected": sum(d.accepted is False for d in demos),
+        "vetted": scenario.roadmap.vet,
         "n_retried": sum(len(d.attempts) > 1 for d in demos),
         "n_vertices": int(roadmap.n_vertices),
         "n_edges": int(roadmap.n_edges),

@@ -151,6 +151,9 @@ class RoadmapSpec(Strict):
     demo_planner: str = Field(default="RRTConnect", description="OMPL geometric planner for demos")
     demo_timeout: float = Field(default=2.0, gt=0, description="seconds per OMPL solve")
     demo_retries: int = Field(default=5, ge=0, description="new problems tried when a demo plan fails")
+    vet: bool = Field(default=False, description="show every demonstration to the critic in its own training scene and build G "
+                                               "from the accepted ones only; false: the paper's G, colliding demos kept")
+    vet_slots: int = Field(default=400, gt=0, description="with vet: demonstrations planned at most to find `demos` accepted ones")
     keyposes: int = Field(default=11, ge=2, description="roadmap vertices per demonstration")
     k: int = Field(default=3, ge=0, description="cross edges per vertex to other demos")
     radius: float = Field(default=0.25, gt=0, description="cross edge radius (m, end-effector position)")

@@ -18,11 +18,29 @@ SUMMARY_KEYS = {"n_demos", "n_vertices", "n_edges", "demos_colliding_with_truth"
                 "median_solve_seconds", "collision_check_share"}
 
 
+def with_roadmap(scenario, **changes):
+    return scenario.model_copy(update={"roadmap": scenario.roadmap.model_copy(update=changes)})
+
+
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
+def paper_scenario_file(tmp_path_factory):
+    """fetch_box with the paper's roadmap: every planned demo kept, no critic asked."""
+    import yaml
+
+    from blind_cli.scenario import resolve_scenario
+
+    data = yaml.safe_load(resolve_scenario("fetch_box").read_text())
+    data["roadmap"]["vet"] = False
+    path = tmp_path_factory.mktemp("scenario") / "fetch_box.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory, paper_scenario_file):
     """One CLI run, 2 demos, one worker: the files and the roadmap it wrote."""
     out = tmp_path_factory.mktemp("roadmap") / "box.roadmap.npz"
-    result = CliRunner().invoke(app, ["build-roadmap", "fetch_box", "-o", str(out), "--demos", str(N_DEMOS),
+    result = CliRunner().invoke(app, ["build-roadmap", str(paper_scenario_file), "-o", str(out), "--demos", str(N_DEMOS),
                                       "--jobs", "1"])
     assert result.exit_code == 0, result.output + repr(result.exception)
     return out, result.output
@@ -61,7 +79,7 @@ def test_same_seed_same_roadmap_and_jobs_do_not_matter(built, scenario):
 
     robot = load_robot(scenario)
     first = Roadmap.load(built[0])
-    parallel, summary = build_roadmap(scenario, robot, N_DEMOS, scenario.seeds.train, jobs=2)
+    parallel, summary = build_roadmap(with_roadmap(scenario, vet=False), robot, N_DEMOS, scenario.seeds.train, jobs=2)
     assert summary["jobs"] == 2
     assert same_roadmap(first, parallel)
     assert [d["seed"] for d in summary["demos"]] == first.metadata["demo_seeds"]
@@ -71,7 +89,7 @@ def test_another_seed_gives_another_roadmap(built, scenario):
     from blind_cli.demos import build_roadmap
     from blind_cli.world.problems import load_robot
 
-    other, _ = build_roadmap(scenario, load_robot(scenario), 1, scenario.seeds.train + 7, jobs=1)
+    other, _ = build_roadmap(with_roadmap(scenario, vet=False), load_robot(scenario), 1, scenario.seeds.train + 7, jobs=1)
     assert not np.allclose(other.configurations, Roadmap.load(built[0]).configurations[: len(other.t)])
 
 
@@ -117,3 +135,31 @@ def test_demos_are_checked_against_every_kind_of_true_obstacle(tmp_path, robot):
     sc = load_scenario(path)
     roadmap, summary = build_roadmap(sc, robot, 1, sc.seeds.train, jobs=1)
     assert summary["n_demos"] == 1 and summary["demos_colliding_with_truth"] in (0, 1)
+
+
+def test_vetted_roadmap_keeps_the_first_demos_the_critic_accepted_whatever_the_jobs(scenario, robot, tmp_path):
+    from blind_cli.demos import build_roadmap
+
+    vetted = with_roadmap(scenario, vet=True, vet_slots=60)
+    roadmap, summary = build_roadmap(vetted, robot, N_DEMOS, scenario.seeds.train, jobs=2)
+    demos = summary["demos"]
+    assert [d["index"] for d in demos] == list(range(len(demos)))  # a prefix of the slots, in order
+    accepted = [d for d in demos if d["accepted"]]
+    assert summary["n_demos"] == roadmap.n_demos == N_DEMOS and len(accepted) >= N_DEMOS
+    assert roadmap.metadata["demo_seeds"] == [d["seed"] for d in accepted[:N_DEMOS]]
+    assert summary["n_rejected"] == sum(d["accepted"] is False for d in demos) > 0  # most sensed-map demos collide
+    # the oracle's verdict and the (finer) truth bookkeeping agree on what was kept
+    assert roadmap.metadata["demos_colliding_with_truth"] == 0 and roadmap.metadata["vetted"] is True
+    # only the batches it took were planned: no batch after the one that completed the count
+    assert len(demos) < 60 and len(demos) % N_DEMOS == 0
+    serial, _ = build_roadmap(vetted, robot, N_DEMOS, scenario.seeds.train, jobs=1)
+    assert same_roadmap(roadmap, serial)
+
+
+def test_vetting_that_finds_no_accepted_demo_says_so(scenario, robot):
+    from blind_cli.demos import build_roadmap
+    from blind_cli.errors import BlindError
+
+    # slot 0's first training scene gives a sensed-map demo that hits the unseen box (see the summary above)
+    with pytest.raises(BlindError, match="the critic accepted none of 1 demonstrations"):
+        build_roadmap(with_roadmap(scenario, vet=True, vet_slots=1), robot, 1, scenario.seeds.train, jobs=1)

@@ -58,7 +58,12 @@ def build_roadmap_command(
                            f" {summary['n_edges']} edges) over the nominal box")
         console.print(f"picture: {png}")
     colour = "yellow" if summary["demos_colliding_with_truth"] else "green"
-    console.print(f"[{colour}]{summary['demos_colliding_with_truth']} of {summary['n_demos']} demos hit the true scene[/]"
-                  f" (kept: the sensor did not see it) · {summary['n_failed']} failed, {summary['n_retried']} retried")
+    if summary["vetted"]:
+        console.print(f"vetted by the {sc.critic.name} critic: kept {summary['n_demos']} accepted of {summary['n_planned']} planned"
+                      f" ({summary['n_rejected']} rejected) · [{colour}]{summary['demos_colliding_with_truth']} kept demos hit the"
+                      f" true scene[/] · {summary['n_failed']} failed, {summary['n_retried']} retried")
+    else:
+        console.print(f"[{colour}]{summary['demos_colliding_with_truth']} of {summary['n_demos']} demos hit the true scene[/]"
+                      f" (kept: the sensor did not see it) · {summary['n_failed']} failed, {summary['n_retried']} retried")
     console.print(f"{summary['seconds']:.1f} s · median OMPL solve {summary['median_solve_seconds'] * 1e3:.0f} ms per demo"
                   f" · {summary['collision_check_share']:.0%} of OMPL planning time in collision checks · summary: {summary_path}")
