@@ -74,7 +74,7 @@ def test_first_guidance_takes_route_a_the_short_one(routes):
     assert (g.features[gd.edges, 4] > 0).any()  # it runs through the unseen slab
 
 
-@pytest.mark.parametrize("estimate", ["mean", "sample"])
+@pytest.mark.parametrize("estimate", ["mean", "sample", "map"])
 def test_birl_learns_to_avoid_the_unseen_route(routes, estimate):
     g = routes
     learner = BIRL(BIRL.Options(seed=1, estimate=estimate))
@@ -143,7 +143,7 @@ def test_log_likelihood_matches_the_formula_term_by_term(routes):
 def test_policy_walk_samples_the_target_distribution():
     target = np.array([1.0, 2.0, 4.0, 2.0, 1.0])  # on the grid z in -2..2
     log_target = lambda z: np.log(target[z[0] + 2])
-    samples, _, acceptance, _ = policy_walk(log_target, np.zeros((1, 400), int), 2, 60, 20, np.random.default_rng(0))
+    samples, _, _, acceptance, _ = policy_walk(log_target, np.zeros((1, 400), int), 2, 60, 20, np.random.default_rng(0))
     freq = np.bincount(samples[:, 0] + 2, minlength=5) / len(samples)
     assert np.allclose(freq, target / target.sum(), atol=0.03)
     assert 0.2 < acceptance < 1

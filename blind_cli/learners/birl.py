@@ -126,12 +126,13 @@ def policy_walk(log_post, z0: np.ndarray, n_grid: int, steps: int, burn_in: int,
     C chains in the columns of ``z0`` (F,C): move one random coordinate of each chain by ±1 and
     accept with probability min(1, P(z')/P(z)); a move off the grid has prior 0 and is refused.
 
-    Returns (samples (steps·C, F) after ``burn_in``, final z (F,C), acceptance rate, evaluations).
+    Returns (samples (steps·C, F) after ``burn_in``, their log posteriors (steps·C,), final z
+    (F,C), acceptance rate, evaluations).
     """
     F, C = z0.shape
     z, ll = z0.copy(), log_post(z0)
     cols = np.arange(C)
-    kept, accepted = [], 0
+    kept, kept_ll, accepted = [], [], 0
     for step in range(burn_in + steps):
         j = rng.integers(F, size=C)
         z1 = z.copy()
@@ -146,8 +147,10 @@ def policy_walk(log_post, z0: np.ndarray, n_grid: int, steps: int, burn_in: int,
         accepted += int(accept.sum())
         if step >= burn_in:
             kept.append(z.T.copy())
+            kept_ll.append(ll.copy())
     samples = np.concatenate(kept) if kept else z.T.copy()
-    return samples, z, accepted / (C * (burn_in + steps)), C * (burn_in + steps + 1)
+    lls = np.concatenate(kept_ll) if kept_ll else ll.copy()
+    return samples, lls, z, accepted / (C * (burn_in + steps)), C * (burn_in + steps + 1)
 
 
 class BIRL:
@@ -162,10 +165,11 @@ class BIRL:
         chains: int = Field(default=32, ge=1, description="MCMC chains run together (one DP pass per step)")
         samples: int = Field(default=50, ge=1, description="MCMC steps kept per chain after burn-in")
         burn_in: int = Field(default=50, ge=0, description="MCMC steps discarded per chain at every update")
-        estimate: Literal["mean", "sample"] = Field(
+        estimate: Literal["mean", "sample", "map"] = Field(
             default="sample",
             description="edge costs from one posterior sample of w (Thompson sampling: measured better on fetch_box, "
-                        "0.38 vs 0.29 success on 24 problems) or from the posterior mean")
+                        "0.38 vs 0.29 success on 24 problems), from the posterior mean, or from the most probable "
+                        "sample (MAP)")
         seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
         bad_edge_cost: float = Field(
             default=0.0, ge=0,
@@ -219,10 +223,13 @@ class BIRL:
         def log_post(z):  # uniform prior on the grid: posterior ∝ likelihood
             return log_likelihood(g, edge_costs(base_s, phi_s, z * o.step), evidence, o.alpha)
 
-        samples, self.z, acceptance, evaluations = policy_walk(log_post, self.z, self.n_grid, o.samples, o.burn_in, self.rng)
+        samples, lls, self.z, acceptance, evaluations = policy_walk(log_post, self.z, self.n_grid, o.samples, o.burn_in,
+                                                                    self.rng)
         self.samples = samples * o.step
         if o.estimate == "mean":
             self.weights = self.samples.mean(axis=0)
+        elif o.estimate == "map":
+            self.weights = self.samples[int(np.argmax(lls))]
         else:
             self.weights = self.samples[self.rng.integers(len(self.samples))]
         self.stats = {
