@@ -83,6 +83,25 @@ class Evidence:
         return cls(inv[rows], label_of, starts, chosen, good, good | (live_actions(g, states) > 1))
 
 
+def action_values(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence, alpha: float = 1.0):
+    """(α Q(s, b) for every action b at every labelled state (A,C), its maximum per label (L,C)).
+    Dead actions get −inf; the labelled action itself is always live, so the maximum is finite."""
+    values = g.dp.values(costs_sorted)  # (V,C) cost-to-go, level order
+    a = evidence.actions
+    aq = alpha * q_values(costs_sorted[a], values[g.dp.dst_pos[a]])
+    return aq, np.maximum.reduceat(aq, evidence.starts, axis=0)
+
+
+def bad_actions_optimal(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence) -> np.ndarray:
+    """(C,) how many counted D− actions are still optimal, a_i ∈ E(s_i) (ties included), under
+    each column's reward, which the labels deny. A guidance search under such a reward may walk a
+    labelled-bad edge again; with none, the greedy path leaves every such state elsewhere."""
+    aq, top = action_values(g, costs_sorted, evidence)
+    bad = evidence.counts & ~evidence.good
+    tie = 1e-9 * np.maximum(1.0, np.abs(top[bad]))
+    return (aq[evidence.chosen[bad]] >= top[bad] - tie).sum(axis=0)
+
+
 def log_likelihood(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence, alpha: float) -> np.ndarray:
     """log Pr(D+, D− | R) for each of C reward columns (paper Sec. III-B, Ramachandran & Amir 2007):
 
@@ -92,10 +111,7 @@ def log_likelihood(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evid
     the sum running over the actions b available at s_i; log-sum-exp per state by ``reduceat``.
     ``costs_sorted`` (E,C) are edge costs in the DP's level order.
     """
-    values = g.dp.values(costs_sorted)  # (V,C) cost-to-go, level order
-    a = evidence.actions
-    aq = alpha * q_values(costs_sorted[a], values[g.dp.dst_pos[a]])  # (A,C); dead actions: -inf
-    top = np.maximum.reduceat(aq, evidence.starts, axis=0)  # (L,C) finite: the labelled action is live
+    aq, top = action_values(g, costs_sorted, evidence, alpha)
     with np.errstate(invalid="ignore"):
         total = np.add.reduceat(np.exp(aq - top[evidence.label_of]), evidence.starts, axis=0)
     log_p = aq[evidence.chosen] - top - np.log(total)
@@ -165,11 +181,12 @@ class BIRL:
         chains: int = Field(default=32, ge=1, description="MCMC chains run together (one DP pass per step)")
         samples: int = Field(default=50, ge=1, description="MCMC steps kept per chain after burn-in")
         burn_in: int = Field(default=50, ge=0, description="MCMC steps discarded per chain at every update")
-        estimate: Literal["mean", "sample", "map"] = Field(
+        estimate: Literal["mean", "sample", "map", "consistent"] = Field(
             default="sample",
             description="edge costs from one posterior sample of w (Thompson sampling: measured better on fetch_box, "
-                        "0.38 vs 0.29 success on 24 problems), from the posterior mean, or from the most probable "
-                        "sample (MAP)")
+                        "0.38 vs 0.29 success on 24 problems), from the posterior mean, from the most probable "
+                        "sample (MAP), or from a random sample under which no edge labelled bad is optimal at its "
+                        "state (consistent with D−; the MAP sample when none is)")
         seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
         bad_edge_cost: float = Field(
             default=0.0, ge=0,
@@ -186,6 +203,7 @@ class BIRL:
         self.weights = np.zeros(0)  # the w behind the last costs
         self.samples = np.zeros((0, 0))  # posterior samples of w of the last update
         self.stats: dict = {}
+        self._consistency: dict = {}
 
     def costs(self, g: ConnectedRoadmap, w: np.ndarray) -> np.ndarray:
         costs = edge_costs(base_costs(g), g.features, w)
@@ -205,7 +223,7 @@ class BIRL:
         self._edges, self._good = [], []
         F = g.features.shape[1]
         self.z = self.rng.integers(-self.n_grid, self.n_grid + 1, size=(F, self.options.chains))
-        self.weights, self.samples, self.stats = np.zeros(F), np.zeros((0, F)), {}
+        self.weights, self.samples, self.stats, self._consistency = np.zeros(F), np.zeros((0, F)), {}, {}
         return self.costs(g, self.weights)
 
     def update(self, g: ConnectedRoadmap, guidance: Guidance, critique: Critique) -> np.ndarray:
@@ -230,13 +248,35 @@ class BIRL:
             self.weights = self.samples.mean(axis=0)
         elif o.estimate == "map":
             self.weights = self.samples[int(np.argmax(lls))]
+        elif o.estimate == "consistent":
+            self.weights = self.samples[self._consistent_sample(g, evidence, base_s, phi_s)]
         else:
             self.weights = self.samples[self.rng.integers(len(self.samples))]
         self.stats = {
             "labels": int(evidence.counts.sum()),
+            **self._consistency,
             "acceptance": acceptance,
             "dp_evaluations": evaluations,
             "posterior_mean": self.samples.mean(axis=0).tolist(),
             "posterior_std": self.samples.std(axis=0).tolist(),
         }
         return self.costs(g, self.weights)
+
+    def _consistent_sample(self, g: ConnectedRoadmap, evidence: Evidence, base_s, phi_s) -> int:
+        """Index of a random kept sample under which no D− action is optimal (Thompson sampling
+        conditioned on the hard reading of D−, a_i ∉ E(s_i)). Samples are tried in random order,
+        ``chains`` at a time (one DP pass each); when no linear reward honours every label, the
+        first sample that leaves the fewest D− actions optimal."""
+        order = self.rng.permutation(len(self.samples))
+        C = self.options.chains
+        best, best_count = int(order[0]), np.inf
+        for lo in range(0, len(order), C):
+            idx = order[lo: lo + C]
+            counts = bad_actions_optimal(g, edge_costs(base_s, phi_s, self.samples[idx].T), evidence)
+            k = int(np.argmin(counts))
+            if counts[k] < best_count:
+                best, best_count = int(idx[k]), int(counts[k])
+            if best_count == 0:
+                break
+        self._consistency = {"consistent_tried": int(min(lo + C, len(order))), "bad_actions_optimal": best_count}
+        return best
