@@ -256,13 +256,13 @@ def test_episode_rng_depends_on_seed_and_method_only():
     assert int(out.stdout) == stable_hash("blind")
 
 
-def test_ray_executor_without_ray_says_how_to_install():
+def test_ray_executor_without_ray_says_how_to_install(scenario):
     try:
         import ray  # noqa: F401
         pytest.skip("ray is installed")
     except ImportError:
         pass
-    job = EpisodeJob("x.yaml", None, "blind", 0, 1, None)
+    job = EpisodeJob(scenario, None, "blind", 0, 1, None)
     with pytest.raises(BlindError, match=r"executor 'ray' needs the ray extra: pip install 'blind\[ray\]'"):
         list(execute([job], "ray"))
 
@@ -292,3 +292,16 @@ def test_a_changed_plugin_default_changes_the_resume_key():
     other = scenario.model_copy(update={"learner": scenario.learner.model_copy(update={"options": {"estimate": "mean"}})})
     assert (resolved_options(other, "blind") == before) == (BIRL.Options().estimate == "mean")
     assert resolved_options(scenario, "p-trajopt").get("learners") is None
+
+
+def test_a_scenario_file_edited_during_a_run_changes_nothing(tmp_path):
+    """Workers get the scenario the parent validated, not its path to read again."""
+    from blind_cli.benchmark.runner import plan_benchmark, run_benchmark
+
+    path = tmp_path / "tiny_box.yaml"
+    path.write_text(yaml.safe_dump(_tiny(), sort_keys=False))
+    run = plan_benchmark(path, "p-trajopt", problems=1, max_queries=1, output=tmp_path / "out")
+    path.write_text("name: [this is no scenario")
+    run_benchmark(run, jobs=1, progress=False)
+    rows = _episodes(tmp_path / "out", ("p-trajopt",))
+    assert len(rows) == 1 and rows[0]["error"] is None and rows[0]["queries"] == 1

@@ -1,8 +1,9 @@
 """The paper's experiment (Sec. IV): every method on the same test problems and the same roadmap.
 
 Each (problem, method) episode is an independent job. :func:`run_episode` is the worker: it
-takes only picklable arguments (paths, names, numbers), builds everything itself (OMPL and coal
-objects do not pickle), runs Algorithm 1 and returns a plain dict. Its generator is derived from
+takes only picklable arguments (the validated scenario the parent loaded, so a scenario file
+edited during a run changes nothing; paths, names, numbers), builds everything itself (OMPL and
+coal objects do not pickle), runs Algorithm 1 and returns a plain dict. Its generator is derived from
 (problem seed, method) alone, so the results are the same whatever the executor and the number
 of workers; workers run single-threaded BLAS for the same reason.
 
@@ -24,11 +25,12 @@ import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import astuple, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
 from blind_cli.errors import BlindError
+from blind_cli.scenario import Scenario
 from blind_cli.loop import episode_rng, stable_hash  # noqa: F401  (re-exported: the episode generator)
 
 # Single-threaded BLAS in workers: J workers share the cores, and a BLAS reduction's rounding
@@ -40,12 +42,15 @@ WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THRE
 class EpisodeJob:
     """One (problem, method) episode, as the picklable arguments of :func:`run_episode`."""
 
-    scenario_path: str
+    scenario: Scenario
     roadmap_path: str | None
     method: str
     seed: int
     max_queries: int
     critic: str | None
+
+    def arguments(self) -> tuple:
+        return (self.scenario, self.roadmap_path, self.method, self.seed, self.max_queries, self.critic)
 
 
 def peak_memory_mb() -> float:
@@ -64,7 +69,7 @@ def error_message(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0] if text else ''}{at}"
 
 
-def run_episode(scenario_path: str, roadmap_path: str | None, method: str, seed: int, max_queries: int,
+def run_episode(scenario: Scenario, roadmap_path: str | None, method: str, seed: int, max_queries: int,
                 critic: str | None) -> dict[str, Any]:
     """Worker: sample problem ``seed``, run Algorithm 1 with ``method``, return the episode as plain data.
 
@@ -80,10 +85,8 @@ def run_episode(scenario_path: str, roadmap_path: str | None, method: str, seed:
         from blind_cli.methods import build_critic, build_method
         from blind_cli.record import query_record
         from blind_cli.roadmap import Roadmap
-        from blind_cli.scenario import load_scenario
         from blind_cli.world.problems import load_robot, sample_problem
 
-        scenario = load_scenario(scenario_path)
         m = build_method(scenario, method)  # the cheap things first: a bad option fails at once
         judge = build_critic(scenario, critic)
         robot = load_robot(scenario)
@@ -155,7 +158,7 @@ def run_process_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[tuple[Epi
     with _worker_environment():
         pool = ProcessPoolExecutor(max_workers=max(1, min(workers, len(jobs))), mp_context=ctx,
                                    initializer=_init_worker)
-        pending = {pool.submit(run_episode, *astuple(job)): job for job in jobs}  # spawns the workers
+        pending = {pool.submit(run_episode, *job.arguments()): job for job in jobs}  # spawns the workers
     clean = False
     try:
         while pending:
@@ -208,7 +211,7 @@ def run_ray(jobs: list[EpisodeJob], workers: int | None, address: str | None) ->
         while queue or pending:
             while queue and len(pending) < window:
                 job = queue.pop(0)
-                pending[remote.remote(*astuple(job))] = job
+                pending[remote.remote(*job.arguments())] = job
             done, _ = ray.wait(list(pending), num_returns=1)
             job = pending.pop(done[0])
             try:
@@ -298,7 +301,7 @@ def config_hash(base: dict[str, Any], method_spec: dict[str, Any], roadmap_diges
 class BenchmarkRun:
     """What one ``blind benchmark`` command runs: the same problems and roadmap for every method."""
 
-    scenario: Any  # Scenario
+    scenario: Scenario
     scenario_path: Path
     directory: Path
     methods: list[str]
@@ -311,7 +314,7 @@ class BenchmarkRun:
     def jobs(self) -> list[EpisodeJob]:
         """Problem-major, so an interrupted run leaves every method with about as many problems."""
         rm = None if self.roadmap_path is None else str(self.roadmap_path)
-        return [EpisodeJob(str(self.scenario_path), rm if self.scenario.methods[m].roadmap else None, m, s,
+        return [EpisodeJob(self.scenario, rm if self.scenario.methods[m].roadmap else None, m, s,
                            self.max_queries, self.critic) for s in self.seeds for m in self.methods]
 
 
