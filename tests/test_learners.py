@@ -9,7 +9,7 @@ from pydantic import ValidationError
 from blind_cli import registry
 from blind_cli.collision import Boxes
 from blind_cli.contracts import Critique, Guidance, edge_labels
-from blind_cli.learners.birl import BIRL, Evidence, bad_actions_optimal, edge_costs, log_likelihood, policy_walk
+from blind_cli.learners.birl import BIRL, Evidence, contradicted_labels, edge_costs, log_likelihood, policy_walk
 from blind_cli.learners.penalty import Penalty
 from blind_cli.learners.random import RandomCosts
 from blind_cli.roadmap import Roadmap, base_costs, connect_poses, cost_to_go, guidance_search
@@ -88,7 +88,7 @@ def test_birl_learns_to_avoid_the_unseen_route(routes, estimate):
     bad = gd_a.edges[~edge_labels(gd_a, critique)]
     assert not set(gd.edges) & set(bad)
     if estimate == "consistent":
-        assert learner.stats["bad_actions_optimal"] == 0 and learner.stats["consistent_tried"] >= 1
+        assert learner.stats["contradiction"] == 0 and learner.stats["consistent_tried"] >= 1
     assert np.all(g.features[gd.edges, 4] == 0)  # the next guidance stays in the observed region
     # a good label on route B after a bad one on route A: still route B, more confidently
     gd_b = route_b_guidance(g)
@@ -99,7 +99,7 @@ def test_birl_learns_to_avoid_the_unseen_route(routes, estimate):
     assert learner.stats["labels"] > 0 and 0 < learner.stats["acceptance"] < 1
 
 
-def test_bad_actions_optimal_counts_the_labels_a_reward_contradicts(routes):
+def test_contradicted_labels_scores_what_a_reward_denies_of_the_critique(routes):
     g = routes
     gd_a = guidance_search(g, base_costs(g), T + 1)
     good = edge_labels(gd_a, truthful_critique(g, gd_a))
@@ -107,12 +107,13 @@ def test_bad_actions_optimal_counts_the_labels_a_reward_contradicts(routes):
     counted_bad = int((evidence.counts & ~evidence.good).sum())
     assert counted_bad >= 1
     base_s, phi_s = base_costs(g)[g.dp.perm], g.features[g.dp.perm]
-    # w = 0: route A is the shortest, so every bad label's action is still optimal at its state;
-    # a reward for "in M" over "not in M" makes them suboptimal wherever an observed edge leaves
+    # w = 0: route A is the shortest: the rejected guidance is the least-cost route again and every
+    # bad label's action is optimal; rewarding "in M" over "not in M" moves the route off it
     w = np.zeros((g.features.shape[1], 2))
     w[3, 1], w[4, 1] = 1.0, -1.0
-    counts = bad_actions_optimal(g, edge_costs(base_s, phi_s, w), evidence)
-    assert counts[0] == counted_bad and counts[1] < counts[0]
+    score = contradicted_labels(g, edge_costs(base_s, phi_s, w), evidence, [gd_a.edges])
+    assert score[0] == (len(evidence.chosen) + 1) + counted_bad
+    assert score[1] < counted_bad  # not the rejected route, fewer labels denied
     gd = guidance_search(g, edge_costs(base_costs(g), g.features, w[:, 1]), T + 1)
     assert not set(gd.edges) & set(gd_a.edges[~good])
 

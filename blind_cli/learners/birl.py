@@ -92,14 +92,23 @@ def action_values(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evide
     return aq, np.maximum.reduceat(aq, evidence.starts, axis=0)
 
 
-def bad_actions_optimal(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence) -> np.ndarray:
-    """(C,) how many counted D− actions are still optimal, a_i ∈ E(s_i) (ties included), under
-    each column's reward, which the labels deny. A guidance search under such a reward may walk a
-    labelled-bad edge again; with none, the greedy path leaves every such state elsewhere."""
+def contradicted_labels(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence,
+                        rejected: list[np.ndarray]) -> np.ndarray:
+    """(C,) how far each column's reward contradicts the critiques, lexicographically: (number of
+    rejected guidances that are still a least-cost route) · (L+1) + (number of counted D− actions
+    still optimal, a_i ∈ E(s_i), ties included). Zero means no labelled-bad edge is the best
+    choice at its state, so the next guidance leaves every such state elsewhere; the first term
+    catches a guidance shown again when some D− label cannot be honoured."""
     aq, top = action_values(g, costs_sorted, evidence)
     bad = evidence.counts & ~evidence.good
     tie = 1e-9 * np.maximum(1.0, np.abs(top[bad]))
-    return (aq[evidence.chosen[bad]] >= top[bad] - tie).sum(axis=0)
+    optimal_bad = (aq[evidence.chosen[bad]] >= top[bad] - tie).sum(axis=0)
+    inv = np.empty(g.n_edges, dtype=np.int64)
+    inv[g.dp.perm] = np.arange(g.n_edges)
+    best = g.dp.values(costs_sorted)[g.dp.pos[g.start]]  # (C,) least route cost
+    repeated = sum((costs_sorted[inv[edges]].sum(axis=0) <= best + 1e-9 * np.maximum(1.0, np.abs(best))).astype(int)
+                   for edges in rejected)
+    return repeated * (len(evidence.chosen) + 1) + optimal_bad
 
 
 def log_likelihood(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence, alpha: float) -> np.ndarray:
@@ -263,20 +272,21 @@ class BIRL:
         return self.costs(g, self.weights)
 
     def _consistent_sample(self, g: ConnectedRoadmap, evidence: Evidence, base_s, phi_s) -> int:
-        """Index of a random kept sample under which no D− action is optimal (Thompson sampling
-        conditioned on the hard reading of D−, a_i ∉ E(s_i)). Samples are tried in random order,
-        ``chains`` at a time (one DP pass each); when no linear reward honours every label, the
-        first sample that leaves the fewest D− actions optimal."""
+        """Index of a random kept sample whose reward honours the critiques: no D− action optimal
+        at its state (Thompson sampling conditioned on the hard reading of D−, a_i ∉ E(s_i)) and
+        no rejected guidance still a least-cost route (:func:`contradicted_labels`). Samples are
+        tried in random order, ``chains`` at a time (one DP pass each); when no linear reward
+        honours every label, the first that contradicts them least."""
         order = self.rng.permutation(len(self.samples))
         C = self.options.chains
-        best, best_count = int(order[0]), np.inf
+        best, best_score = int(order[0]), np.inf
         for lo in range(0, len(order), C):
             idx = order[lo: lo + C]
-            counts = bad_actions_optimal(g, edge_costs(base_s, phi_s, self.samples[idx].T), evidence)
-            k = int(np.argmin(counts))
-            if counts[k] < best_count:
-                best, best_count = int(idx[k]), int(counts[k])
-            if best_count == 0:
+            score = contradicted_labels(g, edge_costs(base_s, phi_s, self.samples[idx].T), evidence, self._edges)
+            k = int(np.argmin(score))
+            if score[k] < best_score:
+                best, best_score = int(idx[k]), int(score[k])
+            if best_score == 0:
                 break
-        self._consistency = {"consistent_tried": int(min(lo + C, len(order))), "bad_actions_optimal": best_count}
+        self._consistency = {"consistent_tried": int(min(lo + C, len(order))), "contradiction": best_score}
         return best
