@@ -65,6 +65,7 @@ class Demo:
     truth_clearance: float | None = None  # smallest swept sphere–obstacle distance in the TRUE scene (m)
     peak_memory_mb: float = 0.0  # largest resident set of the worker process
     accepted: bool | None = None  # the critic's verdict in the demo's own scene (roadmap.vet), else None
+    frame: list | None = None  # (cx, cy, heading) of its sensed map's footprint (registration), None: none seen
 
     @property
     def status(self) -> str:
@@ -105,6 +106,7 @@ def truth_check(scenario: Scenario, problem, path: np.ndarray) -> tuple[bool, fl
 def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
     """Plan demo slot ``index``: sample a problem, plan on its sensed map, retry with the next seed."""
     from blind_cli.planners.ompl import SensedValidity, plan_on_sensed_map
+    from blind_cli.registration import footprint_frame
     from blind_cli.world.problems import load_robot, sample_problem
 
     t0 = time.perf_counter()
@@ -128,6 +130,8 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
         demo.attempts.append(Attempt(seed, plan.status, time.perf_counter() - t))
         if plan.path is not None:
             demo.path, demo.seed = plan.path, seed
+            frame = footprint_frame(planning.sensed.occupied)
+            demo.frame = None if frame is None else frame.tolist()
             demo.collides_with_truth, demo.truth_clearance = truth_check(scenario, problem, plan.path)
             if spec.vet:
                 from blind_cli.methods import build_critic
@@ -233,6 +237,7 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
         "demos_failed": len(demos) - planned,
         "vetted": scenario.roadmap.vet,
         "demos_planned": planned,
+        "demo_frames": [d.frame for d in good],
     }
     roadmap = Roadmap.from_demos([d.path for d in good], robot, scenario.roadmap, metadata=metadata)
     solve = [d.solve_seconds for d in demos]

@@ -550,11 +550,21 @@ def connect_poses(
 
 
 def connect(roadmap: Roadmap, problem: "PlanningProblem", spec: "RoadmapSpec") -> ConnectedRoadmap:
-    """ConnectToRoadmap (Alg. 1 line 1) for a planning problem; features from ``spec.features``."""
+    """ConnectToRoadmap (Alg. 1 line 1) for a planning problem; features from ``spec.features``.
+    With ``spec.register_demos`` the demos are first moved onto the problem's sensed scene
+    (:mod:`blind_cli.registration`)."""
     robot = problem.robot
     names = list(getattr(robot, "joint_names", []))
     if roadmap.joint_names and names and roadmap.joint_names != names:
         raise RoadmapError(f"roadmap joints {roadmap.joint_names} differ from the robot's planning joints {names}")
+    if spec.register_demos:
+        from blind_cli.registration import registered
+
+        frames = roadmap.metadata.get("demo_frames")
+        if frames is None or len(frames) != roadmap.n_demos:
+            raise RoadmapError("roadmap.register_demos needs the sensed footprint of every demo's scene, and this roadmap has "
+                               "none; rebuild it (blind build-roadmap)")
+        roadmap = registered(roadmap, frames, problem.sensed)
     return connect_poses(
         roadmap,
         robot.fk(problem.start),

@@ -159,6 +159,8 @@ class RoadmapSpec(Strict):
     radius: float = Field(default=0.25, gt=0, description="cross edge radius (m, end-effector position)")
     connect_k: int = Field(default=4, gt=0, description="edges from start / to goal")
     features: str = Field(default="paper", description="edge feature set")
+    register_demos: bool = Field(default=False, description="move each demo's poses by the planar motion between the sensed "
+                                                      "footprint of its training scene and the problem's (ours)")
     check_resolution: float = Field(default=0.02, gt=0, description="joint-space step for segment checks (rad)")
 
 

@@ -70,6 +70,8 @@ def test_cli_writes_roadmap_summary_and_picture(built, scenario):
     assert meta["demos_colliding_with_truth"] == summary["demos_colliding_with_truth"]
     assert meta["demos_colliding_with_truth"] == sum(meta["demo_collides_with_truth"])
     assert len(meta["demo_collides_with_truth"]) == N_DEMOS
+    # each demo's sensed footprint (cx, cy, heading), for roadmap.register_demos; the camera saw the front wall
+    assert len(meta["demo_frames"]) == N_DEMOS and all(len(f) == 3 for f in meta["demo_frames"])
     assert "vertices" in output and "true scene" in output
 
 
