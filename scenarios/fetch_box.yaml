@@ -43,7 +43,15 @@ planner:
     init_ik: chain       # guidance poses re-solved by IK from the previous pose's configuration
 roadmap:
   demos: 40              # the paper's 10 leave half the test problems without a route that transfers
+  vet: true              # ours: G from demos the critic accepted in their own scene (about 1 in 8 of those planned
+                         # on the sensed map); false is the paper's G, colliding demos kept (README: both tables)
+  register_demos: true   # ours: each demo moved with the box, as far as the sensed front wall tells (README)
   connect_k: 12          # start/goal edges: with 4 the learners kept re-proposing the same approach
+learner:
+  name: birl
+  options:               # the paper's features are |x_a + x_b| ~ 1-3 m against 0.1 m edge lengths: a bound of 1
+    bound: 0.1           # let the reward drown the base cost (0.84 vs 0.87 success, README)
+    step: 0.02
 methods:                 # the paper's four (benchmark --methods all), and ours
   p-trajopt: {planner: trajopt, roadmap: false, learner: null}
   r-blind: {planner: trajopt, roadmap: true, learner: random}

@@ -11,6 +11,11 @@ Amir (2007, "Bayesian Inverse Reinforcement Learning"), the posterior over w is 
 PolicyWalk: a random walk on a grid of step δ inside [−bound, bound]^F (uniform prior), accepting
 with the likelihood ratio. C chains run at once: their costs are an (E, C) matrix that goes
 through the level-by-level DAG DP in one pass per MCMC step (:class:`blind_cli.roadmap.LevelDP`).
+
+UpdateRoadmap (line 10) takes one reward from the posterior. By default it is a random sample
+that honours the critiques in the paper's own terms, a_i ∉ E(s_i) for every (s_i, a_i) ∈ D−
+(:func:`contradicted_labels`): the soft likelihood alone leaves a sample free to keep a rejected
+guidance optimal, and a third of the queries then showed the person a guidance seen before.
 """
 
 from __future__ import annotations
@@ -191,11 +196,11 @@ class BIRL:
         samples: int = Field(default=50, ge=1, description="MCMC steps kept per chain after burn-in")
         burn_in: int = Field(default=50, ge=0, description="MCMC steps discarded per chain at every update")
         estimate: Literal["mean", "sample", "map", "consistent"] = Field(
-            default="sample",
-            description="edge costs from one posterior sample of w (Thompson sampling: measured better on fetch_box, "
-                        "0.38 vs 0.29 success on 24 problems), from the posterior mean, from the most probable "
-                        "sample (MAP), or from a random sample under which no edge labelled bad is optimal at its "
-                        "state (consistent with D−; the MAP sample when none is)")
+            default="consistent",
+            description="edge costs from a random posterior sample whose reward honours the critiques (no edge "
+                        "labelled bad optimal at its state, no rejected guidance a least-cost route; measured best "
+                        "on fetch_box, README), from any posterior sample (Thompson sampling), from the posterior "
+                        "mean, or from the most probable sample (MAP)")
         seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
         bad_edge_cost: float = Field(
             default=0.0, ge=0,
