@@ -188,7 +188,9 @@ def test_plan_command_writes_plan_json_and_picture(tmp_path):
 
     sc = load_scenario(resolve_scenario("fetch_box"))
     demo = np.stack([np.linspace(a, b, 12) for a, b in zip(START, GOAL)], axis=1)
-    rm = Roadmap.from_demos([demo, demo + 0.01], robot(), RoadmapSpec(keyposes=5, k=1))
+    # fetch_box registers demos to the sensed box; these two were made up in no scene, so they stay put
+    rm = Roadmap.from_demos([demo, demo + 0.01], robot(), RoadmapSpec(keyposes=5, k=1),
+                            metadata={"demo_frames": [None, None]})
     rm_path = rm.save(tmp_path / "rm.npz")
     runner = CliRunner()
     for extra, out in (([], tmp_path / "plain"), (["--roadmap", str(rm_path)], tmp_path / "guided")):
