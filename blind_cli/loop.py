@@ -36,10 +36,27 @@ def stable_hash(text: str) -> int:
     return int.from_bytes(hashlib.sha256(text.encode("utf-8")).digest()[:8], "little")
 
 
-def episode_rng(seed: int, method: str) -> np.random.Generator:
-    """The generator of episode (problem seed, method), from those two ONLY: ``blind solve`` and
-    every benchmark worker, whatever the executor and order, draw the same stream."""
-    return np.random.default_rng([int(seed), stable_hash(method)])
+@dataclass(frozen=True)
+class EpisodeStreams:
+    """The random streams of one episode: the planner's (IK seeds, restarts) and the learner's."""
+
+    planner: np.random.Generator
+    learner: np.random.Generator
+
+    @classmethod
+    def of(cls, seed: int, method: str) -> "EpisodeStreams":
+        """Episode (problem seed, method), from those two ONLY: ``blind solve`` and every benchmark
+        worker, whatever the executor and order, draw the same streams. The planner's stream
+        depends on the problem alone (common random numbers): on the same problem every method's
+        first guided plan is the same, so two methods differ by what they learn, not by the
+        planner's luck."""
+        return cls(np.random.default_rng([int(seed), stable_hash("planner")]),
+                   np.random.default_rng([int(seed), stable_hash(method)]))
+
+    @classmethod
+    def split(cls, rng: np.random.Generator) -> "EpisodeStreams":
+        """Two independent streams spawned from one generator."""
+        return cls(*rng.spawn(2))
 
 
 @dataclass
@@ -74,7 +91,7 @@ def solve(
     planner: Planner,
     critic: Critic,
     max_queries: int,
-    rng: np.random.Generator,
+    streams: EpisodeStreams,
     roadmap: Roadmap | None = None,
     learner: Learner | None = None,
     roadmap_spec: RoadmapSpec | None = None,
@@ -82,7 +99,7 @@ def solve(
     on_query: Callable[[Query], None] | None = None,
 ) -> Episode:
     """Run Algorithm 1 on ``problem``; the planner sees ``problem.planning`` only."""
-    plan_rng, learn_rng = rng.spawn(2)
+    plan_rng, learn_rng = streams.planner, streams.learner
     t0 = time.perf_counter()
     g = costs = None
     if roadmap is not None:

@@ -20,7 +20,7 @@ from typer.testing import CliRunner
 
 from blind_cli.app import app
 from blind_cli.benchmark.report import select, summarize
-from blind_cli.benchmark.runner import EpisodeJob, episode_rng, execute, stable_hash
+from blind_cli.benchmark.runner import EpisodeJob, EpisodeStreams, execute, stable_hash
 from blind_cli.benchmark.store import ResultsStore
 from blind_cli.errors import BlindError
 from blind_cli.scenario import BUNDLED
@@ -244,11 +244,18 @@ def test_store_replaces_crashed_rows_and_summary_counts_failures_at_the_cap(tmp_
         assert [q["query_index"] for q in store.queries()] == [1, 2]
 
 
-def test_episode_rng_depends_on_seed_and_method_only():
-    a, b = episode_rng(3, "blind").random(4), episode_rng(3, "blind").random(4)
-    assert np.array_equal(a, b)
-    assert not np.array_equal(a, episode_rng(3, "p-blind").random(4))
-    assert not np.array_equal(a, episode_rng(4, "blind").random(4))
+def test_episode_streams_depend_on_seed_and_method_only_and_the_planner_on_the_seed_alone():
+    def draws(seed, method):
+        st = EpisodeStreams.of(seed, method)
+        return st.planner.random(4), st.learner.random(4)
+
+    (p, l), (p2, l2) = draws(3, "blind"), draws(3, "blind")
+    assert np.array_equal(p, p2) and np.array_equal(l, l2)
+    other_method, other_seed = draws(3, "p-blind"), draws(4, "blind")
+    assert np.array_equal(p, other_method[0])  # common random numbers for the planner
+    assert not np.array_equal(l, other_method[1])
+    assert not np.array_equal(p, other_seed[0]) and not np.array_equal(l, other_seed[1])
+    assert not np.array_equal(p, l)
     # the same in a fresh interpreter (no per-process string hashing)
     code = "from blind_cli.benchmark.runner import stable_hash; print(stable_hash('blind'))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
@@ -305,3 +312,21 @@ def test_a_scenario_file_edited_during_a_run_changes_nothing(tmp_path):
     run_benchmark(run, jobs=1, progress=False)
     rows = _episodes(tmp_path / "out", ("p-trajopt",))
     assert len(rows) == 1 and rows[0]["error"] is None and rows[0]["queries"] == 1
+
+
+
+@pytest.mark.slow
+def test_methods_on_the_same_problem_share_the_planners_first_plan(tiny, uninterrupted):
+    """Common random numbers: before any critique P-BLIND and BLIND search the base costs (R-BLIND
+    draws random ones), and the planner's stream depends on the problem alone, so their first
+    trajectories are identical."""
+    from blind_cli.benchmark.runner import run_episode
+    from blind_cli.scenario import load_scenario
+
+    scenario, roadmap = load_scenario(tiny), str(uninterrupted / "roadmap.npz")
+    first = {m: run_episode(scenario, roadmap, m, 0, 1, "oracle") for m in ("p-blind", "blind", "blind+")}
+    for row in first.values():
+        assert row["error"] is None and len(row["query_rows"]) == 1
+    plans = [np.asarray(row["query_rows"][0]["waypoints"]) for row in first.values()]
+    assert plans[0].shape == (9, 8)
+    assert all(np.array_equal(plans[0], p) for p in plans[1:])

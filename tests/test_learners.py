@@ -74,7 +74,7 @@ def test_first_guidance_takes_route_a_the_short_one(routes):
     assert (g.features[gd.edges, 4] > 0).any()  # it runs through the unseen slab
 
 
-@pytest.mark.parametrize("estimate", ["mean", "sample", "map", "consistent"])
+@pytest.mark.parametrize("estimate", ["mean", "sample", "map", "consistent", "least-change"])
 def test_birl_learns_to_avoid_the_unseen_route(routes, estimate):
     g = routes
     learner = BIRL(BIRL.Options(seed=1, estimate=estimate))
@@ -87,7 +87,7 @@ def test_birl_learns_to_avoid_the_unseen_route(routes, estimate):
     gd = guidance_search(g, costs, T + 1)
     bad = gd_a.edges[~edge_labels(gd_a, critique)]
     assert not set(gd.edges) & set(bad)
-    if estimate == "consistent":
+    if estimate in ("consistent", "least-change"):
         assert learner.stats["contradiction"] == 0 and learner.stats["consistent_tried"] >= 1
     assert np.all(g.features[gd.edges, 4] == 0)  # the next guidance stays in the observed region
     # a good label on route B after a bad one on route A: still route B, more confidently
@@ -97,6 +97,20 @@ def test_birl_learns_to_avoid_the_unseen_route(routes, estimate):
     assert w2[3] - w2[4] > 0.2
     assert np.all(g.features[guidance_search(g, costs, T + 1).edges, 4] == 0)
     assert learner.stats["labels"] > 0 and 0 < learner.stats["acceptance"] < 1
+
+
+def test_least_change_is_the_honouring_sample_that_moves_the_costs_least(routes):
+    g = routes
+    learner = BIRL(BIRL.Options(seed=2, estimate="least-change"))
+    gd_a = guidance_search(g, learner.reset(g, np.random.default_rng(0)), T + 1)
+    learner.update(g, gd_a, truthful_critique(g, gd_a))
+    evidence = Evidence.build(g, np.concatenate(learner._edges), np.concatenate(learner._good))
+    base_s, phi_s = base_costs(g)[g.dp.perm], g.features[g.dp.perm]
+    unique = np.unique(learner.samples, axis=0)
+    honouring = unique[contradicted_labels(g, edge_costs(base_s, phi_s, unique.T), evidence, learner._edges) == 0]
+    change = np.abs(phi_s @ honouring.T).mean(axis=0)
+    assert len(honouring) > 1 and change.max() > change.min()  # a real choice was made
+    assert np.abs(phi_s @ learner.weights).mean() == pytest.approx(change.min())
 
 
 def test_contradicted_labels_scores_what_a_reward_denies_of_the_critique(routes):

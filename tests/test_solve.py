@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 from blind_cli.app import app
 from blind_cli.collision import Boxes, path_is_free
-from blind_cli.loop import solve
+from blind_cli.loop import EpisodeStreams, solve
 from blind_cli.methods import build_critic, build_method
 from blind_cli.scenario import load_scenario, resolve_scenario
 from blind_cli.world.problems import sample_problem
@@ -70,7 +70,8 @@ def test_accepted_trajectory_is_free_of_the_true_scene(open_scene, robot):
     accepted = 0
     for seed in (0, 1, 2):
         problem = sample_problem(open_scene, robot, seed)
-        episode = solve(problem, method.planner, critic, 3, np.random.default_rng(seed), method="p-trajopt")
+        episode = solve(problem, method.planner, critic, 3, EpisodeStreams.split(np.random.default_rng(seed)),
+                        method="p-trajopt")
         if episode.success:
             accepted += 1
             # checked again with the numpy sphere model: independent of the oracle's coal code

@@ -3,7 +3,7 @@
 from blind_cli.benchmark.runner import (  # noqa: F401
     BenchmarkRun,
     EpisodeJob,
-    episode_rng,
+    EpisodeStreams,
     execute,
     plan_benchmark,
     run_benchmark,

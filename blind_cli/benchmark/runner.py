@@ -31,7 +31,7 @@ from typing import Any, Iterator
 
 from blind_cli.errors import BlindError
 from blind_cli.scenario import Scenario
-from blind_cli.loop import episode_rng, stable_hash  # noqa: F401  (re-exported: the episode generator)
+from blind_cli.loop import EpisodeStreams, stable_hash  # noqa: F401  (re-exported: the episode streams)
 
 # Single-threaded BLAS in workers: J workers share the cores, and a BLAS reduction's rounding
 # must not depend on how many threads happened to run it.
@@ -97,7 +97,7 @@ def run_episode(scenario: Scenario, roadmap_path: str | None, method: str, seed:
                 raise BlindError(f"method {method!r} needs a roadmap and none was given")
             roadmap = Roadmap.load(roadmap_path)
         setup = time.perf_counter() - t0
-        episode = solve(problem, m.planner, judge, int(max_queries), episode_rng(seed, method), roadmap=roadmap,
+        episode = solve(problem, m.planner, judge, int(max_queries), EpisodeStreams.of(seed, method), roadmap=roadmap,
                         learner=m.learner if m.uses_roadmap else None, roadmap_spec=scenario.roadmap, method=method)
         t = episode.timings
         row.update(

@@ -30,7 +30,7 @@ def solve(
     max_queries: int = typer.Option(None, "--max-queries", "-q", help="max_q of Algorithm 1 (default: the scenario's)"),
 ) -> None:
     """Run BLIND (Algorithm 1) on one problem: guidance, guided TrajOpt, critique, learning."""
-    from blind_cli.loop import episode_rng
+    from blind_cli.loop import EpisodeStreams
     from blind_cli.loop import solve as run_algorithm_1
     from blind_cli.methods import build_critic, build_method
     from blind_cli.record import episode_record
@@ -64,8 +64,8 @@ def solve(
         )
         plot_critique(out / f"query_{q.index:02d}.png", problem, q.plan.waypoints, q.guidance, q.critique)
 
-    rng = episode_rng(seed, method)  # the same stream as benchmark episode (seed, method)
-    episode = run_algorithm_1(problem, m.planner, judge, max_q, rng, roadmap=task_model, learner=m.learner,
+    streams = EpisodeStreams.of(seed, method)  # the same streams as benchmark episode (seed, method)
+    episode = run_algorithm_1(problem, m.planner, judge, max_q, streams, roadmap=task_model, learner=m.learner,
                               roadmap_spec=sc.roadmap, method=method, on_query=show)
     (out / "episode.json").write_text(json.dumps(episode_record(episode, problem, sc.name), indent=1))
     outcome = "[green]success[/]" if episode.success else f"[red]no accepted trajectory in {max_q} queries[/]"

@@ -195,12 +195,13 @@ class BIRL:
         chains: int = Field(default=32, ge=1, description="MCMC chains run together (one DP pass per step)")
         samples: int = Field(default=50, ge=1, description="MCMC steps kept per chain after burn-in")
         burn_in: int = Field(default=50, ge=0, description="MCMC steps discarded per chain at every update")
-        estimate: Literal["mean", "sample", "map", "consistent"] = Field(
+        estimate: Literal["mean", "sample", "map", "consistent", "least-change"] = Field(
             default="consistent",
             description="edge costs from a random posterior sample whose reward honours the critiques (no edge "
                         "labelled bad optimal at its state, no rejected guidance a least-cost route; measured best "
-                        "on fetch_box, README), from any posterior sample (Thompson sampling), from the posterior "
-                        "mean, or from the most probable sample (MAP)")
+                        "on fetch_box, README), from the sample among those that honour them that changes the base "
+                        "costs least (least-change), from any posterior sample (Thompson sampling), from the "
+                        "posterior mean, or from the most probable sample (MAP)")
         seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
         bad_edge_cost: float = Field(
             default=0.0, ge=0,
@@ -262,8 +263,9 @@ class BIRL:
             self.weights = self.samples.mean(axis=0)
         elif o.estimate == "map":
             self.weights = self.samples[int(np.argmax(lls))]
-        elif o.estimate == "consistent":
-            self.weights = self.samples[self._consistent_sample(g, evidence, base_s, phi_s)]
+        elif o.estimate in ("consistent", "least-change"):
+            self.weights = self.samples[self._consistent_sample(g, evidence, base_s, phi_s,
+                                                                least_change=o.estimate == "least-change")]
         else:
             self.weights = self.samples[self.rng.integers(len(self.samples))]
         self.stats = {
@@ -276,13 +278,23 @@ class BIRL:
         }
         return self.costs(g, self.weights)
 
-    def _consistent_sample(self, g: ConnectedRoadmap, evidence: Evidence, base_s, phi_s) -> int:
+    def _consistent_sample(self, g: ConnectedRoadmap, evidence: Evidence, base_s, phi_s,
+                           least_change: bool = False) -> int:
         """Index of a random kept sample whose reward honours the critiques: no D− action optimal
         at its state (Thompson sampling conditioned on the hard reading of D−, a_i ∉ E(s_i)) and
         no rejected guidance still a least-cost route (:func:`contradicted_labels`). Samples are
         tried in random order, ``chains`` at a time (one DP pass each); when no linear reward
-        honours every label, the first that contradicts them least."""
-        order = self.rng.permutation(len(self.samples))
+        honours every label, the first that contradicts them least.
+
+        ``least_change``: samples are tried from the smallest mean |R(e)| over the roadmap's edges
+        up, so the first that honours the critiques is the reward that moves the base costs least
+        (P-BLIND's minimal detour, with the reward's generalisation)."""
+        if least_change:
+            unique, first = np.unique(self.samples, axis=0, return_index=True)
+            change = np.abs(phi_s @ unique.T).mean(axis=0)
+            order = first[np.lexsort((self.rng.random(len(first)), change))]
+        else:
+            order = self.rng.permutation(len(self.samples))
         C = self.options.chains
         best, best_score = int(order[0]), np.inf
         for lo in range(0, len(order), C):
