@@ -52,12 +52,13 @@ learner:
   options:               # the paper's features are |x_a + x_b| ~ 1-3 m against 0.1 m edge lengths: a bound of 1
     bound: 0.1           # let the reward drown the base cost (0.84 vs 0.87 success, README)
     step: 0.02
+    contradicted_cost: 100.0  # ours: the bad edges no linear reward steers off are raised as P-BLIND does (README)
 methods:                 # the paper's four (benchmark --methods all), and ours
   p-trajopt: {planner: trajopt, roadmap: false, learner: null}
   r-blind: {planner: trajopt, roadmap: true, learner: random}
   p-blind: {planner: trajopt, roadmap: true, learner: penalty}
   blind: {planner: trajopt, roadmap: true, learner: birl}
-  blind+:                # BIRL, plus P-BLIND's cost on every edge the person called bad
+  blind+:                # BLIND, plus P-BLIND's cost on every edge the person called bad
     planner: trajopt
     roadmap: true
     learner: birl

@@ -9,7 +9,8 @@ from pydantic import ValidationError
 from blind_cli import registry
 from blind_cli.collision import Boxes
 from blind_cli.contracts import Critique, Guidance, edge_labels
-from blind_cli.learners.birl import BIRL, Evidence, contradicted_labels, edge_costs, log_likelihood, policy_walk
+from blind_cli.learners.birl import (BIRL, Evidence, contradicted_labels, edge_costs, log_likelihood, policy_walk,
+                                    raise_contradicted)
 from blind_cli.learners.penalty import Penalty
 from blind_cli.learners.random import RandomCosts
 from blind_cli.roadmap import Roadmap, base_costs, connect_poses, cost_to_go, guidance_search
@@ -111,6 +112,21 @@ def test_least_change_is_the_honouring_sample_that_moves_the_costs_least(routes)
     change = np.abs(phi_s @ honouring.T).mean(axis=0)
     assert len(honouring) > 1 and change.max() > change.min()  # a real choice was made
     assert np.abs(phi_s @ learner.weights).mean() == pytest.approx(change.min())
+
+
+def test_raise_contradicted_lifts_only_the_bad_edges_the_costs_still_choose(routes):
+    g = routes
+    gd_a = guidance_search(g, base_costs(g), T + 1)
+    good = edge_labels(gd_a, truthful_critique(g, gd_a))
+    evidence = Evidence.build(g, gd_a.edges, good)
+    # the base costs choose route A again: its bad edges are raised, and only edges labelled bad
+    raised_costs, raised = raise_contradicted(g, base_costs(g), evidence, 100.0)
+    lifted = np.flatnonzero(raised_costs != base_costs(g))
+    assert raised == len(lifted) >= 1 and set(lifted) <= set(gd_a.edges[~good])
+    assert not set(guidance_search(g, raised_costs, T + 1).edges) & set(lifted)
+    # costs under which no bad edge is the best action any more are left as they are
+    again, none = raise_contradicted(g, raised_costs, evidence, 100.0)
+    assert none == 0 and np.array_equal(again, raised_costs)
 
 
 def test_contradicted_labels_scores_what_a_reward_denies_of_the_critique(routes):

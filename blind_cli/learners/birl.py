@@ -16,6 +16,10 @@ UpdateRoadmap (line 10) takes one reward from the posterior. By default it is a 
 that honours the critiques in the paper's own terms, a_i ∉ E(s_i) for every (s_i, a_i) ∈ D−
 (:func:`contradicted_labels`): the soft likelihood alone leaves a sample free to keep a rejected
 guidance optimal, and a third of the queries then showed the person a guidance seen before.
+When no sample honours them all (a linear reward over five features cannot say everything a
+person says about a route), ``contradicted_cost`` raises the cost of exactly the bad edges the
+chosen reward still prefers (:func:`raise_contradicted`): the reward generalises where it can,
+P-BLIND's rule covers the rest.
 """
 
 from __future__ import annotations
@@ -97,23 +101,47 @@ def action_values(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evide
     return aq, np.maximum.reduceat(aq, evidence.starts, axis=0)
 
 
+def optimal_bad_actions(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence) -> np.ndarray:
+    """(B,C) for each counted D− label (in label order) and reward column: is its action still an
+    optimal one at its state, a_i ∈ E(s_i), ties included?"""
+    aq, top = action_values(g, costs_sorted, evidence)
+    bad = evidence.counts & ~evidence.good
+    tie = 1e-9 * np.maximum(1.0, np.abs(top[bad]))
+    return aq[evidence.chosen[bad]] >= top[bad] - tie
+
+
 def contradicted_labels(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence,
                         rejected: list[np.ndarray]) -> np.ndarray:
     """(C,) how far each column's reward contradicts the critiques, lexicographically: (number of
     rejected guidances that are still a least-cost route) · (L+1) + (number of counted D− actions
-    still optimal, a_i ∈ E(s_i), ties included). Zero means no labelled-bad edge is the best
+    still optimal, :func:`optimal_bad_actions`). Zero means no labelled-bad edge is the best
     choice at its state, so the next guidance leaves every such state elsewhere; the first term
     catches a guidance shown again when some D− label cannot be honoured."""
-    aq, top = action_values(g, costs_sorted, evidence)
-    bad = evidence.counts & ~evidence.good
-    tie = 1e-9 * np.maximum(1.0, np.abs(top[bad]))
-    optimal_bad = (aq[evidence.chosen[bad]] >= top[bad] - tie).sum(axis=0)
+    optimal_bad = optimal_bad_actions(g, costs_sorted, evidence).sum(axis=0)
     inv = np.empty(g.n_edges, dtype=np.int64)
     inv[g.dp.perm] = np.arange(g.n_edges)
     best = g.dp.values(costs_sorted)[g.dp.pos[g.start]]  # (C,) least route cost
     repeated = sum((costs_sorted[inv[edges]].sum(axis=0) <= best + 1e-9 * np.maximum(1.0, np.abs(best))).astype(int)
                    for edges in rejected)
     return repeated * (len(evidence.chosen) + 1) + optimal_bad
+
+
+def raise_contradicted(g: ConnectedRoadmap, costs: np.ndarray, evidence: Evidence, cost: float) -> tuple[np.ndarray, int]:
+    """``costs`` (E,) with ``cost`` added to every D− edge that is still an optimal action at its
+    state, again until none newly is (raising one edge changes the cost-to-go upstream); returns
+    the new costs and how many edges were raised. What the linear reward cannot honour of the
+    critique, P-BLIND's rule does: only there, so the reward's generalisation stays elsewhere."""
+    bad = evidence.counts & ~evidence.good
+    bad_edges = g.dp.perm[evidence.actions[evidence.chosen[bad]]]
+    costs, raised = costs.copy(), np.zeros(len(bad_edges), dtype=bool)
+    for _ in range(len(bad_edges)):
+        new = optimal_bad_actions(g, costs[g.dp.perm][:, None], evidence)[:, 0] & ~raised
+        new &= ~np.isin(bad_edges, bad_edges[raised])  # an edge labelled bad twice is raised once
+        if not new.any():
+            break
+        raised |= new
+        costs[np.unique(bad_edges[new])] += cost
+    return costs, int(len(np.unique(bad_edges[raised])))
 
 
 def log_likelihood(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence, alpha: float) -> np.ndarray:
@@ -207,6 +235,10 @@ class BIRL:
             default=0.0, ge=0,
             description="also add this cost to every edge labelled bad (P-BLIND's penalty on top of the "
                         "learned reward); 0: the paper's BLIND")
+        contradicted_cost: float = Field(
+            default=0.0, ge=0,
+            description="add this cost to the edges labelled bad that the chosen reward still makes the best "
+                        "action at their state (what no linear reward honours); 0: none")
 
     def __init__(self, options: "BIRL.Options | None" = None, scenario=None):
         self.options = options or self.Options()
@@ -268,15 +300,20 @@ class BIRL:
                                                                 least_change=o.estimate == "least-change")]
         else:
             self.weights = self.samples[self.rng.integers(len(self.samples))]
+        costs = self.costs(g, self.weights)
+        raised = 0
+        if o.contradicted_cost:
+            costs, raised = raise_contradicted(g, costs, evidence, o.contradicted_cost)
         self.stats = {
             "labels": int(evidence.counts.sum()),
+            "raised": raised,
             **self._consistency,
             "acceptance": acceptance,
             "dp_evaluations": evaluations,
             "posterior_mean": self.samples.mean(axis=0).tolist(),
             "posterior_std": self.samples.std(axis=0).tolist(),
         }
-        return self.costs(g, self.weights)
+        return costs
 
     def _consistent_sample(self, g: ConnectedRoadmap, evidence: Evidence, base_s, phi_s,
                            least_change: bool = False) -> int:
