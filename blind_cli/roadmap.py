@@ -423,6 +423,7 @@ class ConnectedRoadmap:
     out_edges: np.ndarray  # (E,) edge ids sorted by source
     dp: LevelDP
     alive: np.ndarray  # (V,) bool: the goal is reachable
+    switch_cost: float = 0.0  # base cost of an edge from one demonstration to another
 
     @property
     def n_vertices(self) -> int:
@@ -447,12 +448,17 @@ class ConnectedRoadmap:
 
 
 def base_costs(g: ConnectedRoadmap) -> np.ndarray:
-    """The part of every learner's edge cost that needs no critique: ε · (end-effector edge length).
+    """The part of every learner's edge cost that needs no critique: ε · (end-effector edge length),
+    plus ``g.switch_cost`` on an edge from one demonstration to another (0 unless the scenario asks).
 
     With nothing learned yet the guidance is then the shortest end-effector route through past
     experience; learned terms are added on top (BIRL: −w·φ; P-BLIND: penalties; R-BLIND: noise).
     """
-    return BASE_LENGTH_WEIGHT * g.edge_lengths
+    cost = BASE_LENGTH_WEIGHT * g.edge_lengths
+    if g.switch_cost:
+        a, b = g.demo[g.edges[:, 0]], g.demo[g.edges[:, 1]]
+        cost = cost + g.switch_cost * ((a != b) & (a >= 0) & (b >= 0))
+    return cost
 
 
 def _reachable(n: int, edges: np.ndarray, sources: np.ndarray) -> np.ndarray:
@@ -485,6 +491,7 @@ def connect_poses(
     connect_k: int = 4,
     features: str = "paper",
     window: float = CONNECT_WINDOW,
+    switch_cost: float = 0.0,
 ) -> ConnectedRoadmap:
     """ConnectToRoadmap with explicit start/goal poses: start → its ``connect_k`` nearest vertices
     with t <= ``window``; the ``connect_k`` nearest vertices with t >= 1 − ``window`` that the
@@ -546,6 +553,7 @@ def connect_poses(
         out_edges=out_edges,
         dp=dp,
         alive=alive,
+        switch_cost=float(switch_cost),
     )
 
 
@@ -574,6 +582,7 @@ def connect(roadmap: Roadmap, problem: "PlanningProblem", spec: "RoadmapSpec") -
         problem.sensed,
         connect_k=spec.connect_k,
         features=spec.features,
+        switch_cost=spec.switch_cost,
     )
 
 

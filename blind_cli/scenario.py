@@ -158,6 +158,9 @@ class RoadmapSpec(Strict):
     k: int = Field(default=3, ge=0, description="cross edges per vertex to other demos")
     radius: float = Field(default=0.25, gt=0, description="cross edge radius (m, end-effector position)")
     connect_k: int = Field(default=4, gt=0, description="edges from start / to goal")
+    switch_cost: float = Field(default=0.0, ge=0, description="base cost of a cross edge between two demonstrations (m of "
+                                                           "end-effector length): guidance keeps to one demonstrated "
+                                                           "route unless switching saves this much (ours)")
     features: str = Field(default="paper", description="edge feature set")
     register_demos: bool = Field(default=False, description="move each demo's poses by the planar motion between the sensed "
                                                       "footprint of its training scene and the problem's (ours)")

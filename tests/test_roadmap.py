@@ -170,6 +170,22 @@ def test_connect_adds_start_and_goal_to_early_and_late_vertices():
     assert np.all(np.isinf(cost_to_go(g, base_costs(g))[~g.alive]))
 
 
+def test_switch_cost_is_paid_on_every_edge_between_two_demonstrations_only():
+    rng = np.random.default_rng(5)
+    rm = Roadmap.from_poses(*random_demos(rng, 6, 11), k=3, radius=0.3)
+    free = connected(rm, np.random.default_rng(1))
+    keep = connect_poses(rm, pose([0, 0.5, 1]), pose([0.8, 0, 0.7]), free.configurations[free.start],
+                         free.configurations[free.goal], SENSED, switch_cost=10.0)
+    a, b = keep.demo[keep.edges[:, 0]], keep.demo[keep.edges[:, 1]]
+    switch = (a != b) & (a >= 0) & (b >= 0)
+    assert switch.any() and (~switch).any()
+    assert np.allclose(base_costs(keep) - base_costs(free), 10.0 * switch)
+    # with switching that dear the first guidance follows one demonstration from start to goal
+    inner = guidance_search(keep, base_costs(keep), 21).vertices[1:-1]
+    assert len(set(keep.demo[inner])) == 1
+    assert len(set(free.demo[guidance_search(free, base_costs(free), 21).vertices[1:-1]])) > 1
+
+
 def _all_paths(g):
     paths, stack = [], [(g.start, [])]
     while stack:
