@@ -274,6 +274,17 @@ def test_ray_executor_without_ray_says_how_to_install(scenario):
         list(execute([job], "ray"))
 
 
+@pytest.mark.slow
+def test_ray_executor_gives_the_process_pools_episodes(tiny, uninterrupted, tmp_path):
+    """With the optional ray extra installed: a local Ray cluster runs the same jobs to the same episodes."""
+    pytest.importorskip("ray")
+    out = tmp_path / "ray"
+    result = _invoke(str(tiny), "--methods", METHODS, "--executor", "ray", "--jobs", "2",
+                     "--roadmap", str(uninterrupted / "roadmap.npz"), "-o", str(out))
+    assert result.exit_code == 0, result.output
+    assert _outcome(_episodes(out)) == _outcome(_episodes(uninterrupted))
+
+
 def test_a_later_run_on_the_same_problems_adds_its_methods_to_the_report():
     from blind_cli.benchmark.runner import merged_run
 
