@@ -30,7 +30,7 @@ sensor:                  # Fetch head camera (NOTES-deps.md), rays subsampled fr
 problems:
   start:                 # end effector on the left side of the box, outside it, above the side wall's
     center: [0.4, 0.55, 1.4]   # top (1.15) and in front of the lid: plain TrajOpt on what it sees then
-    tolerance: [0.1, 0.1, 0.1]  # succeeds about as rarely as in the paper (0.17 here, 0.24 there)
+    tolerance: [0.1, 0.1, 0.1]  # succeeds about as rarely as in the paper (0.13 here, 0.24 there)
     orientation_rpy: [0.0, 0.0, 0.0]
   goal:                  # end effector inside the box, pointing down, in front of the lid's low end
     center: [0.6, -0.1, 1.0]
@@ -42,9 +42,11 @@ planner:
   options:
     init_ik: chain       # guidance poses re-solved by IK from the previous pose's configuration
 roadmap:
-  demos: 40              # the paper's 10 leave half the test problems without a route that transfers
+  demos: 80              # the paper's 10 leave half the test problems without a route that transfers; 40 succeeded
+                         # 0.02-0.03 less often (README)
   vet: true              # ours: G from demos the critic accepted in their own scene (about 1 in 8 of those planned
                          # on the sensed map); false is the paper's G, colliding demos kept (README: both tables)
+  vet_slots: 800         # demos planned at most to find 80 accepted ones (640 here)
   register_demos: true   # ours: each demo moved with the box, as far as the sensed front wall tells (README)
   connect_k: 12          # start/goal edges: with 4 the learners kept re-proposing the same approach
 learner:
