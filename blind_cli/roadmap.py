@@ -438,6 +438,12 @@ class ConnectedRoadmap:
         """(E,) end-effector distance between the ends of each edge."""
         return np.linalg.norm(self.positions[self.edges[:, 1]] - self.positions[self.edges[:, 0]], axis=1)
 
+    @property
+    def demo_switch(self) -> np.ndarray:
+        """(E,) bool: the edge runs from one demonstration to another (start and goal edges do not)."""
+        a, b = self.demo[self.edges[:, 0]], self.demo[self.edges[:, 1]]
+        return (a != b) & (a >= 0) & (b >= 0)
+
     def out_of(self, v: int) -> np.ndarray:
         """Edge ids leaving vertex ``v`` (the actions available at state v)."""
         return self.out_edges[self.out_ptr[v] : self.out_ptr[v + 1]]
@@ -455,10 +461,7 @@ def base_costs(g: ConnectedRoadmap) -> np.ndarray:
     experience; learned terms are added on top (BIRL: −w·φ; P-BLIND: penalties; R-BLIND: noise).
     """
     cost = BASE_LENGTH_WEIGHT * g.edge_lengths
-    if g.switch_cost:
-        a, b = g.demo[g.edges[:, 0]], g.demo[g.edges[:, 1]]
-        cost = cost + g.switch_cost * ((a != b) & (a >= 0) & (b >= 0))
-    return cost
+    return cost + g.switch_cost * g.demo_switch if g.switch_cost else cost
 
 
 def _reachable(n: int, edges: np.ndarray, sources: np.ndarray) -> np.ndarray:

@@ -325,7 +325,6 @@ def test_a_scenario_file_edited_during_a_run_changes_nothing(tmp_path):
     assert len(rows) == 1 and rows[0]["error"] is None and rows[0]["queries"] == 1
 
 
-
 @pytest.mark.slow
 def test_methods_on_the_same_problem_share_the_planners_first_plan(tiny, uninterrupted):
     """Common random numbers: before any critique P-BLIND and BLIND search the base costs (R-BLIND

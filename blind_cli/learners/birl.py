@@ -77,6 +77,11 @@ class Evidence:
     good: np.ndarray  # (L,) bool
     counts: np.ndarray  # (L,) bool
 
+    @property
+    def bad(self) -> np.ndarray:
+        """(L,) bool: the D− labels that count."""
+        return self.counts & ~self.good
+
     @classmethod
     def build(cls, g: ConnectedRoadmap, edges: np.ndarray, good: np.ndarray) -> "Evidence":
         inv = np.empty(g.n_edges, dtype=np.int64)
@@ -105,7 +110,7 @@ def optimal_bad_actions(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence:
     """(B,C) for each counted D− label (in label order) and reward column: is its action still an
     optimal one at its state, a_i ∈ E(s_i), ties included?"""
     aq, top = action_values(g, costs_sorted, evidence)
-    bad = evidence.counts & ~evidence.good
+    bad = evidence.bad
     tie = 1e-9 * np.maximum(1.0, np.abs(top[bad]))
     return aq[evidence.chosen[bad]] >= top[bad] - tie
 
@@ -131,17 +136,17 @@ def raise_contradicted(g: ConnectedRoadmap, costs: np.ndarray, evidence: Evidenc
     state, again until none newly is (raising one edge changes the cost-to-go upstream); returns
     the new costs and how many edges were raised. What the linear reward cannot honour of the
     critique, P-BLIND's rule does: only there, so the reward's generalisation stays elsewhere."""
-    bad = evidence.counts & ~evidence.good
-    bad_edges = g.dp.perm[evidence.actions[evidence.chosen[bad]]]
-    costs, raised = costs.copy(), np.zeros(len(bad_edges), dtype=bool)
+    bad_edges = g.dp.perm[evidence.actions[evidence.chosen[evidence.bad]]]
+    costs, raised = costs.copy(), np.zeros(g.n_edges, dtype=bool)
     for _ in range(len(bad_edges)):
-        new = optimal_bad_actions(g, costs[g.dp.perm][:, None], evidence)[:, 0] & ~raised
-        new &= ~np.isin(bad_edges, bad_edges[raised])  # an edge labelled bad twice is raised once
+        new = optimal_bad_actions(g, costs[g.dp.perm][:, None], evidence)[:, 0] & ~raised[bad_edges]
         if not new.any():
             break
-        raised |= new
-        costs[np.unique(bad_edges[new])] += cost
-    return costs, int(len(np.unique(bad_edges[raised])))
+        newly = np.zeros(g.n_edges, dtype=bool)
+        newly[bad_edges[new]] = True  # an edge labelled bad twice is raised once
+        raised |= newly
+        costs[newly] += cost
+    return costs, int(raised.sum())
 
 
 def log_likelihood(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence, alpha: float) -> np.ndarray:
@@ -296,8 +301,7 @@ class BIRL:
         elif o.estimate == "map":
             self.weights = self.samples[int(np.argmax(lls))]
         elif o.estimate in ("consistent", "least-change"):
-            self.weights = self.samples[self._consistent_sample(g, evidence, base_s, phi_s,
-                                                                least_change=o.estimate == "least-change")]
+            self.weights = self.samples[self._consistent_sample(g, evidence, base_s, phi_s)]
         else:
             self.weights = self.samples[self.rng.integers(len(self.samples))]
         costs = self.costs(g, self.weights)
@@ -315,18 +319,17 @@ class BIRL:
         }
         return costs
 
-    def _consistent_sample(self, g: ConnectedRoadmap, evidence: Evidence, base_s, phi_s,
-                           least_change: bool = False) -> int:
+    def _consistent_sample(self, g: ConnectedRoadmap, evidence: Evidence, base_s, phi_s) -> int:
         """Index of a random kept sample whose reward honours the critiques: no D− action optimal
         at its state (Thompson sampling conditioned on the hard reading of D−, a_i ∉ E(s_i)) and
         no rejected guidance still a least-cost route (:func:`contradicted_labels`). Samples are
         tried in random order, ``chains`` at a time (one DP pass each); when no linear reward
         honours every label, the first that contradicts them least.
 
-        ``least_change``: samples are tried from the smallest mean |R(e)| over the roadmap's edges
+        ``estimate: least-change``: samples are tried from the smallest mean |R(e)| over the roadmap's edges
         up, so the first that honours the critiques is the reward that moves the base costs least
         (P-BLIND's minimal detour, with the reward's generalisation)."""
-        if least_change:
+        if self.options.estimate == "least-change":
             unique, first = np.unique(self.samples, axis=0, return_index=True)
             change = np.abs(phi_s @ unique.T).mean(axis=0)
             order = first[np.lexsort((self.rng.random(len(first)), change))]
