@@ -1,0 +1,48 @@
+"""What an episode is stored under: a hash of every setting that shapes it (the scenario but its
+benchmark bookkeeping, the query cap, the critic, the method's resolved options, the roadmap's
+content). Re-running the same command resumes exactly when the hashes are equal."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+from blind_cli.benchmark.worker import error_message
+from blind_cli.errors import BlindError
+
+
+def npz_digest(path: Path) -> str:
+    """Hash of a roadmap file's CONTENT (every array of the .npz), not of its bytes: a roadmap
+    saved twice hashes the same although the archive's timestamps differ."""
+    import numpy as np
+
+    h = hashlib.sha256()
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            for name in sorted(z.files):
+                a = z[name]
+                h.update(f"{name}:{a.dtype.str}:{a.shape}".encode())
+                h.update(np.ascontiguousarray(a).tobytes())
+    except Exception as exc:
+        raise BlindError(f"{path}: cannot read roadmap ({error_message(exc)})") from None
+    return h.hexdigest()[:16]
+
+
+def base_config(scenario, max_queries: int, critic: str) -> dict[str, Any]:
+    """Every setting that shapes an episode, except the method and the roadmap."""
+    cfg = scenario.model_dump(mode="json", exclude={"benchmark", "methods", "source", "description"})
+    cfg["max_queries"] = int(max_queries)
+    cfg["critic_name"] = critic
+    return cfg
+
+
+def digest(value: Any) -> str:
+    return hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()[:16]
+
+
+
+def config_hash(base: dict[str, Any], method_spec: dict[str, Any], roadmap_digest: str | None) -> str:
+    """The key an episode is stored under (with scenario, seed, method): resuming means equal hashes."""
+    return digest({"base": base, "method": method_spec, "roadmap": roadmap_digest})

@@ -1,0 +1,149 @@
+"""Executors: run episode jobs (:class:`~blind_cli.benchmark.worker.EpisodeJob`) in a local
+spawn-context process pool or as Ray tasks, yielding (job, row) as each finishes. Workers run
+single-threaded BLAS, so a reduction's rounding does not depend on how many threads ran it."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Iterator
+
+from blind_cli.benchmark.worker import EpisodeJob, error_row, run_episode
+from blind_cli.errors import BlindError
+
+# Single-threaded BLAS in workers: J workers share the cores, and a BLAS reduction's rounding
+# must not depend on how many threads happened to run it.
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def _init_worker() -> None:
+    # Ctrl-C reaches the whole process group: the parent alone handles it (and stops the workers).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class WorkerDied(BlindError):
+    """A worker process vanished (killed, out of memory, or crashed in native code)."""
+
+
+@contextlib.contextmanager
+def _worker_environment():
+    """Environment variables the worker processes are started with."""
+    saved = {k: os.environ.get(k) for k in WORKER_ENV}
+    for k, v in WORKER_ENV.items():
+        os.environ.setdefault(k, v)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Stop the workers now: ``shutdown`` alone would wait for the running episodes to finish."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # no public API before Python 3.14
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=5)
+
+
+def run_process_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[tuple[EpisodeJob, dict]]:
+    """Run ``jobs`` in a spawn-context process pool; yield (job, result) as each finishes."""
+    import multiprocessing
+
+    if not jobs:
+        return
+    ctx = multiprocessing.get_context("spawn")
+    with _worker_environment():
+        pool = ProcessPoolExecutor(max_workers=max(1, min(workers, len(jobs))), mp_context=ctx,
+                                   initializer=_init_worker)
+        pending = {pool.submit(run_episode, *job.arguments()): job for job in jobs}  # spawns the workers
+    clean = False
+    try:
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                job = pending.pop(fut)
+                try:
+                    row = fut.result()
+                except BrokenProcessPool:
+                    raise WorkerDied("a worker process died (killed, out of memory, or a crash in native code)") from None
+                except Exception as exc:  # e.g. a result that did not unpickle
+                    row = error_row(job, exc)
+                yield job, row
+        clean = True
+    finally:
+        if not clean:
+            # No Future.cancel() here: Python 3.11's pool then fails on cancelled futures while it
+            # marks the rest broken. Killed workers break the pool, which ends its manager thread.
+            _terminate(pool)
+        pool.shutdown(wait=True)
+
+
+
+def run_ray(jobs: list[EpisodeJob], workers: int | None, address: str | None) -> Iterator[tuple[EpisodeJob, dict]]:
+    """The same jobs as Ray tasks (one CPU each), on the cluster at ``address`` or a local one.
+
+    The scenario and roadmap paths must be readable on every node (a shared filesystem).
+    """
+    try:
+        import ray
+    except ImportError:
+        raise BlindError("executor 'ray' needs the ray extra: pip install 'blind[ray]'") from None
+    if not jobs:
+        return
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=address, runtime_env={"env_vars": dict(WORKER_ENV)}, ignore_reinit_error=True,
+                 log_to_driver=False)
+    remote = ray.remote(num_cpus=1)(run_episode)
+    window = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+    queue = list(jobs)
+    pending: dict[Any, EpisodeJob] = {}
+    clean = False
+    try:
+        while queue or pending:
+            while queue and len(pending) < window:
+                job = queue.pop(0)
+                pending[remote.remote(*job.arguments())] = job
+            done, _ = ray.wait(list(pending), num_returns=1)
+            job = pending.pop(done[0])
+            try:
+                row = ray.get(done[0])
+            except Exception as exc:  # the worker died or the task failed outside run_episode
+                row = error_row(job, exc)
+            yield job, row
+        clean = True
+    finally:
+        if not clean:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+        if started:
+            ray.shutdown()
+
+
+def check_executor(executor: str) -> None:
+    """Fail at once (before a roadmap is built) on an unknown executor or a missing ray."""
+    if executor not in ("process", "ray"):
+        raise BlindError(f"--executor: unknown executor {executor!r}; expected process or ray")
+    if executor == "ray":
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise BlindError("executor 'ray' needs the ray extra: pip install 'blind[ray]'")
+
+
+def execute(jobs: list[EpisodeJob], executor: str = "process", workers: int | None = None,
+            address: str | None = None) -> Iterator[tuple[EpisodeJob, dict]]:
+    if executor == "process":
+        return run_process_pool(jobs, workers or os.cpu_count() or 1)
+    if executor == "ray":
+        return run_ray(jobs, workers, address)
+    raise BlindError(f"--executor: unknown executor {executor!r}; expected process or ray")

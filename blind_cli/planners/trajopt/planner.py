@@ -1,0 +1,144 @@
+"""The TrajOpt planner plugin: its :class:`TrajOpt.Options` and :meth:`TrajOpt.plan` (eq. (1) for
+one problem, guided or plain, with restarts and dense validation on the sensed map)."""
+
+from __future__ import annotations
+
+import time
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from blind_cli.contracts import Guidance, PlanningProblem, PlanResult
+from blind_cli.errors import BlindError
+from blind_cli.planners.trajopt import initial
+from blind_cli.planners.trajopt.sqp import Attempt, better, optimise
+from blind_cli.planners.trajopt.terms import Terms, Timer
+
+
+class TrajOpt:
+    """Guided TrajOpt (guidance given) and plain TrajOpt (guidance None) for eq. (1)."""
+
+    class Options(BaseModel):
+        """Defaults follow TrajOpt's BasicTrustRegionSQP (trajopt/sco/optimizers.cpp), except
+        μ₀ = 20 (TrajOpt 10; the paper's range is 10–20: fewer penalty rounds with guidance) and
+        40 iterations (TrajOpt 50)."""
+
+        model_config = ConfigDict(extra="forbid")
+
+        trust_box_size: float = Field(default=0.1, gt=0, description="initial trust box half-width δ (rad)")
+        min_trust_box_size: float = Field(default=1e-4, gt=0, description="converged once δ is below this")
+        trust_shrink_ratio: float = Field(default=0.1, gt=0, lt=1, description="δ factor after a rejected step")
+        trust_expand_ratio: float = Field(default=1.5, ge=1, description="δ factor after an accepted step")
+        improve_ratio_threshold: float = Field(
+            default=0.25, gt=0, lt=1, description="accept a step when true/model merit improvement exceeds this")
+        min_approx_improve: float = Field(default=1e-4, ge=0, description="converged once the model improves less")
+        max_iterations: int = Field(default=40, gt=0, description="linearisations (SCP iterations) per attempt")
+        initial_penalty: float = Field(default=20.0, gt=0, description="μ₀, penalty coefficient of the constraints")
+        penalty_increase: float = Field(default=10.0, gt=1, description="μ factor while constraints are violated")
+        max_penalty_increases: int = Field(default=5, ge=0, description="how often μ may be raised")
+        constraint_tolerance: float = Field(default=1e-4, gt=0, description="largest violation counted as satisfied")
+        collision_coeff: float = Field(default=1.0, gt=0, description="weight of collision hinge terms")
+        pose_coeff: float = Field(default=1.0, gt=0, description="weight of the guidance pose ℓ1 terms (per m)")
+        orientation_weight: float = Field(default=1.0, ge=0, description="weight of the orientation error (m per rad)")
+        position_only: bool = Field(default=False, description="enforce guidance positions only, not orientations")
+        check_distance: float = Field(
+            default=0.04, ge=0, description="pairs closer than d_s + this enter the QP (TrajOpt: dist_pen + 0.04)")
+        self_safe_distance: float = Field(default=0.01, ge=0, description="clearance between robot spheres (m)")
+        swept: bool = Field(default=True, description="continuous collision between waypoints (swept spheres)")
+        qp_solver: str = Field(default="piqp", description="qpsolvers solver name")
+        pose_correction: bool = Field(
+            default=True, description="second-order correction: a Gauss-Newton step back onto the guidance poses after each QP step")
+        reference_weight: float = Field(
+            default=0.0, ge=0,
+            description="guided: weight of Σ‖x_t − x̄_t‖² toward the initial trajectory through the "
+                        "vertices' demonstrated configurations (0: eq. (1a) alone)")
+        init_ik: Literal["off", "line", "chain"] = Field(
+            default="line",
+            description="guided initial trajectory: the vertices' stored configurations (off), or each guidance pose "
+                        "re-solved by IK seeded on the start-goal line (line) or at the previous pose's configuration (chain)")
+        restarts: int = Field(default=2, ge=0, description="retries from a perturbed initial trajectory")
+        random_init_blend: float = Field(
+            default=0.5, ge=0, le=1,
+            description="plain mode / restarts: mid-time waypoint moved this far toward a random configuration")
+        validate_joint_step: float = Field(default=0.05, gt=0, description="dense validation joint step (rad)")
+        validate_point_step: float = Field(default=0.03, gt=0, description="dense validation sphere step (m)")
+
+        @field_validator("init_ik", mode="before")
+        @classmethod
+        def _init_ik_bool(cls, value):  # the earlier boolean form: true = line, false = off
+            return {True: "line", False: "off"}.get(value, value) if isinstance(value, bool) else value
+
+    def __init__(self, options: "TrajOpt.Options | None" = None, scenario=None):
+        import qpsolvers
+
+        self.options = options if options is not None else TrajOpt.Options()
+        self.scenario = scenario
+        if self.options.qp_solver not in qpsolvers.available_solvers:
+            raise BlindError(f"planner.options.qp_solver: {self.options.qp_solver!r} is not installed; "
+                             f"available: {', '.join(sorted(qpsolvers.available_solvers))}")
+
+    # -- the parts, also callable on their own -----------------------------------------------
+
+    straight_line = staticmethod(initial.straight_line)
+
+    def guided_initial(self, problem: PlanningProblem, guidance: Guidance, rng: np.random.Generator) -> np.ndarray:
+        """:func:`.initial.guided_initial` with this planner's ``init_ik`` and ``position_only``."""
+        return initial.guided_initial(problem, guidance, rng, self.options.init_ik, self.options.position_only)
+
+    def chained(self, problem: PlanningProblem, guidance: Guidance, Q: np.ndarray, tau: np.ndarray,
+                rng: np.random.Generator) -> np.ndarray:
+        """:func:`.initial.chained` with this planner's ``position_only``."""
+        return initial.chained(problem, guidance, Q, tau, rng, self.options.position_only)
+
+    def perturbed(self, problem: PlanningProblem, X: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """:func:`.initial.perturbed` with this planner's ``random_init_blend`` and ``self_safe_distance``."""
+        return initial.perturbed(problem, X, rng, self.options.random_init_blend, self.options.self_safe_distance)
+
+    def optimise(self, terms: Terms, X0: np.ndarray, timer: Timer) -> Attempt:
+        """:func:`.sqp.optimise` with this planner's options."""
+        return optimise(terms, X0, self.options, timer)
+
+    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator) -> PlanResult:
+        """Eq. (1) for one problem (guided when ``guidance`` is given), from the sensed map only.
+
+        Plain mode starts from a seeded random trajectory (the straight line with its middle
+        pulled toward a random collision-free configuration); guided mode from the guidance.
+        Up to ``restarts`` more attempts start from perturbed trajectories while the result is
+        infeasible or not free on the sensed map (dense validation); the best is returned, its
+        ``iterations`` and ``timings`` counting every attempt.
+        """
+        from blind_cli import collision
+
+        o = self.options
+        timer = Timer()
+        start, goal = np.asarray(problem.start, float), np.asarray(problem.goal, float)
+        n = int(problem.waypoints)
+        if n < 3:
+            raise BlindError(f"planner.waypoints must be at least 3, got {n}")
+        base = (self.guided_initial(problem, guidance, rng) if guidance is not None
+                else self.straight_line(start, goal, n))
+        terms = Terms(problem, guidance, o, timer, reference=base)
+        best: Attempt | None = None
+        best_valid, iterations = False, 0
+        for attempt in range(o.restarts + 1):
+            X0 = base if guidance is not None and attempt == 0 else self.perturbed(problem, base, rng)
+            result = self.optimise(terms, X0, timer)
+            iterations += result.iterations
+            tic = time.perf_counter()
+            valid, _ = collision.path_is_free(problem.robot, result.evaluation.X, problem.sensed.boxes, 0.0,
+                                              o.validate_joint_step, o.validate_point_step)
+            timer.collision += time.perf_counter() - tic
+            if best is None or better(result, valid, best, best_valid, o.constraint_tolerance):
+                best, best_valid = result, bool(valid)
+            if best.feasible(o.constraint_tolerance) and best_valid:
+                break
+        ev = best.evaluation
+        if best.feasible(o.constraint_tolerance):
+            status = PlanResult.CONVERGED
+        elif best.solver_failed:
+            status = PlanResult.FAILURE
+        else:
+            status = PlanResult.VIOLATION
+        return PlanResult(waypoints=ev.X, status=status, violations=dict(ev.violations),
+                          iterations=iterations, timings=timer.totals(), valid_on_sensed_map=best_valid)

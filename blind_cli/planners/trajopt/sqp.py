@@ -1,0 +1,99 @@
+"""TrajOpt's penalty / trust-region sequential convex optimisation (Schulman et al., IJRR 2014,
+Alg. 1) of eq. (1) from one initial trajectory: linearise (:mod:`.terms`), solve the convex model
+in the trust box (:mod:`.qp`), keep or shrink, raise the penalty while constraints stay violated."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import scipy.sparse as sp
+
+from blind_cli.planners.trajopt.qp import ConvexQP, smoothness_hessian
+from blind_cli.planners.trajopt.terms import Evaluation, Terms, Timer
+
+if TYPE_CHECKING:  # pragma: no cover
+    from blind_cli.planners.trajopt.planner import TrajOpt
+
+
+@dataclass
+class Attempt:
+    """One run of the SCP from one initial trajectory."""
+
+    evaluation: Evaluation
+    iterations: int
+    solver_failed: bool
+
+    def feasible(self, tol: float) -> bool:
+        return max(self.evaluation.violations.values()) <= tol
+
+
+def optimise(terms: Terms, X0: np.ndarray, options: "TrajOpt.Options", timer: Timer) -> Attempt:
+    """TrajOpt's penalty / trust-region SCP from X0 (x_0 and x_T are never moved)."""
+    o = options
+    T, d = terms.T, terms.d
+    H = smoothness_hessian(T, d)
+    w_ref = o.reference_weight if terms.reference is not None else 0.0
+    if w_ref:
+        H = (H + w_ref * sp.identity(H.shape[0], format="csc")).tocsc()
+    H2 = (2.0 * H).tocsc()  # qpsolvers minimises ½ zᵀPz + qᵀz
+    lower = np.tile(terms.lower, T - 1)
+    upper = np.tile(terms.upper, T - 1)
+    X = X0.copy()
+    X[1:T] = np.clip(X[1:T], terms.lower, terms.upper)
+    current = terms.evaluate(X)
+    mu, delta, iterations, failed = o.initial_penalty, o.trust_box_size, 0, False
+    for _ in range(o.max_penalty_increases + 1):
+        while iterations < o.max_iterations:
+            iterations += 1
+            xbar = current.X[1:T].ravel()
+            grad = 2.0 * (H @ xbar)
+            grad[:d] -= 2.0 * current.X[0]  # the fixed ends enter (1a) linearly
+            grad[-d:] -= 2.0 * current.X[T]
+            if w_ref:  # H already holds w_ref·I: remove its x̄ part, keep −2w·ref
+                grad -= 2.0 * w_ref * terms.reference[1:T].ravel()
+            qp = ConvexQP(H2, grad, current.linear, mu)
+            merit = current.merit(mu)
+            accepted = False
+            converged = False
+            while delta >= o.min_trust_box_size:
+                tic = time.perf_counter()
+                step = qp.solve(np.maximum(lower - xbar, -delta), np.minimum(upper - xbar, delta), o.qp_solver)
+                timer.qp += time.perf_counter() - tic
+                if step is None:
+                    failed = True
+                    delta *= o.trust_shrink_ratio
+                    continue
+                failed = False
+                model = (current.cost + grad @ step + step @ (H @ step)
+                         + mu * current.linear.model_penalty(step))
+                approx = merit - model
+                if approx < o.min_approx_improve:
+                    converged = True
+                    break
+                X = current.X.copy()
+                X[1:T] = np.clip(xbar + step, lower, upper).reshape(T - 1, d)
+                if o.pose_correction:
+                    X = terms.project_poses(X, current.linear.absolute_model(step))
+                candidate = terms.evaluate(X)
+                if (merit - candidate.merit(mu)) / approx < o.improve_ratio_threshold:
+                    delta *= o.trust_shrink_ratio
+                else:
+                    current, accepted = candidate, True
+                    delta *= o.trust_expand_ratio
+                    break
+            if converged or not accepted:
+                break
+        if max(current.violations.values()) <= o.constraint_tolerance or iterations >= o.max_iterations:
+            break
+        mu *= o.penalty_increase
+        delta = max(delta, o.min_trust_box_size / o.trust_shrink_ratio * 1.5)
+    return Attempt(current, iterations, failed)
+
+
+def better(a: Attempt, a_valid: bool, b: Attempt, b_valid: bool, tol: float) -> bool:
+    """Feasible and valid first, then the smaller penalty, then the shorter path."""
+    key = lambda r, v: (not r.feasible(tol), not v, r.evaluation.penalty, r.evaluation.cost)  # noqa: E731
+    return key(a, a_valid) < key(b, b_valid)

@@ -1,0 +1,78 @@
+"""Regenerate tests/data/trajopt_reference.npz: TrajOpt's plans on a fixed set of fetch_box problems.
+
+tests/test_trajopt_reference.py replans every case and asks for the same waypoints within 1e-9, so
+a refactoring of the planner (terms, QP assembly, the SQP loop) that changes no plan passes, and one
+that does fails. A change that is MEANT to change plans (a new term, a new default) regenerates the
+file deliberately with this script and says so in its commit:
+
+    BLIND_CACHE=... python tools/trajopt_reference.py [--seeds 0 3 4]
+
+Cases: fetch_box problems ``--seeds`` (0 ends in a constraint violation, 3 and 4 converge), each
+planned guided (the guidance is the
+least-cost path of the scenario's roadmap under the base costs, stored in the file so the test needs
+no roadmap) with the scenario's planner options and with TrajOpt's defaults, and plain with the
+scenario's options. The generator of a case is ``default_rng(seed)``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # the suite's BLAS
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+
+FIXTURE = Path(__file__).resolve().parents[1] / "tests" / "data" / "trajopt_reference.npz"
+GUIDANCE_FIELDS = ("vertices", "edges", "timesteps", "poses", "configurations")
+
+
+def cases(seeds: list[int]) -> list[dict]:
+    """The cases: seed, guided or plain, which options (``scenario`` or ``default``)."""
+    return ([{"seed": s, "guided": True, "options": "scenario"} for s in seeds]
+            + [{"seed": s, "guided": True, "options": "default"} for s in seeds]
+            + [{"seed": s, "guided": False, "options": "scenario"} for s in seeds])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 3, 4])
+    ap.add_argument("-o", "--output", type=Path, default=FIXTURE)
+    args = ap.parse_args()
+
+    from blind_cli.planners.trajopt import TrajOpt
+    from blind_cli.roadmap import base_costs, connect, guidance_search
+    from blind_cli.roadmap_cache import cached_roadmap
+    from blind_cli.scenario import load_scenario, resolve_scenario
+    from blind_cli.world.problems import load_robot, sample_problem
+
+    sc = load_scenario(resolve_scenario("fetch_box"))
+    robot = load_robot(sc)
+    roadmap = cached_roadmap(sc, robot)
+    options = {"scenario": dict(sc.planner.options), "default": {}}
+    arrays, header = {}, []
+    for i, case in enumerate(cases(args.seeds)):
+        pp = sample_problem(sc, robot, case["seed"]).planning
+        guidance = None
+        if case["guided"]:
+            g = connect(roadmap, pp, sc.roadmap)
+            guidance = guidance_search(g, base_costs(g), pp.waypoints)
+            for name in GUIDANCE_FIELDS:
+                arrays[f"{i}_guidance_{name}"] = np.asarray(getattr(guidance, name))
+        result = TrajOpt(TrajOpt.Options(**options[case["options"]])).plan(pp, guidance,
+                                                                             np.random.default_rng(case["seed"]))
+        arrays[f"{i}_waypoints"] = result.waypoints
+        header.append({**case, "planner_options": options[case["options"]], "status": result.status,
+                       "iterations": result.iterations, "valid": bool(result.valid_on_sensed_map)})
+        print(f"case {i}: seed {case['seed']} {'guided' if case['guided'] else 'plain'} {case['options']} options: "
+              f"{result.status}, {result.iterations} iterations, {result.timings['total']:.2f} s")
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(args.output, header=np.frombuffer(json.dumps(header).encode(), dtype=np.uint8), **arrays)
+    print(f"wrote {args.output} ({args.output.stat().st_size / 1024:.0f} KiB)")
+
+
+if __name__ == "__main__":
+    main()
