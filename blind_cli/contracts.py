@@ -135,12 +135,60 @@ class Learner(Protocol):
 
 
 def edge_labels(guidance: Guidance, critique: Critique) -> np.ndarray:
-    """Segment labels → guidance-edge labels (DESIGN.md): an edge is bad if any of its segments is."""
-    labels = np.asarray(critique.segment_labels, dtype=bool)
-    k_of_segment = guidance.edge_of_segment(len(labels))
-    good = np.ones(len(guidance.edges), dtype=bool)
-    np.logical_and.at(good, k_of_segment, labels)
-    return good
+    """Segment labels → guidance-edge labels: an edge is bad if any of its segments is."""
+    return LabelUnits.of(len(critique.segment_labels), guidance).labels(critique.segment_labels)
+
+
+@dataclass(frozen=True)
+class LabelUnits:
+    """What a person labels, and the one numbering every view shows (paper Fig. 3c).
+
+    With guidance a unit is one guidance EDGE: the trajectory segments between two guidance poses
+    (the person judges the motion from one pose of the guidance to the next, and the learner
+    learns per edge). Without guidance (P-TrajOpt) a unit is one trajectory segment. Unit ``k``
+    (0-based here) is shown as number ``k + 1`` in the table, the prompts, the pictures, the
+    summary line and ``episode.json``; a unit's label is given to each trajectory segment it holds.
+    """
+
+    of_segment: np.ndarray  # (T,) 0-based unit of each trajectory segment, non-decreasing
+    kind: str  # "guidance edge" | "trajectory segment"
+
+    @classmethod
+    def of(cls, n_segments: int, guidance: Guidance | None) -> "LabelUnits":
+        if guidance is None:
+            return cls(np.arange(n_segments), "trajectory segment")
+        return cls(guidance.edge_of_segment(n_segments), "guidance edge")
+
+    def __len__(self) -> int:
+        return int(self.of_segment.max()) + 1 if len(self.of_segment) else 0
+
+    def segments(self, k: int) -> tuple[int, int]:
+        """First and last trajectory segment of unit ``k`` (0-based, inclusive): waypoints first .. last+1."""
+        held = np.flatnonzero(self.of_segment == k)
+        return int(held[0]), int(held[-1])
+
+    def labels(self, segment_labels: np.ndarray) -> np.ndarray:
+        """(U,) True = good: a unit is good iff every segment it holds is."""
+        good = np.ones(len(self), dtype=bool)
+        np.logical_and.at(good, self.of_segment, np.asarray(segment_labels, dtype=bool))
+        return good
+
+    def segment_labels(self, unit_labels: np.ndarray) -> np.ndarray:
+        """(T,) the label of each trajectory segment, from its unit's."""
+        return np.asarray(unit_labels, dtype=bool)[self.of_segment]
+
+
+def number_spans(numbers) -> str:
+    """The numbers shown to a person, as ranges: [3, 4, 5, 9] → '3-5, 9' ('none' when empty)."""
+    numbers = [int(n) for n in numbers]
+    if not numbers:
+        return "none"
+    out, start = [], numbers[0]
+    for a, b in zip(numbers, numbers[1:] + [None]):
+        if b is None or b != a + 1:
+            out.append(f"{start}" if start == a else f"{start}-{a}")
+            start = b
+    return ", ".join(out)
 
 
 Options = Any  # a plugin's pydantic options model instance

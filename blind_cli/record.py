@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from blind_cli.contracts import Guidance, Problem
+from blind_cli.contracts import Guidance, LabelUnits, Problem
 from blind_cli.loop import Episode, Query
 
 
@@ -36,13 +36,29 @@ def scene_record(problem: Problem) -> list[dict[str, Any]]:
     return out
 
 
+def critique_record(q: Query) -> dict[str, Any]:
+    """The critique in the units the person labelled, numbered as every view showed them
+    (:class:`~blind_cli.contracts.LabelUnits`); ``labels`` beside it is per trajectory segment."""
+    units = LabelUnits.of(len(q.critique.segment_labels), q.guidance)
+    spans = [units.segments(k) for k in range(len(units))]
+    return {
+        "unit": units.kind,
+        "numbers": list(range(1, len(units) + 1)),
+        "good": units.labels(q.critique.segment_labels).tolist(),
+        "waypoints": [[first, last + 1] for first, last in spans],
+        "roadmap_edges": None if q.guidance is None else [int(e) for e in q.guidance.edges],
+        "unit_of_segment": (units.of_segment + 1).tolist(),
+    }
+
+
 def query_record(q: Query) -> dict[str, Any]:
     return {
         "index": q.index,
         "guidance": guidance_record(q.guidance),
         "waypoints": np.asarray(q.plan.waypoints).tolist(),
         "accepted": bool(q.critique.accepted),
-        "labels": np.asarray(q.critique.segment_labels, dtype=bool).tolist(),
+        "critique": critique_record(q),
+        "labels": np.asarray(q.critique.segment_labels, dtype=bool).tolist(),  # per trajectory segment, derived
         "plan_status": q.plan.status,
         "valid_on_sensed_map": bool(q.plan.valid_on_sensed_map),
         "violations": {k: float(v) for k, v in q.plan.violations.items()},

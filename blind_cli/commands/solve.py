@@ -15,8 +15,14 @@ from blind_cli.scenario import load_scenario, resolve_scenario
 console = Console(stderr=False)
 
 
-def _labels(labels: np.ndarray) -> str:
-    return "".join("[green]+[/]" if ok else "[red]-[/]" for ok in labels)
+def _labels(q) -> str:
+    """One mark per labelled unit, numbered as the critic's table and pictures (+ good, - bad)."""
+    from blind_cli.contracts import LabelUnits, number_spans
+
+    units = LabelUnits.of(len(q.critique.segment_labels), q.guidance)
+    good = units.labels(q.critique.segment_labels)
+    marks = "".join("[green]+[/]" if ok else "[red]-[/]" for ok in good)
+    return marks if good.all() else f"{marks} (bad {number_spans(np.flatnonzero(~good) + 1)} of {len(units)})"
 
 
 @app.command()
@@ -60,7 +66,7 @@ def solve(
         verdict = "[green]accepted[/]" if q.critique.accepted else "[red]rejected[/]"
         console.print(
             f"query {q.index}: guidance {g} poses · plan {q.plan.status} in {q.timings['plan']:.2f} s"
-            f" · {verdict} {_labels(q.critique.segment_labels)} · learner {q.timings['learner']:.2f} s"
+            f" · {verdict} {_labels(q)} · learner {q.timings['learner']:.2f} s"
         )
         plot_critique(out / f"query_{q.index:02d}.png", problem, q.plan.waypoints, q.guidance, q.critique)
 

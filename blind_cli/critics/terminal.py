@@ -30,7 +30,7 @@ from rich.table import Table
 from rich.text import Text
 
 from blind_cli.collision import path_clearance
-from blind_cli.contracts import Critique, Guidance, Problem
+from blind_cli.contracts import Critique, Guidance, LabelUnits, Problem
 from blind_cli.critics.oracle import subdivide
 from blind_cli.errors import BlindError
 from blind_cli.scenario import Scenario
@@ -141,8 +141,8 @@ class TerminalCritic:
         self._require_terminal()
         Q = np.asarray(trajectory, dtype=float)
         T = len(Q) - 1
-        unit = guidance.edge_of_segment(T) if guidance is not None else np.arange(T)  # (T,) unit of each segment
-        rows = self.segment_rows(problem, Q, unit)
+        units = LabelUnits.of(T, guidance)
+        rows = self.segment_rows(problem, Q, units)
         n = self._queries[problem.planning.seed] = self._queries.get(problem.planning.seed, 0) + 1
         stem = Path(self.options.output_dir) / f"problem{problem.planning.seed}-query{n}"
         console = self.console
@@ -160,7 +160,7 @@ class TerminalCritic:
         labels = self.ask_labels(len(rows))
         if labels.all():
             console.print("[yellow]no segment marked bad: the trajectory stays rejected, but there is nothing to avoid[/]")
-        critique = Critique(accepted=False, segment_labels=labels[unit])
+        critique = Critique(accepted=False, segment_labels=units.segment_labels(labels))
         if self.options.png:
             from blind_cli.viz.critique import plot_critique
 
@@ -187,7 +187,7 @@ class TerminalCritic:
         return np.array(labels, dtype=bool)
 
     # --- what the person is shown -----------------------------------------------------------
-    def segment_rows(self, problem: Problem, Q: np.ndarray, unit: np.ndarray) -> list[SegmentRow]:
+    def segment_rows(self, problem: Problem, Q: np.ndarray, units: LabelUnits) -> list[SegmentRow]:
         """Per unit: its waypoints, end-effector ends, how much of it is in the known region, and
         its clearance to the SENSED obstacles (what the robot knows; not the true scene)."""
         robot, sensed = problem.robot, problem.planning.sensed
@@ -197,11 +197,11 @@ class TerminalCritic:
         known = np.asarray(sensed.is_known(ee_sub), dtype=float)
         ee = robot.fk_many(Q)[:, :3, 3]
         rows = []
-        for k in range(int(unit.max()) + 1):  # one row per unit shown: a handful
-            segs = np.flatnonzero(unit == k)
-            inside = np.isin(sub.segment, segs)
-            rows.append(SegmentRow(int(segs[0]), int(segs[-1]), ee[segs[0]], ee[segs[-1] + 1],
-                                   float(known[inside].mean()), float(sensed_sd[segs].min())))
+        for k in range(len(units)):  # one row per unit shown: a handful
+            first, last = units.segments(k)
+            inside = (sub.segment >= first) & (sub.segment <= last)
+            rows.append(SegmentRow(first, last, ee[first], ee[last + 1],
+                                   float(known[inside].mean()), float(sensed_sd[first:last + 1].min())))
         return rows
 
     @staticmethod

@@ -1,10 +1,12 @@
 """The picture of one critique (paper Fig. 3b–d): the end-effector path over the true scene.
 
 The true scene is drawn as wireframes (orange: the sensor sees it, purple: it does not), the
-sensed voxels as grey points, the end-effector path with numbered segments coloured by the
-critique (green good, red bad; blue when not labelled yet), and the guidance poses as black
-diamonds with their approach axis. Two views: a 3-D perspective and the top view, because a
-path inside a box is hard to read from one angle.
+sensed voxels as grey points, the end-effector path coloured by the critique (green good, red
+bad; blue when not labelled yet), and the guidance poses as black diamonds with their approach
+axis. Two views: a 3-D perspective and the top view, because a path inside a box is hard to read
+from one angle. The numbers are the person's: one per labelled unit (a guidance edge, Fig. 3c),
+the same as the terminal's table and prompts; a strip under the views shows which waypoints each
+number covers.
 """
 
 from __future__ import annotations
@@ -17,20 +19,32 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from blind_cli.contracts import Critique, Guidance, Problem  # noqa: E402
+from blind_cli.contracts import Critique, Guidance, LabelUnits, Problem, number_spans  # noqa: E402
 from blind_cli.viz.scene import SENSED, UNSEEN, VOXEL, draw_voxels, obstacle_lines, set_equal_axes  # noqa: E402
 
 GOOD, BAD, UNLABELLED = "#2e9e3e", "#d62728", "#1f77b4"
 
 
-def segment_colors(n_segments: int, critique: Critique | None) -> list[str]:
+def unit_colors(units: LabelUnits, critique: Critique | None) -> list[str]:
+    """One colour per labelled unit: green good, red bad, blue before the critique."""
     if critique is None:
-        return [UNLABELLED] * n_segments
-    return [GOOD if good else BAD for good in np.asarray(critique.segment_labels, dtype=bool)]
+        return [UNLABELLED] * len(units)
+    return [GOOD if good else BAD for good in units.labels(critique.segment_labels)]
 
 
-def _draw(ax, problem: Problem, ee_dense: np.ndarray, per: int, ee_way: np.ndarray, colors, guidance,
-          dims: tuple[int, ...], numbers: bool):
+def _label_anchor(path: np.ndarray) -> np.ndarray:
+    """The point half-way along a polyline (n,3), by arc length: where its number goes."""
+    step = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    if len(step) == 0 or step.sum() == 0:
+        return path[len(path) // 2]
+    s = np.concatenate([[0.0], np.cumsum(step)])
+    i = int(np.clip(np.searchsorted(s, s[-1] / 2), 1, len(path) - 1))
+    a = (s[-1] / 2 - s[i - 1]) / max(step[i - 1], 1e-12)
+    return path[i - 1] + a * (path[i] - path[i - 1])
+
+
+def _draw(ax, problem: Problem, ee_dense: np.ndarray, per: int, ee_way: np.ndarray, units: LabelUnits, colors,
+          guidance, dims: tuple[int, ...]):
     """Draw on a 3-D axis (dims = (0,1,2)) or a 2-D projection (dims = two axes)."""
     pick = lambda p: [p[:, d] for d in dims]
     for ob in problem.scene.obstacles:
@@ -41,15 +55,23 @@ def _draw(ax, problem: Problem, ee_dense: np.ndarray, per: int, ee_way: np.ndarr
         draw_voxels(ax, sensed.occupied, sensed.resolution)
     elif len(sensed.occupied):
         ax.scatter(*pick(np.asarray(sensed.occupied)), s=4, c=VOXEL, alpha=0.35, linewidths=0, marker="s")
-    placed = []  # a number too close to one already drawn would overprint it: skip it
-    spacing = 0.06 if len(dims) == 3 else 0.03  # metres; a 3-D view foreshortens
+    placed: list[np.ndarray] = []  # numbers close to one already drawn are nudged, never dropped
+    spacing = 0.05 if len(dims) == 3 else 0.03  # metres; a 3-D view foreshortens
+    nudge = np.zeros(3)
+    nudge[dims[-1]] = spacing
     for k, color in enumerate(colors):
-        seg = ee_dense[k * per:(k + 1) * per + 1]
-        ax.plot(*pick(seg), color=color, lw=2.4, solid_capstyle="round")
-        mid = ee_dense[k * per + per // 2]
-        if numbers and all(np.linalg.norm((mid - p)[list(dims)]) > spacing for p in placed):
-            placed.append(mid)
-            ax.text(*[mid[d] for d in dims], f" {k + 1}", color=color, fontsize=7, fontweight="bold")
+        first, last = units.segments(k)
+        path = ee_dense[first * per:(last + 1) * per + 1]
+        ax.plot(*pick(path), color=color, lw=2.4, solid_capstyle="round")
+        at = _label_anchor(path)
+        for _ in range(len(placed)):
+            if all(np.linalg.norm((at - p)[list(dims)]) > spacing for p in placed):
+                break
+            at = at + nudge
+        placed.append(at)
+        ax.text(*[at[d] for d in dims], f"{k + 1}", color=color, fontsize=7, fontweight="bold", ha="center",
+                va="center", bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": color, "lw": 0.6, "alpha": 0.85},
+                zorder=7)
     ax.scatter(*pick(ee_way), s=8, c="k", zorder=5)
     ax.scatter(*pick(ee_way[[0]]), s=60, c="k", marker="o", zorder=6)
     ax.scatter(*pick(ee_way[[-1]]), s=90, c="gold", edgecolors="k", marker="*", zorder=6)
@@ -61,11 +83,41 @@ def _draw(ax, problem: Problem, ee_dense: np.ndarray, per: int, ee_way: np.ndarr
             ax.plot(*pick(np.stack([a, b])), color="k", lw=0.8)
 
 
+def _draw_strip(ax, units: LabelUnits, colors: list[str]):
+    """The units along the trajectory: one numbered block per unit over its waypoints."""
+    T = len(units.of_segment)
+    for k, color in enumerate(colors):
+        first, last = units.segments(k)
+        ax.axvspan(first, last + 1, color=color, alpha=0.85, lw=0)
+        ax.text((first + last + 1) / 2, 0.5, f"{k + 1}", color="white", fontsize=7, fontweight="bold",
+                ha="center", va="center", transform=ax.get_xaxis_transform())
+    ax.vlines([units.segments(k)[0] for k in range(1, len(units))], 0, 1, colors="white", lw=1.5,
+              transform=ax.get_xaxis_transform())
+    ax.set_xlim(0, T)
+    ax.set_yticks([])
+    ax.set_xticks(range(0, T + 1, 1 if T <= 25 else 5))
+    ax.tick_params(axis="x", labelsize=6, length=2, pad=1)
+    ax.set_xlabel(f"waypoint; numbered blocks: the {len(units)} segments labelled"
+                  + (" (one per guidance edge)" if units.kind == "guidance edge" else ""), fontsize=7, labelpad=1)
+
+
 def plot_critique(path, problem: Problem, trajectory: np.ndarray, guidance: Guidance | None = None,
                   critique: Critique | None = None, title: str | None = None, per_segment: int = 8) -> Path:
     """Fig. 3b–d for one query: write a PNG to ``path`` and return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    fig = critique_figure(problem, trajectory, guidance, critique, title, per_segment)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def critique_figure(problem: Problem, trajectory: np.ndarray, guidance: Guidance | None = None,
+                    critique: Critique | None = None, title: str | None = None, per_segment: int = 8):
+    """The figure of :func:`plot_critique` (axes: 3-D view, top view, the strip of units).
+
+    Numbers are those of :class:`~blind_cli.contracts.LabelUnits`: one per unit the person labels
+    (a guidance edge), as in the terminal's table and prompts."""
     robot = problem.robot
     Q = np.asarray(trajectory, dtype=float)
     T = len(Q) - 1
@@ -73,22 +125,24 @@ def plot_critique(path, problem: Problem, trajectory: np.ndarray, guidance: Guid
     seg = np.minimum(alpha.astype(int), T - 1)
     ee_dense = robot.fk_many(Q[seg] + (alpha - seg)[:, None] * (Q[seg + 1] - Q[seg]))[:, :3, 3]
     ee_way = ee_dense[::per_segment]
-    colors = segment_colors(T, critique)
+    units = LabelUnits.of(T, guidance)
+    colors = unit_colors(units, critique)
 
-    fig = plt.figure(figsize=(12, 5.8), dpi=110)
-    grid = fig.add_gridspec(1, 2, width_ratios=(1.25, 1))
-    ax3 = fig.add_subplot(grid[0], projection="3d")
-    _draw(ax3, problem, ee_dense, per_segment, ee_way, colors, guidance, (0, 1, 2), numbers=True)
+    fig = plt.figure(figsize=(12, 6.3), dpi=110)
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.25, 1), height_ratios=(1, 0.045), hspace=0.25)
+    ax3 = fig.add_subplot(grid[0, 0], projection="3d")
+    _draw(ax3, problem, ee_dense, per_segment, ee_way, units, colors, guidance, (0, 1, 2))
     set_equal_axes(ax3, np.vstack([ee_dense] + [np.vstack(obstacle_lines(ob)) for ob in problem.scene.obstacles]))
     ax3.view_init(elev=28, azim=-130)
     ax3.set_title("3-D view", fontsize=10)
 
-    ax2 = fig.add_subplot(grid[1])
-    _draw(ax2, problem, ee_dense, per_segment, ee_way, colors, guidance, (0, 1), numbers=True)
+    ax2 = fig.add_subplot(grid[0, 1])
+    _draw(ax2, problem, ee_dense, per_segment, ee_way, units, colors, guidance, (0, 1))
     ax2.set_aspect("equal")
     ax2.set_xlabel("x (m)"), ax2.set_ylabel("y (m)")
     ax2.set_title("top view", fontsize=10)
     ax2.grid(alpha=0.3)
+    _draw_strip(fig.add_subplot(grid[1, :]), units, colors)
 
     handles = [
         plt.Line2D([], [], color=SENSED, lw=1, label="true scene, sensed"),
@@ -100,6 +154,7 @@ def plot_critique(path, problem: Problem, trajectory: np.ndarray, guidance: Guid
     else:
         handles += [plt.Line2D([], [], color=GOOD, lw=2.4, label="good segment"),
                     plt.Line2D([], [], color=BAD, lw=2.4, label="bad segment")]
+    handles.append(plt.Line2D([], [], color="k", marker=".", ls="", label="waypoint"))
     if guidance is not None:
         handles.append(plt.Line2D([], [], color="k", marker="D", mfc="none", ls="", label="guidance pose"))
     handles += [plt.Line2D([], [], color="k", marker="o", ls="", label="start"),
@@ -108,22 +163,15 @@ def plot_critique(path, problem: Problem, trajectory: np.ndarray, guidance: Guid
     if title is None:
         title = f"problem {problem.planning.seed}"
         if critique is not None:
-            bad = np.flatnonzero(~np.asarray(critique.segment_labels, dtype=bool)) + 1
-            title += ": accepted" if critique.accepted else f": rejected, bad segments {_spans(bad)}"
+            title += ": " + verdict(units, critique)
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.96))
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    fig.subplots_adjust(left=0.03, right=0.98, top=0.9, bottom=0.13)
+    return fig
 
 
-def _spans(numbers: np.ndarray) -> str:
-    """[3, 4, 5, 9] → '3-5, 9'."""
-    if len(numbers) == 0:
-        return "none"
-    out, start = [], numbers[0]
-    for a, b in zip(numbers, list(numbers[1:]) + [None]):
-        if b is None or b != a + 1:
-            out.append(f"{start}" if start == a else f"{start}-{a}")
-            start = b
-    return ", ".join(out)
+def verdict(units: LabelUnits, critique: Critique) -> str:
+    """'accepted' or 'rejected, bad segments 3-5, 7 of 9', in the numbers the person answered in."""
+    if critique.accepted:
+        return "accepted"
+    bad = np.flatnonzero(~units.labels(critique.segment_labels)) + 1
+    return f"rejected, bad segments {number_spans(bad)} of {len(units)}"

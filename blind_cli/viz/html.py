@@ -4,8 +4,10 @@ No network at view time: the data is embedded as JSON and a small canvas rendere
 JavaScript, no libraries) draws it. Drag to orbit, shift-drag (or right-drag) to pan, wheel to
 zoom; play or scrub the robot (its collision spheres) along the trajectory. Shown: the TRUE
 scene as wireframes (orange: the sensor can see it, purple: it cannot), the sensed voxels
-(grey), the end-effector path with numbered segments (green good / red bad once labelled,
-blue before), and the guidance poses (black diamonds).
+(grey), the end-effector path (green good / red bad once labelled, blue before), numbered by
+the units the person labels (:class:`~blind_cli.contracts.LabelUnits`: one per guidance edge, as
+in the terminal's table; the slider says which one is under it), and the guidance poses
+(black diamonds).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from blind_cli.contracts import Critique, Guidance, Problem
+from blind_cli.contracts import Critique, Guidance, LabelUnits, Problem
 from blind_cli.viz.scene import obstacle_lines
 
 
@@ -36,10 +38,13 @@ def view_data(problem: Problem, trajectory: np.ndarray, guidance: Guidance | Non
     centers = robot.sphere_centers(frames)
     ee = robot.fk_many(frames)[:, :3, 3]
     sensed = problem.planning.sensed
-    labels = None if critique is None else np.asarray(critique.segment_labels, dtype=bool).tolist()
+    units = LabelUnits.of(T, guidance)
+    labels = None if critique is None else units.labels(critique.segment_labels).tolist()
     return {
         "title": title,
         "segments": T,
+        "units": units.of_segment.tolist(),  # 0-based unit of each trajectory segment; shown as k + 1
+        "unitKind": units.kind,
         "framesPerSegment": frames_per_segment,
         "radii": _round(robot.sphere_radii),
         "spheres": _round(centers),
@@ -126,7 +131,10 @@ function line(ps, color, w) {
     if (on) g.lineTo(q[0], q[1]); else g.moveTo(q[0], q[1]); on = true; }
   g.stroke();
 }
-function segColor(k) { return D.labels === null ? '#1f77b4' : (D.labels[k] ? '#2e9e3e' : '#d62728'); }
+const U = Math.max(...D.units) + 1, n = D.framesPerSegment;
+const unitSpan = k => { const s = D.units.indexOf(k), e = D.units.lastIndexOf(k); return [s, e + 1]; };  // waypoints
+function unitColor(k) { return D.labels === null ? '#1f77b4' : (D.labels[k] ? '#2e9e3e' : '#d62728'); }
+function unitAt(f) { return D.units[Math.min(D.segments - 1, Math.floor(f / n))]; }
 function draw() {
   setCam(); g.clearRect(0, 0, cv.width, cv.height);
   const on = id => document.getElementById(id).checked;
@@ -140,20 +148,21 @@ function draw() {
     g.beginPath(); g.arc(q[0], q[1], R, 0, 2*Math.PI); g.fillStyle = fill; g.fill();
     if (edge) { g.strokeStyle = edge; g.lineWidth = 0.7; g.stroke(); }
   }
-  const n = D.framesPerSegment;
-  for (let k = 0; k < D.segments; k++) line(D.ee.slice(k*n, k*n + n + 1), segColor(k), 3);
-  for (let k = 0; k <= D.segments; k++) { const q = proj(D.ee[k*n]); if (q[2] > 0.01) {
+  const cur = unitAt(frame);
+  for (let k = 0; k < U; k++) { const [a, b] = unitSpan(k); line(D.ee.slice(a*n, b*n + 1), unitColor(k), k === cur ? 6 : 3); }
+  for (let t = 0; t <= D.segments; t++) { const q = proj(D.ee[t*n]); if (q[2] > 0.01) {
     g.beginPath(); g.arc(q[0], q[1], 2.5, 0, 2*Math.PI); g.fillStyle = '#333'; g.fill(); } }
   if (on('nm')) { g.font = 'bold 12px sans-serif'; g.textAlign = 'center';
-    for (let k = 0; k < D.segments; k++) { const q = proj(D.ee[k*n + Math.floor(n/2)]); if (q[2] <= 0.01) continue;
+    for (let k = 0; k < U; k++) { const [a, b] = unitSpan(k); const q = proj(D.ee[Math.round((a + b) * n / 2)]); if (q[2] <= 0.01) continue;
       g.fillStyle = 'rgba(255,255,255,0.8)'; g.fillRect(q[0]-9, q[1]-18, 18, 14);
-      g.fillStyle = segColor(k); g.fillText(String(k+1), q[0], q[1]-7); } }
+      g.fillStyle = unitColor(k); g.fillText(String(k+1), q[0], q[1]-7); } }
   D.guidance.forEach(p => { const q = proj(p); if (q[2] <= 0.01) return;
     g.beginPath(); g.moveTo(q[0], q[1]-6); g.lineTo(q[0]+6, q[1]); g.lineTo(q[0], q[1]+6); g.lineTo(q[0]-6, q[1]); g.closePath();
     g.strokeStyle = '#000'; g.lineWidth = 1.5; g.stroke(); });
   const e = proj(D.ee[frame]); if (e[2] > 0.01) { g.beginPath(); g.arc(e[0], e[1], 5, 0, 2*Math.PI); g.fillStyle = '#000'; g.fill(); }
-  const k = Math.min(D.segments - 1, Math.floor(frame / n));
-  tl.textContent = 'waypoint ' + (frame / n).toFixed(2) + ' / ' + D.segments + ' (segment ' + (k+1) + ')';
+  const [a, b] = unitSpan(cur);
+  tl.textContent = 'segment ' + (cur + 1) + ' / ' + U + ' (waypoints ' + a + '-' + b + ')' +
+    (D.labels === null ? '' : (D.labels[cur] ? ' good' : ' bad'));
 }
 function resize() { cv.width = window.innerWidth; cv.height = window.innerHeight; draw(); }
 let drag = null;
