@@ -34,24 +34,39 @@ trajectory runs through the vertices' stored configurations moved onto one branc
 (:func:`nearest_twins`), each optionally re-solved by IK (``init_ik``). Only the pairs within ``check_distance`` of
 the safe distance enter the QP; a Lipschitz bound picks them without computing the rest.
 
-The package, one concern per module: :mod:`.terms` (the terms of eq. (1), evaluated and linearised
-at a trajectory), :mod:`.qp` (the convex subproblem), :mod:`.sqp` (the trust-region / penalty
-loop), :mod:`.initial` (initial trajectories and the IK-branch Viterbi), :mod:`.planner` (the
-``TrajOpt`` plugin and its ``Options``).
+The package, one concern per module: :mod:`.terms` (the costs and constraints of eq. (1), each a
+composable object that linearises itself at a trajectory), :mod:`.evaluation` (the terms of one
+problem evaluated and assembled into the QP's linear model), :mod:`.qp` (the convex subproblem),
+:mod:`.sqp` (the trust-region / penalty loop), :mod:`.initial` (initial trajectories and the
+IK-branch Viterbi), :mod:`.planner` (the ``TrajOpt`` plugin and its ``Options``; its
+``problem_terms`` lists the terms, so a planner with one more term overrides only that).
 """
 
+from blind_cli.planners.trajopt.evaluation import Evaluation, Linear, Terms  # noqa: F401
 from blind_cli.planners.trajopt.initial import nearest_twins, shortest_through, straight_line, twins_of  # noqa: F401
 from blind_cli.planners.trajopt.planner import TrajOpt  # noqa: F401
-from blind_cli.planners.trajopt.qp import ConvexQP, smoothness_hessian  # noqa: F401
+from blind_cli.planners.trajopt.qp import ConvexQP  # noqa: F401
 from blind_cli.planners.trajopt.sqp import Attempt, optimise  # noqa: F401
 from blind_cli.planners.trajopt.terms import (  # noqa: F401
     KINDS,
-    Evaluation,
-    Linear,
-    Terms,
+    BoxCollision,
+    JointLimits,
+    JointVelocityCost,
+    JointVelocityLimit,
+    Point,
+    PoseOrientation,
+    PosePosition,
+    QuadraticCost,
+    ReferenceCost,
+    Rows,
+    SelfCollision,
+    SweptBoxCollision,
+    Term,
     Timer,
     distances,
+    eq1_terms,
     jlog3,
     log3,
     path_cost,
+    smoothness_hessian,
 )

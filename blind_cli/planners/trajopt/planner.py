@@ -12,8 +12,9 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from blind_cli.contracts import Guidance, PlanningProblem, PlanResult
 from blind_cli.errors import BlindError
 from blind_cli.planners.trajopt import initial
+from blind_cli.planners.trajopt.evaluation import Terms
 from blind_cli.planners.trajopt.sqp import Attempt, better, optimise
-from blind_cli.planners.trajopt.terms import Terms, Timer
+from blind_cli.planners.trajopt.terms import QuadraticCost, Term, Timer, eq1_terms
 
 
 class TrajOpt:
@@ -95,6 +96,13 @@ class TrajOpt:
         """:func:`.initial.perturbed` with this planner's ``random_init_blend`` and ``self_safe_distance``."""
         return initial.perturbed(problem, X, rng, self.options.random_init_blend, self.options.self_safe_distance)
 
+    def problem_terms(self, problem: PlanningProblem, guidance: Guidance | None,
+                      reference: np.ndarray) -> tuple[list[QuadraticCost], list[Term]]:
+        """The costs and constraints this planner optimises: eq. (1) (:func:`.terms.eq1_terms`).
+        A planner with more terms (a joint-velocity limit, another cost) overrides this and
+        appends them; the evaluation, the QP and the SQP take any list."""
+        return eq1_terms(problem, guidance, self.options, reference)
+
     def optimise(self, terms: Terms, X0: np.ndarray, timer: Timer) -> Attempt:
         """:func:`.sqp.optimise` with this planner's options."""
         return optimise(terms, X0, self.options, timer)
@@ -118,7 +126,7 @@ class TrajOpt:
             raise BlindError(f"planner.waypoints must be at least 3, got {n}")
         base = (self.guided_initial(problem, guidance, rng) if guidance is not None
                 else self.straight_line(start, goal, n))
-        terms = Terms(problem, guidance, o, timer, reference=base)
+        terms = Terms(problem, guidance, o, timer, terms=self.problem_terms(problem, guidance, base))
         best: Attempt | None = None
         best_valid, iterations = False, 0
         for attempt in range(o.restarts + 1):

@@ -1,25 +1,19 @@
-"""The convex subproblem of one SQP iteration: (1a) as a constant sparse Hessian plus the
-linearised penalties through slack variables, solved by a qpsolvers backend (piqp by default)."""
+"""The convex subproblem of one SQP iteration: the quadratic costs ((1a) and any other) as a
+constant sparse Hessian plus the linearised terms' penalties through slack variables, solved by a
+qpsolvers backend (piqp by default)."""
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
 
-from blind_cli.planners.trajopt.terms import Linear
-
-
-def smoothness_hessian(T: int, d: int) -> sp.csc_matrix:
-    """H with (1a) = const + gᵀΔ + ΔᵀHΔ over the free waypoints x_1 … x_{T-1} (x_0, x_T fixed)."""
-    n = T - 1
-    tri = sp.diags([2.0 * np.ones(n), -np.ones(n - 1), -np.ones(n - 1)], [0, 1, -1])
-    return sp.kron(tri, sp.identity(d), format="csc")
+from blind_cli.planners.trajopt.evaluation import Linear
 
 
 class ConvexQP:
     """The QP of one SCP iteration over z = [Δ, t (hinge slacks), e (ℓ1 slacks)]::
 
-        min  ΔᵀHΔ + gᵀΔ + μ Σ w t + μ Σ u e
+        min  ΔᵀHΔ + gᵀΔ + μ Σ w t + μ Σ u e      (costs' rows without the μ)
         s.t. v + AΔ ≤ t,   −e ≤ h + BΔ ≤ e,   t, e ≥ 0,
              max(lower − x̄, −δ) ≤ Δ ≤ min(upper − x̄, δ)            (joint limits ∩ trust box)
 
@@ -34,7 +28,7 @@ class ConvexQP:
         # the slack columns of P are empty: pad the constant Hessian's column pointers
         self.P = sp.csc_matrix((H2.data, H2.indices, np.concatenate([H2.indptr, np.full(mh + me, H2.nnz)])),
                                shape=(nz, nz))
-        self.q = np.concatenate([grad, mu * linear.w, mu * linear.u])
+        self.q = np.concatenate([grad, *linear.weights(mu)])  # constraints weighted ×μ, costs as they are
         th = nf + np.arange(mh)
         te = nf + mh + np.arange(me)
         rows = np.concatenate([linear.a_rows, np.arange(mh),

@@ -9,10 +9,10 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 
-from blind_cli.planners.trajopt.qp import ConvexQP, smoothness_hessian
-from blind_cli.planners.trajopt.terms import Evaluation, Terms, Timer
+from blind_cli.planners.trajopt.evaluation import Evaluation, Terms
+from blind_cli.planners.trajopt.qp import ConvexQP
+from blind_cli.planners.trajopt.terms import Timer
 
 if TYPE_CHECKING:  # pragma: no cover
     from blind_cli.planners.trajopt.planner import TrajOpt
@@ -34,10 +34,7 @@ def optimise(terms: Terms, X0: np.ndarray, options: "TrajOpt.Options", timer: Ti
     """TrajOpt's penalty / trust-region SCP from X0 (x_0 and x_T are never moved)."""
     o = options
     T, d = terms.T, terms.d
-    H = smoothness_hessian(T, d)
-    w_ref = o.reference_weight if terms.reference is not None else 0.0
-    if w_ref:
-        H = (H + w_ref * sp.identity(H.shape[0], format="csc")).tocsc()
+    H = terms.hessian()
     H2 = (2.0 * H).tocsc()  # qpsolvers minimises ½ zᵀPz + qᵀz
     lower = np.tile(terms.lower, T - 1)
     upper = np.tile(terms.upper, T - 1)
@@ -49,11 +46,7 @@ def optimise(terms: Terms, X0: np.ndarray, options: "TrajOpt.Options", timer: Ti
         while iterations < o.max_iterations:
             iterations += 1
             xbar = current.X[1:T].ravel()
-            grad = 2.0 * (H @ xbar)
-            grad[:d] -= 2.0 * current.X[0]  # the fixed ends enter (1a) linearly
-            grad[-d:] -= 2.0 * current.X[T]
-            if w_ref:  # H already holds w_ref·I: remove its x̄ part, keep −2w·ref
-                grad -= 2.0 * w_ref * terms.reference[1:T].ravel()
+            grad = terms.gradient(H, current.X)
             qp = ConvexQP(H2, grad, current.linear, mu)
             merit = current.merit(mu)
             accepted = False
@@ -67,8 +60,8 @@ def optimise(terms: Terms, X0: np.ndarray, options: "TrajOpt.Options", timer: Ti
                     delta *= o.trust_shrink_ratio
                     continue
                 failed = False
-                model = (current.cost + grad @ step + step @ (H @ step)
-                         + mu * current.linear.model_penalty(step))
+                model = (current.quadratic + grad @ step + step @ (H @ step)
+                         + current.linear.model_penalty(step, mu))
                 approx = merit - model
                 if approx < o.min_approx_improve:
                     converged = True
@@ -76,7 +69,7 @@ def optimise(terms: Terms, X0: np.ndarray, options: "TrajOpt.Options", timer: Ti
                 X = current.X.copy()
                 X[1:T] = np.clip(xbar + step, lower, upper).reshape(T - 1, d)
                 if o.pose_correction:
-                    X = terms.project_poses(X, current.linear.absolute_model(step))
+                    X = terms.project_poses(X, current.linear, step)
                 candidate = terms.evaluate(X)
                 if (merit - candidate.merit(mu)) / approx < o.improve_ratio_threshold:
                     delta *= o.trust_shrink_ratio
