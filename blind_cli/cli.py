@@ -18,6 +18,9 @@ for _mod in pkgutil.iter_modules(commands.__path__):
 
 
 def main() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")  # the command writes picture files and opens no window; the library leaves the backend alone
     try:
         app()  # standalone: usage errors print themselves and exit 2; typer.Exit codes are kept
     except BlindError as exc:

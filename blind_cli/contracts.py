@@ -9,6 +9,8 @@ map is built from ray hits alone (it keeps no reference to the scene it was meas
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -82,6 +84,28 @@ class Guidance:
         return np.searchsorted(self.timesteps, seg, side="right") - 1
 
 
+@dataclass(frozen=True)
+class TimeBudget:
+    """How long a planner may take (OMPL's termination condition, here a wall-clock deadline).
+
+    A planner checks :meth:`expired` between units of work (an SQP iteration, a restart, an OMPL
+    solve) and returns what it has, honestly labelled (``PlanResult.TIMEOUT`` unless that is
+    already a solution). ``seconds=None`` is no limit.
+    """
+
+    seconds: float | None = None
+    start: float = field(default_factory=time.perf_counter)
+
+    def remaining(self) -> float:
+        """Seconds left (``inf`` without a limit, never below 0)."""
+        if self.seconds is None:
+            return math.inf
+        return max(0.0, self.seconds - (time.perf_counter() - self.start))
+
+    def expired(self) -> bool:
+        return self.remaining() <= 0.0
+
+
 @dataclass
 class PlanResult:
     """What a planner returns: T+1 waypoints and an honest account of how good they are."""
@@ -96,6 +120,7 @@ class PlanResult:
     CONVERGED = "converged"
     VIOLATION = "constraint_violation"
     FAILURE = "solver_failure"
+    TIMEOUT = "timeout"  # the time budget ran out before a solution
 
 
 @dataclass(frozen=True)
@@ -110,12 +135,27 @@ class Critique:
     segment_labels: np.ndarray  # (T,) bool
     clearance: np.ndarray | None = None  # (T,) smallest true clearance per segment, if the critic knows it
 
+    def labels(self) -> "Labels":
+        """What a learner may see of this critique: the answer and the labels, not the clearance."""
+        return Labels(bool(self.accepted), np.asarray(self.segment_labels, dtype=bool).copy())
+
+
+@dataclass(frozen=True)
+class Labels:
+    """A critique as the learner receives it (Alg. 1 line 8, D+ and D−): accepted, and per trajectory
+    segment good (True) or bad (False). No clearance and no geometry: what the critic measured in
+    the true scene stays with the critic and the bookkeeping."""
+
+    accepted: bool
+    segment_labels: np.ndarray  # (T,) bool
+
 
 @runtime_checkable
 class Planner(Protocol):
     """GuidedMP of Alg. 1 line 4 (guidance None: the plain planner)."""
 
-    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator) -> PlanResult: ...
+    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator,
+             budget: TimeBudget | None = None) -> PlanResult: ...
 
 
 @runtime_checkable
@@ -131,10 +171,10 @@ class Learner(Protocol):
 
     def reset(self, roadmap: "ConnectedRoadmap", rng: np.random.Generator) -> np.ndarray: ...
 
-    def update(self, roadmap: "ConnectedRoadmap", guidance: Guidance, critique: Critique) -> np.ndarray: ...
+    def update(self, roadmap: "ConnectedRoadmap", guidance: Guidance, labels: Labels) -> np.ndarray: ...
 
 
-def edge_labels(guidance: Guidance, critique: Critique) -> np.ndarray:
+def edge_labels(guidance: Guidance, critique: Critique | Labels) -> np.ndarray:
     """Segment labels → guidance-edge labels: an edge is bad if any of its segments is."""
     return LabelUnits.of(len(critique.segment_labels), guidance).labels(critique.segment_labels)
 

@@ -98,7 +98,7 @@ def truth_check(scenario: Scenario, problem, path: np.ndarray) -> tuple[bool, fl
     by the oracle's own check (coal, every primitive), a step finer than the planner's."""
     from blind_cli.critics.oracle import Oracle
 
-    oracle = Oracle(Oracle.Options(max_joint_step=TRUTH_JOINT_STEP, max_point_step=TRUTH_POINT_STEP), scenario)
+    oracle = Oracle(Oracle.Options(max_joint_step=TRUTH_JOINT_STEP, max_point_step=TRUTH_POINT_STEP))
     least = float(oracle.clearances(problem, path).scene.min(initial=np.inf))
     return least < 0, (least if np.isfinite(least) else None)
 

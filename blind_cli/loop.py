@@ -22,13 +22,15 @@ from __future__ import annotations
 import hashlib
 import time
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from blind_cli.contracts import Critic, Critique, Guidance, Learner, Planner, PlanResult, Problem
+from blind_cli.contracts import Critic, Critique, Guidance, Learner, Planner, PlanResult, Problem, TimeBudget
 from blind_cli.roadmap import ConnectedRoadmap, Roadmap, connect, guidance_search
-from blind_cli.scenario import RoadmapSpec
+
+if TYPE_CHECKING:  # pragma: no cover
+    from blind_cli.scenario import RoadmapSpec
 
 
 def stable_hash(text: str) -> int:
@@ -94,16 +96,22 @@ def solve(
     streams: EpisodeStreams,
     roadmap: Roadmap | None = None,
     learner: Learner | None = None,
-    roadmap_spec: RoadmapSpec | None = None,
+    roadmap_spec: "RoadmapSpec | None" = None,
     method: str = "blind",
     on_query: Callable[[Query], None] | None = None,
+    plan_seconds: float | None = None,
 ) -> Episode:
-    """Run Algorithm 1 on ``problem``; the planner sees ``problem.planning`` only."""
+    """Run Algorithm 1 on ``problem``. The planner sees ``problem.planning`` only, within
+    ``plan_seconds`` per plan (None: no limit); the learner sees the connected roadmap, the
+    guidance and each critique's labels (:meth:`Critique.labels`), not what the critic measured.
+    ``roadmap_spec`` (how to connect, which features) is required with a ``roadmap``."""
     plan_rng, learn_rng = streams.planner, streams.learner
     t0 = time.perf_counter()
     g = costs = None
     if roadmap is not None:
-        g = connect(roadmap, problem.planning, roadmap_spec or RoadmapSpec())  # line 1
+        if roadmap_spec is None:
+            raise ValueError("solve: a roadmap needs its roadmap_spec (connect_k, features, register_demos, ...)")
+        g = connect(roadmap, problem.planning, roadmap_spec)  # line 1
         costs = learner.reset(g, learn_rng) if learner is not None else np.zeros(len(g.edges))
     connect_s = time.perf_counter() - t0
 
@@ -115,7 +123,8 @@ def solve(
         t["guidance"] = time.perf_counter() - tic
 
         tic = time.perf_counter()
-        result = planner.plan(problem.planning, guidance, plan_rng)  # line 4
+        budget = TimeBudget(plan_seconds) if plan_seconds is not None else None
+        result = planner.plan(problem.planning, guidance, plan_rng, budget=budget)  # line 4
         t["plan"] = time.perf_counter() - tic
 
         tic = time.perf_counter()
@@ -125,7 +134,7 @@ def solve(
         t["learner"] = 0.0
         if not critique.accepted and learner is not None and guidance is not None:
             tic = time.perf_counter()
-            costs = learner.update(g, guidance, critique)  # lines 9–10
+            costs = learner.update(g, guidance, critique.labels())  # lines 9–10
             t["learner"] = time.perf_counter() - tic
 
         query = Query(i + 1, guidance, result, critique, t)

@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 from blind_cli import registry
 from blind_cli.errors import BlindError
-from blind_cli.scenario import MethodSpec, Scenario, critic_section, method_sections
+from blind_cli.scenario import (MethodSpec, PluginSection, Scenario, critic_section, method_sections,
+                                validate_plugin_options)
 
 
 @dataclass
@@ -26,16 +27,14 @@ def build_method(scenario: Scenario, name: str) -> Method:
     if name not in scenario.methods:
         raise BlindError(f"no method named {name!r}; available: {', '.join(scenario.methods)}")
     planner_section, learner_section = method_sections(scenario, name)
-    planner = registry.create("planners", planner_section, scenario)
-    learner = None if learner_section is None else registry.create("learners", learner_section, scenario)
+    planner = build_plugin(scenario, "planners", planner_section)
+    learner = None if learner_section is None else build_plugin(scenario, "learners", learner_section)
     return Method(name, scenario.methods[name], planner, learner)
 
 
 def resolved_options(scenario: Scenario, name: str) -> dict:
     """Method ``name`` with every plugin option as the plugin will run it, its defaults included:
     a changed default is a changed method (the benchmark's resume key hashes this)."""
-    from blind_cli.scenario import validate_plugin_options
-
     out = {"method": scenario.methods[name].model_dump(mode="json")}
     for kind, section in zip(("planners", "learners"), method_sections(scenario, name)):
         if section is not None:
@@ -46,7 +45,13 @@ def resolved_options(scenario: Scenario, name: str) -> dict:
 
 def build_critic(scenario: Scenario, name: str | None = None, options: dict | None = None):
     """The critic plugin ``name`` (default: the scenario's)."""
-    return registry.create("critics", critic_section(scenario, name, options), scenario)
+    return build_plugin(scenario, "critics", critic_section(scenario, name, options))
+
+
+def build_plugin(scenario: Scenario, kind: str, section: PluginSection):
+    """The plugin a scenario section names, from its options validated against the plugin's
+    ``Options`` (errors name the scenario file and field) and checked against its protocol."""
+    return registry.create(kind, section.name, validate_plugin_options(scenario, kind, section))
 
 
 def expand_methods(scenario: Scenario, methods: str) -> list[str]:

@@ -22,7 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 if TYPE_CHECKING:  # pragma: no cover
-    from blind_cli.roadmap import Roadmap
+    from blind_cli.roadmap.graph import Roadmap
 
 MIN_POINTS = 3  # fewer occupied voxels fix no axis; the demonstration then stays where it was
 

@@ -6,6 +6,7 @@ exactly like a third party's; nothing here knows their names.
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from functools import cache
 from importlib.metadata import EntryPoint, entry_points
@@ -81,10 +82,44 @@ def status(plugin: Plugin) -> str:
         return str(exc)
 
 
-def create(kind: str, section, scenario):
-    """Build the plugin a scenario section names, with its validated ``Options``."""
-    from blind_cli.scenario import validate_plugin_options
+# What each kind must provide: (method, the arguments it is called with), as in blind_cli.contracts.
+PROTOCOLS = {
+    "planners": (("plan", ("problem", "guidance", "rng"), {"budget": None}),),
+    "critics": (("review", ("problem", "trajectory", "guidance"), {}),),
+    "learners": (("reset", ("roadmap", "rng"), {}), ("update", ("roadmap", "guidance", "labels"), {})),
+}
 
-    cls = get(kind, section.name)
-    options = validate_plugin_options(scenario, kind, section)
-    return cls(options, scenario) if options is not None else cls(scenario)
+
+def check(kind: str, name: str, cls) -> None:
+    """Raise :class:`PluginError` unless ``cls`` has the methods of its kind's protocol
+    (:mod:`blind_cli.contracts`), callable the way Algorithm 1 calls them."""
+    for method, args, keywords in PROTOCOLS.get(kind, ()):
+        fn = getattr(cls, method, None)
+        call = f"{method}({', '.join(args + tuple(keywords))})"
+        if not callable(fn):
+            raise PluginError(f"{kind[:-1]} {name!r} ({_where(cls)}) has no method {call}")
+        try:
+            inspect.signature(fn).bind(None, *args, **keywords)  # None: self
+        except TypeError as exc:
+            raise PluginError(f"{kind[:-1]} {name!r} ({_where(cls)}): {method} cannot be called as {call}: {exc}") from None
+        except ValueError:  # no signature (a builtin): trust it
+            pass
+
+
+def _where(cls) -> str:
+    return f"{getattr(cls, '__module__', '?')}:{getattr(cls, '__qualname__', cls)}"
+
+
+def create(kind: str, name: str, options=None):
+    """The plugin ``name`` of ``kind`` built from its validated ``Options`` instance (None: a
+    plugin without options), after checking it against its protocol (:func:`check`).
+
+    Validating a scenario section's options is the scenario's job
+    (:func:`blind_cli.methods.build_plugin` does both).
+    """
+    if not isinstance(name, str):
+        raise TypeError("registry.create(kind, name, options) takes a plugin name and its Options; "
+                        "build from a scenario section with blind_cli.methods.build_plugin(scenario, kind, section)")
+    cls = get(kind, name)
+    check(kind, name, cls)
+    return cls(options) if options is not None else cls()

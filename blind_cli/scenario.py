@@ -363,8 +363,11 @@ def validate_plugin_options(scenario: Scenario, kind: str, section: PluginSectio
         if section.options:
             raise ScenarioError(f"{scenario.source}: {where}.options: plugin {section.name!r} takes no options")
         return None
+    raw = dict(section.options)
+    if isinstance(section, CriticSection) and "safety_margin" in model.model_fields:
+        raw.setdefault("safety_margin", section.safety_margin)  # the section's margin is the critic's option
     try:
-        return model.model_validate(section.options)
+        return model.model_validate(raw)
     except ValidationError as exc:
         raise ScenarioError("\n".join(format_validation_errors(scenario.source, exc, f"{where}.options"))) from None
 

@@ -15,6 +15,7 @@ from blind_cli.collision import Boxes, path_clearance
 from blind_cli.contracts import Guidance, PlanningProblem, Problem
 from blind_cli.critics.oracle import Oracle
 from blind_cli.critics.terminal import CriticInputError, TerminalCritic, parse_labels
+from blind_cli.methods import build_critic
 from blind_cli.world.problems import sample_problem
 from blind_cli.world.scene import Obstacle, Scene, pose_matrix
 from blind_cli.world.sensor import sense
@@ -53,7 +54,7 @@ def test_oracle_sees_a_thin_wall_between_two_free_waypoints(scenario, robot):
     assert ee[0, 1] < -0.2 and ee[1, 1] > 0.2  # the end effector crosses the plane y = 0 in segment 0
     wall = Obstacle("glass", "box", (0.45, 0.004, 0.25), pose_matrix((ee[:2, 0].mean(), 0.0, ee[:2, 2].mean())), sensed=False)
     problem = problem_in(scenario, robot, [wall], Q)
-    oracle = Oracle(Oracle.Options(), scenario)
+    oracle = Oracle(Oracle.Options())
     assert all(static_clearance(oracle, problem, q) > 0.05 for q in Q)  # every waypoint is free
     critique = oracle.review(problem, Q, None)
     assert not critique.accepted
@@ -66,7 +67,7 @@ def test_oracle_accepts_a_trajectory_far_from_everything(scenario, robot):
     far = [Obstacle("far_box", "box", (0.3, 0.3, 0.3), pose_matrix((3.0, 3.0, 0.5))),
            Obstacle("far_post", "cylinder", (0.1, 1.0), pose_matrix((-3.0, 0.0, 0.5))),
            Obstacle("far_ball", "sphere", (0.2,), pose_matrix((0.0, -3.0, 1.0)))]
-    oracle, problem = Oracle(Oracle.Options(), scenario), problem_in(scenario, robot, far, Q)
+    oracle, problem = Oracle(Oracle.Options()), problem_in(scenario, robot, far, Q)
     critique = oracle.review(problem, Q, None)
     assert critique.accepted and critique.segment_labels.all()
     assert critique.clearance.shape == (5,) and np.all(critique.clearance > 0)
@@ -81,9 +82,12 @@ def test_oracle_safety_margin_and_every_primitive_type(scenario, robot):
     for ob in (Obstacle("ball", "sphere", (0.05,), pose_matrix((ee[0, 0], 0.0, top + 0.2))),
                Obstacle("post", "cylinder", (0.05, 0.3), pose_matrix((ee[0, 0], 0.0, top + 0.35)))):
         problem = problem_in(scenario, robot, [ob], Q)
-        loose = Oracle(Oracle.Options(), scenario).review(problem, Q, None)
-        strict = Oracle(Oracle.Options(), scenario.model_copy(update={"critic": scenario.critic.model_copy(
+        loose = Oracle(Oracle.Options()).review(problem, Q, None)
+        strict = Oracle(Oracle.Options(safety_margin=0.5)).review(problem, Q, None)
+        # a scenario's critic.safety_margin is the oracle's option
+        from_scenario = build_critic(scenario.model_copy(update={"critic": scenario.critic.model_copy(
             update={"safety_margin": 0.5})})).review(problem, Q, None)
+        assert from_scenario.accepted == strict.accepted
         assert loose.accepted and 0 < loose.clearance[0] < 0.5
         assert not strict.accepted and np.allclose(strict.clearance, loose.clearance)
 
@@ -96,21 +100,21 @@ def test_oracle_labels_self_collision_bad(scenario, robot):
     far = [Obstacle("far_box", "box", (0.3, 0.3, 0.3), pose_matrix((3.0, 3.0, 0.5)))]
     traj = np.stack([q, q + 0.01])
     problem = problem_in(scenario, robot, far, traj)
-    assert not Oracle(Oracle.Options(), scenario).review(problem, traj, None).accepted
-    off = Oracle(Oracle.Options(self_collision=False), scenario).review(problem, traj, None)
+    assert not Oracle(Oracle.Options()).review(problem, traj, None).accepted
+    off = Oracle(Oracle.Options(self_collision=False)).review(problem, traj, None)
     assert off.accepted
 
 
 def test_oracle_subdivides_by_joint_and_point_steps(scenario, robot, problem):
     Q = np.stack([arm_out(robot, -0.3), arm_out(robot, 0.3)])
-    coarse = Oracle(Oracle.Options(max_joint_step=0.5, max_point_step=1.0), scenario).clearances(problem, Q)
-    fine = Oracle(Oracle.Options(max_joint_step=0.05, max_point_step=0.01), scenario).clearances(problem, Q)
+    coarse = Oracle(Oracle.Options(max_joint_step=0.5, max_point_step=1.0)).clearances(problem, Q)
+    fine = Oracle(Oracle.Options(max_joint_step=0.05, max_point_step=0.01)).clearances(problem, Q)
     assert coarse.substeps[0] == 2  # 0.6 rad of pan in steps of at most 0.5
     assert fine.substeps[0] >= 0.6 * 1.0 / 0.01  # the hand, ~1 m from the pan axis, moves ~0.6 m
 
 
 def test_oracle_agrees_with_the_numpy_swept_check_in_fetch_box(scenario, robot):
-    oracle = Oracle(Oracle.Options(), scenario)
+    oracle = Oracle(Oracle.Options())
     rng = np.random.default_rng(11)
     ours, theirs = [], []
     for seed in (0, 1):
@@ -143,7 +147,7 @@ def test_oracle_is_the_registered_critic(scenario):
 
 def terminal(scenario, answers: str, tmp_path=None, **options) -> TerminalCritic:
     opts = {"html": False, "png": False, "assume_tty": True, "output_dir": str(tmp_path or ".")} | options
-    return TerminalCritic(TerminalCritic.Options(**opts), scenario, stdin=io.StringIO(answers))
+    return TerminalCritic(TerminalCritic.Options(**opts), stdin=io.StringIO(answers))
 
 
 def five_waypoints(problem) -> np.ndarray:
@@ -173,7 +177,7 @@ def test_terminal_asks_per_guidance_edge(scenario, robot, problem):
     ts = np.array([0, 2, 5, 6])
     guidance = Guidance(np.arange(4), np.arange(3), ts, robot.fk_many(Q[ts]), Q[ts])
     out = io.StringIO()
-    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=True), scenario,
+    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=True),
                             stdin=io.StringIO("n\ny\nn\ny\n"), console=Console(file=out, width=120))
     critique = critic.review(problem, Q, guidance)
     assert critique.segment_labels.tolist() == [True, True, False, False, False, True]
@@ -184,7 +188,7 @@ def test_terminal_asks_per_guidance_edge(scenario, robot, problem):
 
 def test_terminal_asks_again_after_an_invalid_answer(scenario, problem):
     out = io.StringIO()
-    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=True), scenario,
+    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=True),
                             stdin=io.StringIO("maybe\nn\nbad: 9\nbad 2\nn\nbad: 2-3\nn\n"), console=Console(file=out, width=120))
     critique = critic.review(problem, five_waypoints(problem), None)
     assert critique.segment_labels.tolist() == [False, False, False, False]
@@ -193,7 +197,7 @@ def test_terminal_asks_again_after_an_invalid_answer(scenario, problem):
 
 
 def test_terminal_without_an_interactive_stdin_fails_at_once(scenario, problem):
-    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False), scenario, stdin=io.StringIO("y\n"))
+    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False), stdin=io.StringIO("y\n"))
     with pytest.raises(CriticInputError, match="interactive terminal"):
         critic.review(problem, five_waypoints(problem), None)
     with pytest.raises(CriticInputError, match="input ended"):  # a scripted run that runs out of answers
@@ -207,7 +211,7 @@ def test_terminal_reads_stdin_under_typer_clirunner(scenario, problem):
 
     @app.command()
     def review(assume_tty: bool = True):
-        critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=assume_tty), scenario)
+        critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=assume_tty))
         labels.append(critic.review(problem, five_waypoints(problem), None).segment_labels.tolist())
 
     result = CliRunner().invoke(app, [], input="n\nbad: 1\ny\ny\ny\n")

@@ -14,6 +14,7 @@ import blind_cli.cli  # noqa: F401  attaches every command
 from blind_cli import registry
 from blind_cli.app import app
 from blind_cli.critics.oracle import Oracle
+from blind_cli.methods import build_plugin
 from blind_cli.scenario import CriticSection
 from blind_cli.world.problems import load_robot, sample_problem
 
@@ -30,7 +31,7 @@ COARSE = {"max_joint_step": 0.05, "max_point_step": 0.03}  # the rate, not the g
 
 
 def build(scenario, **options):
-    return registry.create("critics", CriticSection(name="noisy-oracle", options=COARSE | options), scenario)
+    return build_plugin(scenario, "critics", CriticSection(name="noisy-oracle", options=COARSE | options))
 
 
 def test_blind_plugins_lists_the_noisy_oracle():
@@ -63,7 +64,7 @@ def test_flip_rate_matches_the_probability():
 
 def test_reviews_flip_the_oracles_labels_at_the_rate_seeded(scenario, problem):
     Q = np.linspace(problem.start, problem.goal, 21)
-    truth = Oracle(Oracle.Options(**COARSE), scenario).review(problem, Q, None)
+    truth = Oracle(Oracle.Options(**COARSE)).review(problem, Q, None)
     assert not truth.segment_labels.all() and truth.segment_labels.any()
     p, n = 0.2, 12
     a, b, c = build(scenario, flip_probability=p, seed=5), build(scenario, flip_probability=p, seed=5), \
@@ -81,13 +82,13 @@ def test_reviews_flip_the_oracles_labels_at_the_rate_seeded(scenario, problem):
 
 def test_acceptance_follows_the_flipped_labels(scenario, problem):
     Q = np.linspace(problem.start, problem.goal, 21)
-    truth = Oracle(Oracle.Options(**COARSE), scenario).review(problem, Q, None)
+    truth = Oracle(Oracle.Options(**COARSE)).review(problem, Q, None)
     honest = build(scenario, flip_probability=0.0).review(problem, Q, None)
     assert honest.accepted == truth.accepted and np.array_equal(honest.segment_labels, truth.segment_labels)
     contrary = build(scenario, flip_probability=1.0).review(problem, Q, None)
     np.testing.assert_array_equal(contrary.segment_labels, ~truth.segment_labels)
     safe = np.stack([problem.start, problem.start])
-    assert Oracle(Oracle.Options(), scenario).review(problem, safe, None).accepted
+    assert Oracle(Oracle.Options()).review(problem, safe, None).accepted
     assert not build(scenario, flip_probability=1.0).review(problem, safe, None).accepted
 
 

@@ -141,7 +141,7 @@ def test_guided_ompl_reaches_the_guidance_poses_on_the_sensed_map(world, demo):
     T = planning.waypoints - 1
     tau = [0, T // 3, (2 * T) // 3, T]
     guidance = guidance_from(robot, plan.path, tau)
-    planner = GuidedOMPL(GuidedOMPL.Options(timeout=3.0), scenario)
+    planner = GuidedOMPL(GuidedOMPL.Options(timeout=3.0))
     result = planner.plan(planning, guidance, np.random.default_rng(0))
     assert isinstance(result, PlanResult)
     assert result.status == PlanResult.CONVERGED, result.violations
@@ -158,7 +158,7 @@ def test_guided_ompl_reaches_the_guidance_poses_on_the_sensed_map(world, demo):
 def test_unguided_ompl_plans_start_to_goal(world):
     scenario, robot, problems = world
     planning = problems[-1].planning
-    result = GuidedOMPL(GuidedOMPL.Options(timeout=3.0), scenario).plan(planning, None, np.random.default_rng(1))
+    result = GuidedOMPL(GuidedOMPL.Options(timeout=3.0)).plan(planning, None, np.random.default_rng(1))
     assert result.waypoints.shape == (planning.waypoints, robot.dof)
     assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map
     assert collision.path_is_free(robot, result.waypoints, planning.sensed.boxes, 0.0, FINE_JOINT, FINE_POINT)[0]

@@ -39,7 +39,7 @@ def test_one_numbering_in_table_prompts_pictures_html_and_record(scenario, probl
     Q, guidance = proposal
     out = io.StringIO()
     critic = TerminalCritic(TerminalCritic.Options(html=True, png=False, assume_tty=True, output_dir=str(tmp_path)),
-                            scenario, stdin=io.StringIO("n\nbad: 3-5,7-9\ny\ny\ny\n"), console=Console(file=out, width=160))
+                            stdin=io.StringIO("n\nbad: 3-5,7-9\ny\ny\ny\n"), console=Console(file=out, width=160))
     critique = critic.review(problem, Q, guidance)
     text = out.getvalue()
 

@@ -35,3 +35,68 @@ def test_duplicate_names_are_an_error(monkeypatch):
 def test_unknown_kind():
     with pytest.raises(PluginError, match="unknown plugin kind"):
         registry.scan("widgets")
+
+
+class NoPlan:
+    """A planner plugin that forgot ``plan``."""
+
+    def __init__(self, options=None):
+        pass
+
+    def solve(self, problem):
+        return None
+
+
+class OldPlanner(NoPlan):
+    """A planner from before the time budget: ``plan(problem, guidance, rng)``."""
+
+    def plan(self, problem, guidance, rng):
+        return None
+
+
+class HalfLearner:
+    def reset(self, roadmap, rng):
+        return None
+
+
+real_scan = registry.scan
+
+
+def test_a_plugin_is_checked_against_its_protocol_at_creation(monkeypatch):
+    fakes = {"planners": {"noplan": NoPlan, "old": OldPlanner}, "learners": {"half": HalfLearner}}
+    monkeypatch.setattr(registry, "scan", lambda kind: {**real_scan(kind), **{
+        name: [Plugin(kind, name, f"test_registry:{cls.__name__}", "thirdparty",
+                      EntryPoint(name=name, value=f"test_registry:{cls.__name__}", group=f"blind.{kind}"))]
+        for name, cls in fakes.get(kind, {}).items()}})
+    with pytest.raises(PluginError, match=r"planner 'noplan' \(test_registry:NoPlan\) has no method "
+                                          r"plan\(problem, guidance, rng, budget\)"):
+        registry.create("planners", "noplan")
+    with pytest.raises(PluginError, match="planner 'old'.*plan cannot be called as plan"):
+        registry.create("planners", "old")
+    with pytest.raises(PluginError, match=r"learner 'half'.*has no method update\(roadmap, guidance, labels\)"):
+        registry.create("learners", "half")
+    for kind, name in (("planners", "trajopt"), ("planners", "ompl"), ("critics", "oracle"), ("learners", "birl"),
+                       ("learners", "penalty"), ("learners", "random")):
+        registry.check(kind, name, registry.get(kind, name))  # the built-ins pass
+
+
+def test_a_broken_plugin_is_one_line_and_exit_2_on_the_command_line():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = (
+        "import sys\n"
+        "from importlib.metadata import EntryPoint\n"
+        "from blind_cli import registry\n"
+        "real = registry.scan\n"
+        "ep = EntryPoint(name='noplan', value='test_registry:NoPlan', group='blind.planners')\n"
+        "fake = {'noplan': [registry.Plugin('planners', 'noplan', ep.value, 'thirdparty', ep)]}\n"
+        "registry.scan = lambda kind: {**real(kind), **(fake if kind == 'planners' else {})}\n"
+        "from blind_cli.cli import main\n"
+        "sys.argv = ['blind', 'plan', 'fetch_box', '--planner', 'noplan']\n"
+        "main()\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).parent)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().count("\n") == 0 and "has no method plan(" in proc.stderr, proc.stderr

@@ -18,21 +18,11 @@ from typing import Any
 
 import numpy as np
 
+from blind_cli.benchmark.statistics import capped_queries, mean_std
 from blind_cli.benchmark.store import EPISODE_COLUMNS, ResultsStore
 from blind_cli.errors import BlindError
 
 CONVENTION = "failures counted at max_queries (as Fig. 4 draws them); std is the sample std (ddof=1)"
-
-
-def capped_queries(success: np.ndarray, queries: np.ndarray, max_queries: np.ndarray) -> np.ndarray:
-    """Queries per problem with a failure counted at the cap max_q (Sec. IV: > max_q queries = failure)."""
-    return np.where(np.asarray(success, dtype=bool), queries, max_queries).astype(float)
-
-
-def _mean_std(x: np.ndarray) -> tuple[float | None, float | None]:
-    if len(x) == 0:
-        return None, None
-    return float(np.mean(x)), float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
 
 
 @dataclass(frozen=True)
@@ -90,8 +80,8 @@ def summarize(store: ResultsStore, selection: Selection) -> dict[str, MethodSumm
         success = np.array([bool(e["success"]) for e in ok], dtype=bool)
         queries = np.array([e["queries"] for e in ok], dtype=float)
         cap = np.array([e["max_queries"] for e in ok], dtype=float)
-        mean, std = _mean_std(capped_queries(success, queries, cap))
-        mean_s, std_s = _mean_std(queries[success])
+        mean, std = mean_std(capped_queries(success, queries, cap))
+        mean_s, std_s = mean_std(queries[success])
         plan = np.concatenate([plan_times.get(e["id"], np.zeros(0)) for e in ok]) if ok else np.zeros(0)
         total = np.array([e["total_time"] for e in ok if e["total_time"] is not None])
         memory = [e["peak_memory_mb"] for e in rows if e["peak_memory_mb"] is not None]

@@ -30,9 +30,6 @@ def seen_fractions(problem, rng: np.random.Generator) -> tuple[np.ndarray, float
 
 def plot_inspect(path: Path, scenario, problem) -> Path:
     """True scene (wireframes), sensed voxels, robot at start and goal, camera frustum: two views."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
 

@@ -42,7 +42,7 @@ def plan(
     out: Path = typer.Option(Path("out/plan"), "--out", "-o", help="output directory"),
 ) -> None:
     """Plan one problem on the sensed map and write plan.json and plan.png."""
-    from blind_cli import registry
+    from blind_cli.methods import build_plugin
     from blind_cli.roadmap import Roadmap, connect, guidance_search
     from blind_cli.scenario import load_scenario, resolve_scenario
     from blind_cli.viz.plan import plot_plan
@@ -52,7 +52,7 @@ def plan(
     name = planner or sc.planner.name
     # another plugin's options would not validate against this one's Options
     section = sc.planner.model_copy(update={"name": name, "options": sc.planner.options if name == sc.planner.name else {}})
-    the_planner = registry.create("planners", section, sc)
+    the_planner = build_plugin(sc, "planners", section)
     task_model = Roadmap.load(roadmap) if roadmap is not None else None
     robot = load_robot(sc)
     seed = test_seeds(sc, 1)[0] if seed is None else seed
@@ -62,7 +62,7 @@ def plan(
     guidance = None
     if task_model is not None:
         g = connect(task_model, problem.planning, sc.roadmap)
-        costs = registry.create("learners", sc.learner, sc).reset(g, learn_rng)
+        costs = build_plugin(sc, "learners", sc.learner).reset(g, learn_rng)
         guidance = guidance_search(g, costs, problem.planning.waypoints)
 
     result = the_planner.plan(problem.planning, guidance, plan_rng)

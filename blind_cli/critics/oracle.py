@@ -28,7 +28,6 @@ from pydantic import BaseModel, ConfigDict, Field
 from blind_cli.collision import point_signed_distance
 from blind_cli.contracts import Critique, Guidance, Problem
 from blind_cli.errors import BlindError
-from blind_cli.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -176,8 +175,8 @@ def swept_self_clearance(sub: Subdivision, radii: np.ndarray, pairs: np.ndarray)
 class Oracle:
     """The paper's emulated human: labels each swept segment by its clearance in the TRUE scene.
 
-    A segment is bad if its clearance to the true scene is below ``scenario.critic.safety_margin``
-    or two robot links come closer than ``self_margin``; the trajectory is accepted iff no segment
+    A segment is bad if its clearance to the true scene is below ``safety_margin`` (a scenario's
+    ``critic.safety_margin``) or two robot links come closer than ``self_margin``; the trajectory is accepted iff no segment
     is bad. ``Critique.clearance`` is the smaller of the two clearances of each segment.
     """
 
@@ -190,10 +189,12 @@ class Oracle:
         )
         self_collision: bool = Field(default=True, description="also label segments where the robot hits itself")
         self_margin: float = Field(default=0.0, ge=0, description="link-to-link clearance below which a segment is bad (m)")
+        safety_margin: float = Field(
+            default=0.0, ge=0, description="clearance to the true scene below which a segment is bad (m); "
+                                           "a scenario's critic.safety_margin")
 
-    def __init__(self, options: "Oracle.Options", scenario: Scenario):
-        self.options = options
-        self.margin = scenario.critic.safety_margin
+    def __init__(self, options: "Oracle.Options | None" = None):
+        self.options = options if options is not None else Oracle.Options()
 
     def clearances(self, problem: Problem, trajectory: np.ndarray) -> Clearances:
         """Swept clearances of each segment t → t+1 against the true scene and the robot itself."""
@@ -209,7 +210,7 @@ class Oracle:
     def review(self, problem: Problem, trajectory: np.ndarray, guidance: Guidance | None = None) -> Critique:
         """Label every segment (True = good); accept iff all are good. ``guidance`` is not needed."""
         c = self.clearances(problem, trajectory)
-        good = (c.scene >= self.margin) & (c.self >= self.options.self_margin)
+        good = (c.scene >= self.options.safety_margin) & (c.self >= self.options.self_margin)
         return Critique(accepted=bool(good.all()), segment_labels=good, clearance=np.minimum(c.scene, c.self))
 
 

@@ -33,7 +33,6 @@ from blind_cli.collision import path_clearance
 from blind_cli.contracts import Critique, Guidance, LabelUnits, Problem
 from blind_cli.critics.oracle import subdivide
 from blind_cli.errors import BlindError
-from blind_cli.scenario import Scenario
 
 YES, NO = ("y", "yes"), ("n", "no")
 _RANGE = re.compile(r"^(good|bad)\s*:\s*(\d+(\s*-\s*\d+)?(\s*,\s*\d+(\s*-\s*\d+)?)*)$")
@@ -90,10 +89,9 @@ class TerminalCritic:
         max_joint_step: float = Field(default=0.02, gt=0, description="joint step of the sensed-clearance check (rad)")
         max_point_step: float = Field(default=0.01, gt=0, description="sphere step of the sensed-clearance check (m)")
 
-    def __init__(self, options: "TerminalCritic.Options", scenario: Scenario,
+    def __init__(self, options: "TerminalCritic.Options | None" = None, *,
                  stdin: TextIO | None = None, console: Console | None = None):
-        self.options = options
-        self.scenario = scenario
+        self.options = options if options is not None else TerminalCritic.Options()
         self._stdin = stdin  # None: sys.stdin at the time of asking (so CliRunner's input works)
         self._console = console
         self._queries: dict[int, int] = {}  # problem seed -> proposals shown

@@ -30,7 +30,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from blind_cli.contracts import Critique, Guidance, edge_labels
+from blind_cli.contracts import Guidance, Labels, edge_labels
 from blind_cli.roadmap import ConnectedRoadmap, base_costs
 
 LOG_HALF = -np.log(2.0)
@@ -245,7 +245,7 @@ class BIRL:
             description="add this cost to the edges labelled bad that the chosen reward still makes the best "
                         "action at their state (what no linear reward honours); 0: none")
 
-    def __init__(self, options: "BIRL.Options | None" = None, scenario=None):
+    def __init__(self, options: "BIRL.Options | None" = None):
         self.options = options or self.Options()
         self.rng = np.random.default_rng(self.options.seed)
         self.n_grid = int(np.floor(self.options.bound / self.options.step + 1e-9))
@@ -278,14 +278,14 @@ class BIRL:
         self.weights, self.samples, self.stats, self._consistency = np.zeros(F), np.zeros((0, F)), {}, {}
         return self.costs(g, self.weights)
 
-    def update(self, g: ConnectedRoadmap, guidance: Guidance, critique: Critique) -> np.ndarray:
+    def update(self, g: ConnectedRoadmap, guidance: Guidance, labels: Labels) -> np.ndarray:
         """Add the critique's edge labels to the episode's evidence and resample the posterior;
         chains continue from where the last update left them (a warm start), then burn in again."""
         if self.z is None or self.z.shape[0] != g.features.shape[1]:
             self.reset(g, self.rng)
         edges = np.asarray(guidance.edges, dtype=np.int64)
         self._edges.append(edges)
-        self._good.append(upstream_blame(g, edges, edge_labels(guidance, critique)))
+        self._good.append(upstream_blame(g, edges, edge_labels(guidance, labels)))
         evidence = Evidence.build(g, np.concatenate(self._edges), np.concatenate(self._good))
         o = self.options
         base_s, phi_s = base_costs(g)[g.dp.perm], g.features[g.dp.perm]

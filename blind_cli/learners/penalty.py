@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from blind_cli.contracts import Critique, Guidance, edge_labels
+from blind_cli.contracts import Guidance, Labels, edge_labels
 from blind_cli.roadmap import ConnectedRoadmap, base_costs
 
 
@@ -16,7 +16,7 @@ class Penalty:
         model_config = ConfigDict(extra="forbid")
         penalty: float = Field(default=100.0, gt=0, description="cost added to every edge labelled bad so far")
 
-    def __init__(self, options: "Penalty.Options | None" = None, scenario=None):
+    def __init__(self, options: "Penalty.Options | None" = None):
         self.options = options or self.Options()
         self.bad = np.zeros(0, dtype=bool)
 
@@ -27,7 +27,7 @@ class Penalty:
         self.bad = np.zeros(g.n_edges, dtype=bool)
         return self.costs(g)
 
-    def update(self, g: ConnectedRoadmap, guidance: Guidance, critique: Critique) -> np.ndarray:
-        good = edge_labels(guidance, critique)
+    def update(self, g: ConnectedRoadmap, guidance: Guidance, labels: Labels) -> np.ndarray:
+        good = edge_labels(guidance, labels)
         self.bad[guidance.edges[~good]] = True
         return self.costs(g)

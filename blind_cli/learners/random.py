@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from blind_cli.contracts import Critique, Guidance
+from blind_cli.contracts import Guidance, Labels
 from blind_cli.roadmap import ConnectedRoadmap, base_costs
 
 
@@ -17,7 +17,7 @@ class RandomCosts:
         scale: float = Field(default=1.0, gt=0, description="width of the uniform random part of each edge cost")
         seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
 
-    def __init__(self, options: "RandomCosts.Options | None" = None, scenario=None):
+    def __init__(self, options: "RandomCosts.Options | None" = None):
         self.options = options or self.Options()
         self.rng = np.random.default_rng(self.options.seed)
 
@@ -31,5 +31,5 @@ class RandomCosts:
             self.rng = rng
         return self.draw(g)
 
-    def update(self, g: ConnectedRoadmap, guidance: Guidance, critique: Critique) -> np.ndarray:
+    def update(self, g: ConnectedRoadmap, guidance: Guidance, labels: Labels) -> np.ndarray:
         return self.draw(g)

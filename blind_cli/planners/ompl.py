@@ -35,7 +35,7 @@ from ompl import util as ou
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from blind_cli import collision
-from blind_cli.contracts import Guidance, PlanningProblem, PlanResult
+from blind_cli.contracts import Guidance, PlanningProblem, PlanResult, TimeBudget
 from blind_cli.errors import BlindError
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)  # the default prints debug lines on every solve
@@ -384,9 +384,8 @@ class GuidedOMPL:
                 raise ValueError(f"unknown OMPL planner; this OMPL binding has: {', '.join(GEOMETRIC_PLANNERS)}")
             return name
 
-    def __init__(self, options: "GuidedOMPL.Options | None" = None, scenario=None):
+    def __init__(self, options: "GuidedOMPL.Options | None" = None):
         self.options = options if options is not None else GuidedOMPL.Options()
-        self.scenario = scenario
 
     def anchors(self, problem: PlanningProblem, guidance: Guidance | None, validity: SensedValidity,
                 rng: np.random.Generator) -> tuple[list[np.ndarray], list[int]]:
@@ -409,29 +408,39 @@ class GuidedOMPL:
         ts.append(T)
         return qs, ts
 
-    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator) -> PlanResult:
+    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator,
+             budget: TimeBudget | None = None) -> PlanResult:
         """T+1 waypoints through the guidance (see the class docstring), validated densely on the
         sensed map. ``solver_failure``: no path to the goal was found (the straight line start →
         goal is returned, for the record); ``constraint_violation``: the path is not free on the
-        sensed map. Guidance poses that were skipped show in ``violations["pose_position"]``."""
+        sensed map; ``timeout``: the ``budget`` ran out before every leg was planned (each OMPL
+        solve gets at most what is left of it). Guidance poses that were skipped show in
+        ``violations["pose_position"]``."""
         o = self.options
         t0 = time.perf_counter()
         validity = SensedValidity(problem.robot, problem.sensed.boxes, o.clearance, o.check_resolution)
         qs, ts = self.anchors(problem, guidance, validity, rng)
         t_ik = time.perf_counter() - t0
         ompl_s = simplify_s = 0.0
-        legs, i, failed = [], 0, False
+        legs, i, failed, timed_out = [], 0, False, False
         while i < len(qs) - 1:
             j = i + 1
             while True:  # plan qs[i] → qs[j]; a failed leg drops its end pose and aims at the next
-                jp = plan_on_sensed_map(problem, qs[i], qs[j], ts[j] - ts[i] + 1, validity, o.planner, o.timeout,
+                timeout = o.timeout if budget is None else min(o.timeout, budget.remaining())
+                if timeout <= 0.0:
+                    timed_out = True
+                    break
+                jp = plan_on_sensed_map(problem, qs[i], qs[j], ts[j] - ts[i] + 1, validity, o.planner, timeout,
                                         int(rng.integers(2**31 - 1)))
                 ompl_s += jp.solve_seconds
                 simplify_s += jp.simplify_seconds
+                if jp.path is None and budget is not None and budget.expired():
+                    timed_out = True
+                    break
                 if jp.path is not None or j == len(qs) - 1:
                     break
                 j += 1
-            if jp.path is None:
+            if timed_out or jp.path is None:
                 failed = True
                 break
             legs.append(jp.path if not legs else jp.path[1:])
@@ -456,7 +465,8 @@ class GuidedOMPL:
             if not o.position_only:
                 violations["pose_orientation"] = float(_rotation_angle(target[:, :3, :3], F[:, :3, :3]).max())
         valid = bool(np.all(obstacle >= o.clearance) and np.all(self_d >= 0.0))
-        status = PlanResult.FAILURE if failed else (PlanResult.CONVERGED if valid else PlanResult.VIOLATION)
+        status = ((PlanResult.TIMEOUT if timed_out else PlanResult.FAILURE) if failed
+                  else (PlanResult.CONVERGED if valid else PlanResult.VIOLATION))
         total = time.perf_counter() - t0
         return PlanResult(
             waypoints=W, status=status, violations=violations, iterations=len(legs),

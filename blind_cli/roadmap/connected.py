@@ -14,6 +14,7 @@ from scipy.spatial.transform import Rotation
 
 from blind_cli.errors import RoadmapError
 from blind_cli.features import get_feature_set
+from blind_cli.registration import registered
 from blind_cli.roadmap.dp import LevelDP, out_csr
 from blind_cli.roadmap.graph import Roadmap, poses_from
 
@@ -125,7 +126,8 @@ def connect_poses(
     start can reach → goal; both at most one vertex per demo. Restricting the goal's neighbours to
     what the start reaches keeps a start → goal path even in roadmaps of many close demos, where
     cross edges only drift a little sideways per step. Vertices that cannot reach the goal stay,
-    marked ``alive=False`` (their cost-to-go is +inf, so no guidance uses them)."""
+    marked ``alive=False`` (their cost-to-go is +inf, so no guidance uses them). The G' keeps
+    the roadmap :meth:`~blind_cli.roadmap.graph.Roadmap.for_planning`: no training-scene truth."""
     feature_fn = get_feature_set(features)  # an unknown name fails before any work
     V0 = roadmap.n_vertices
     d = roadmap.configurations.shape[1]
@@ -163,7 +165,7 @@ def connect_poses(
         raise RoadmapError("no path from the start to the goal through the roadmap (try a larger connect_k)")
     phi = np.asarray(feature_fn(positions[edges[:, 0]], positions[edges[:, 1]], sensed), dtype=float)
     return ConnectedRoadmap(
-        roadmap=roadmap,
+        roadmap=roadmap.for_planning(),
         positions=positions,
         quaternions=np.vstack([roadmap.quaternions, quats]),
         t=t,
@@ -193,8 +195,6 @@ def connect(roadmap: Roadmap, problem: "PlanningProblem", spec: "RoadmapSpec") -
     if roadmap.joint_names and names and roadmap.joint_names != names:
         raise RoadmapError(f"roadmap joints {roadmap.joint_names} differ from the robot's planning joints {names}")
     if spec.register_demos:
-        from blind_cli.registration import registered
-
         frames = roadmap.metadata.get("demo_frames")
         if frames is None or len(frames) != roadmap.n_demos:
             raise RoadmapError("roadmap.register_demos needs the sensed footprint of every demo's scene, and this roadmap has "

@@ -6,7 +6,7 @@ strictly later t. So sorting by t is a topological order."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Sequence
 
@@ -20,6 +20,11 @@ from blind_cli.roadmap.fileformat import ARRAYS
 
 if TYPE_CHECKING:  # pragma: no cover
     from blind_cli.scenario import RoadmapSpec
+
+# The metadata a planner or a learner may read: how G was built. The rest of what build-roadmap
+# records (which demos hit their TRUE training scene, their true clearances, the training seeds
+# that would regenerate those scenes) is bookkeeping, kept in the file but never handed over.
+PLANNING_METADATA = ("robot", "keyposes", "demos", "k", "radius", "demo_planner", "vetted", "demo_frames")
 
 
 def poses_from(positions: np.ndarray, quaternions: np.ndarray) -> np.ndarray:
@@ -105,6 +110,10 @@ class Roadmap:
     @property
     def n_demos(self) -> int:
         return len(np.unique(self.demo))
+
+    def for_planning(self) -> "Roadmap":
+        """This roadmap with only the :data:`PLANNING_METADATA` (what learners are given)."""
+        return replace(self, metadata={k: self.metadata[k] for k in PLANNING_METADATA if k in self.metadata})
 
     def poses(self, vertices: np.ndarray | None = None) -> np.ndarray:
         """(K,4,4) end-effector poses of ``vertices`` (all when None)."""

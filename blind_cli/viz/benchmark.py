@@ -5,13 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from blind_cli.benchmark.report import capped_queries  # noqa: E402
+from blind_cli.benchmark.statistics import capped_queries
 
 
 def queries_boxplot(episodes: list[dict[str, Any]], methods: list[str], path: Path, title: str = "") -> Path:

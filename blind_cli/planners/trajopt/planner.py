@@ -9,7 +9,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from blind_cli.contracts import Guidance, PlanningProblem, PlanResult
+from blind_cli.contracts import Guidance, PlanningProblem, PlanResult, TimeBudget
 from blind_cli.errors import BlindError
 from blind_cli.planners.trajopt import initial
 from blind_cli.planners.trajopt.evaluation import Terms
@@ -70,11 +70,10 @@ class TrajOpt:
         def _init_ik_bool(cls, value):  # the earlier boolean form: true = line, false = off
             return {True: "line", False: "off"}.get(value, value) if isinstance(value, bool) else value
 
-    def __init__(self, options: "TrajOpt.Options | None" = None, scenario=None):
+    def __init__(self, options: "TrajOpt.Options | None" = None):
         import qpsolvers
 
         self.options = options if options is not None else TrajOpt.Options()
-        self.scenario = scenario
         if self.options.qp_solver not in qpsolvers.available_solvers:
             raise BlindError(f"planner.options.qp_solver: {self.options.qp_solver!r} is not installed; "
                              f"available: {', '.join(sorted(qpsolvers.available_solvers))}")
@@ -103,18 +102,21 @@ class TrajOpt:
         appends them; the evaluation, the QP and the SQP take any list."""
         return eq1_terms(problem, guidance, self.options, reference)
 
-    def optimise(self, terms: Terms, X0: np.ndarray, timer: Timer) -> Attempt:
+    def optimise(self, terms: Terms, X0: np.ndarray, timer: Timer, budget: TimeBudget | None = None) -> Attempt:
         """:func:`.sqp.optimise` with this planner's options."""
-        return optimise(terms, X0, self.options, timer)
+        return optimise(terms, X0, self.options, timer, budget)
 
-    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator) -> PlanResult:
+    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator,
+             budget: TimeBudget | None = None) -> PlanResult:
         """Eq. (1) for one problem (guided when ``guidance`` is given), from the sensed map only.
 
         Plain mode starts from a seeded random trajectory (the straight line with its middle
         pulled toward a random collision-free configuration); guided mode from the guidance.
         Up to ``restarts`` more attempts start from perturbed trajectories while the result is
         infeasible or not free on the sensed map (dense validation); the best is returned, its
-        ``iterations`` and ``timings`` counting every attempt.
+        ``iterations`` and ``timings`` counting every attempt. With a ``budget`` no linearisation
+        or restart starts once it has expired; the best so far is returned, ``timeout`` unless it
+        is a solution.
         """
         from blind_cli import collision
 
@@ -129,9 +131,14 @@ class TrajOpt:
         terms = Terms(problem, guidance, o, timer, terms=self.problem_terms(problem, guidance, base))
         best: Attempt | None = None
         best_valid, iterations = False, 0
+        timed_out = False
         for attempt in range(o.restarts + 1):
+            if attempt and budget is not None and budget.expired():
+                timed_out = True
+                break
             X0 = base if guidance is not None and attempt == 0 else self.perturbed(problem, base, rng)
-            result = self.optimise(terms, X0, timer)
+            result = self.optimise(terms, X0, timer, budget)
+            timed_out = timed_out or result.timed_out
             iterations += result.iterations
             tic = time.perf_counter()
             valid, _ = collision.path_is_free(problem.robot, result.evaluation.X, problem.sensed.boxes, 0.0,
@@ -144,6 +151,8 @@ class TrajOpt:
         ev = best.evaluation
         if best.feasible(o.constraint_tolerance):
             status = PlanResult.CONVERGED
+        elif timed_out:
+            status = PlanResult.TIMEOUT
         elif best.solver_failed:
             status = PlanResult.FAILURE
         else:

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from blind_cli.contracts import TimeBudget
 from blind_cli.planners.trajopt.evaluation import Evaluation, Terms
 from blind_cli.planners.trajopt.qp import ConvexQP
 from blind_cli.planners.trajopt.terms import Timer
@@ -25,13 +26,16 @@ class Attempt:
     evaluation: Evaluation
     iterations: int
     solver_failed: bool
+    timed_out: bool = False  # the time budget ended it
 
     def feasible(self, tol: float) -> bool:
         return max(self.evaluation.violations.values()) <= tol
 
 
-def optimise(terms: Terms, X0: np.ndarray, options: "TrajOpt.Options", timer: Timer) -> Attempt:
-    """TrajOpt's penalty / trust-region SCP from X0 (x_0 and x_T are never moved)."""
+def optimise(terms: Terms, X0: np.ndarray, options: "TrajOpt.Options", timer: Timer,
+             budget: TimeBudget | None = None) -> Attempt:
+    """TrajOpt's penalty / trust-region SCP from X0 (x_0 and x_T are never moved); with a
+    ``budget``, no linearisation starts after it has expired."""
     o = options
     T, d = terms.T, terms.d
     H = terms.hessian()
@@ -41,9 +45,12 @@ def optimise(terms: Terms, X0: np.ndarray, options: "TrajOpt.Options", timer: Ti
     X = X0.copy()
     X[1:T] = np.clip(X[1:T], terms.lower, terms.upper)
     current = terms.evaluate(X)
-    mu, delta, iterations, failed = o.initial_penalty, o.trust_box_size, 0, False
+    mu, delta, iterations, failed, timed_out = o.initial_penalty, o.trust_box_size, 0, False, False
     for _ in range(o.max_penalty_increases + 1):
         while iterations < o.max_iterations:
+            if budget is not None and budget.expired():
+                timed_out = True
+                break
             iterations += 1
             xbar = current.X[1:T].ravel()
             grad = terms.gradient(H, current.X)
@@ -79,11 +86,12 @@ def optimise(terms: Terms, X0: np.ndarray, options: "TrajOpt.Options", timer: Ti
                     break
             if converged or not accepted:
                 break
-        if max(current.violations.values()) <= o.constraint_tolerance or iterations >= o.max_iterations:
+        if (max(current.violations.values()) <= o.constraint_tolerance or iterations >= o.max_iterations
+                or timed_out):
             break
         mu *= o.penalty_increase
         delta = max(delta, o.min_trust_box_size / o.trust_shrink_ratio * 1.5)
-    return Attempt(current, iterations, failed)
+    return Attempt(current, iterations, failed, timed_out)
 
 
 def better(a: Attempt, a_valid: bool, b: Attempt, b_valid: bool, tol: float) -> bool:

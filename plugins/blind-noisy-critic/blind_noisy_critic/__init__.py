@@ -13,7 +13,6 @@ from pydantic import Field
 
 from blind_cli.contracts import Critique, Guidance, Problem
 from blind_cli.critics.oracle import Oracle
-from blind_cli.scenario import Scenario
 
 __all__ = ["NoisyOracle", "flip_labels"]
 
@@ -31,10 +30,10 @@ class NoisyOracle:
         flip_probability: float = Field(default=0.1, ge=0, le=1, description="chance that each segment label is flipped")
         seed: int = Field(default=0, ge=0, description="seed of the flips (combined with the problem's seed)")
 
-    def __init__(self, options: "NoisyOracle.Options", scenario: Scenario):
-        self.options = options
-        oracle_fields = {k: v for k, v in options.model_dump().items() if k in Oracle.Options.model_fields}
-        self.oracle = Oracle(Oracle.Options(**oracle_fields), scenario)
+    def __init__(self, options: "NoisyOracle.Options | None" = None):
+        self.options = options if options is not None else NoisyOracle.Options()
+        oracle_fields = {k: v for k, v in self.options.model_dump().items() if k in Oracle.Options.model_fields}
+        self.oracle = Oracle(Oracle.Options(**oracle_fields))
         self.rngs: dict[int, np.random.Generator] = {}  # one stream per problem: order-independent
 
     def review(self, problem: Problem, trajectory: np.ndarray, guidance: Guidance | None = None) -> Critique:
