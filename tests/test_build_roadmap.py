@@ -109,7 +109,8 @@ def test_failed_demos_are_retried_with_new_problems_and_reported(scenario):
     from blind_cli.demos import build_roadmap
     from blind_cli.world.problems import load_robot
 
-    one_try = hopeless.model_copy(update={"roadmap": hopeless.roadmap.model_copy(update={"demo_retries": 0})})
+    # not vetted: with roadmap.vet every one of the vet_slots slots would be tried (800 on fetch_box)
+    one_try = hopeless.model_copy(update={"roadmap": hopeless.roadmap.model_copy(update={"demo_retries": 0, "vet": False})})
     with pytest.raises(BlindError, match="no demonstration could be planned"):
         build_roadmap(one_try, load_robot(scenario), 1, scenario.seeds.train, jobs=1)
 
