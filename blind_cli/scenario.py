@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer, model_validator
 
 from blind_cli.errors import BlindError
 
@@ -121,9 +121,14 @@ class SensorSpec(Strict):
 
 
 class RegionSpec(Strict):
-    """A box of end-effector positions: centre ± tolerance, in the scene frame (moves with the scene)."""
+    """A box of end-effector positions: centre ± tolerance, in the scene frame (moves with the scene);
+    or one joint configuration (a MoveIt request's start state or joint goal), used as it is."""
 
-    center: Vec3
+    center: Vec3 | None = Field(default=None, description="centre of the end-effector region (m)")
+    configuration: list[float] | None = Field(
+        default=None, min_length=1,
+        description="planning-joint values (robot.planning_joints order): this very configuration, no IK sampling "
+                    "and no clearance check; it does not move with the scene's variation")
     tolerance: Vec3 = (0.1, 0.1, 0.1)
     frame: Literal["scene", "base"] = Field(
         default="scene", description="scene: the region moves with the varied scene; base: fixed"
@@ -131,6 +136,21 @@ class RegionSpec(Strict):
     orientation_rpy: Vec3 = Field(
         default=(0.0, 0.0, 0.0), description="end-effector orientation (base frame, before the scene's yaw)"
     )
+
+    @model_validator(mode="after")
+    def _center_or_configuration(self) -> "RegionSpec":
+        if (self.center is None) == (self.configuration is None):
+            raise ValueError("give either center (an end-effector region) or configuration (joint values)")
+        return self
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # a region without a configuration dumps as before it could have one: the hashes of
+        # existing scenarios (roadmap cache keys, benchmark resume keys) stay the same
+        data = handler(self)
+        if self.configuration is None and isinstance(data, dict):
+            data.pop("configuration", None)
+        return data
 
 
 class ProblemSpec(Strict):

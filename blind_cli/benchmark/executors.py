@@ -1,6 +1,9 @@
-"""Executors: run episode jobs (:class:`~blind_cli.benchmark.worker.EpisodeJob`) in a local
-spawn-context process pool or as Ray tasks, yielding (job, row) as each finishes. Workers run
-single-threaded BLAS, so a reduction's rounding does not depend on how many threads ran it."""
+"""Executors: run jobs in a local spawn-context process pool or as Ray tasks, yielding (job, row)
+as each finishes. A job is anything with ``arguments()``; each worker calls ``work(*job.arguments())``
+(default: :func:`~blind_cli.benchmark.worker.run_episode` on an
+:class:`~blind_cli.benchmark.worker.EpisodeJob`) and ``failed(job, exc)`` makes the row of a job that
+failed outside it. Workers run single-threaded BLAS, so a reduction's rounding does not depend on how
+many threads ran it."""
 
 from __future__ import annotations
 
@@ -9,7 +12,7 @@ import os
 import signal
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 from blind_cli.benchmark.worker import EpisodeJob, error_row, run_episode
 from blind_cli.errors import BlindError
@@ -54,7 +57,8 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
         p.join(timeout=5)
 
 
-def run_process_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[tuple[EpisodeJob, dict]]:
+def run_process_pool(jobs: list[EpisodeJob], workers: int, work: Callable[..., dict] = run_episode,
+                     failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[EpisodeJob, dict]]:
     """Run ``jobs`` in a spawn-context process pool; yield (job, result) as each finishes."""
     import multiprocessing
 
@@ -64,7 +68,7 @@ def run_process_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[tuple[Epi
     with _worker_environment():
         pool = ProcessPoolExecutor(max_workers=max(1, min(workers, len(jobs))), mp_context=ctx,
                                    initializer=_init_worker)
-        pending = {pool.submit(run_episode, *job.arguments()): job for job in jobs}  # spawns the workers
+        pending = {pool.submit(work, *job.arguments()): job for job in jobs}  # spawns the workers
     clean = False
     try:
         while pending:
@@ -76,7 +80,7 @@ def run_process_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[tuple[Epi
                 except BrokenProcessPool:
                     raise WorkerDied("a worker process died (killed, out of memory, or a crash in native code)") from None
                 except Exception as exc:  # e.g. a result that did not unpickle
-                    row = error_row(job, exc)
+                    row = failed(job, exc)
                 yield job, row
         clean = True
     finally:
@@ -88,7 +92,8 @@ def run_process_pool(jobs: list[EpisodeJob], workers: int) -> Iterator[tuple[Epi
 
 
 
-def run_ray(jobs: list[EpisodeJob], workers: int | None, address: str | None) -> Iterator[tuple[EpisodeJob, dict]]:
+def run_ray(jobs: list[EpisodeJob], workers: int | None, address: str | None, work: Callable[..., dict] = run_episode,
+            failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[EpisodeJob, dict]]:
     """The same jobs as Ray tasks (one CPU each), on the cluster at ``address`` or a local one.
 
     The scenario and roadmap paths must be readable on every node (a shared filesystem).
@@ -103,7 +108,7 @@ def run_ray(jobs: list[EpisodeJob], workers: int | None, address: str | None) ->
     if started:
         ray.init(address=address, runtime_env={"env_vars": dict(WORKER_ENV)}, ignore_reinit_error=True,
                  log_to_driver=False)
-    remote = ray.remote(num_cpus=1)(run_episode)
+    remote = ray.remote(num_cpus=1)(work)
     window = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
     queue = list(jobs)
     pending: dict[Any, EpisodeJob] = {}
@@ -117,8 +122,8 @@ def run_ray(jobs: list[EpisodeJob], workers: int | None, address: str | None) ->
             job = pending.pop(done[0])
             try:
                 row = ray.get(done[0])
-            except Exception as exc:  # the worker died or the task failed outside run_episode
-                row = error_row(job, exc)
+            except Exception as exc:  # the worker died or the task failed outside its work function
+                row = failed(job, exc)
             yield job, row
         clean = True
     finally:
@@ -141,9 +146,10 @@ def check_executor(executor: str) -> None:
 
 
 def execute(jobs: list[EpisodeJob], executor: str = "process", workers: int | None = None,
-            address: str | None = None) -> Iterator[tuple[EpisodeJob, dict]]:
+            address: str | None = None, work: Callable[..., dict] = run_episode,
+            failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[EpisodeJob, dict]]:
     if executor == "process":
-        return run_process_pool(jobs, workers or os.cpu_count() or 1)
+        return run_process_pool(jobs, workers or os.cpu_count() or 1, work, failed)
     if executor == "ray":
-        return run_ray(jobs, workers, address)
+        return run_ray(jobs, workers, address, work, failed)
     raise BlindError(f"--executor: unknown executor {executor!r}; expected process or ray")

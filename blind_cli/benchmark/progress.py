@@ -1,4 +1,5 @@
-"""The benchmark's live progress: a rich bar with ETA and one line per method with its success count."""
+"""The benchmark's live progress: a rich bar with ETA (:class:`LiveBar`) and one line per method with its
+success count (:class:`ProgressBar`)."""
 
 from __future__ import annotations
 
@@ -8,12 +9,12 @@ if TYPE_CHECKING:  # pragma: no cover
     from blind_cli.benchmark.runner import BenchmarkRun
 
 
-class ProgressBar:
-    """A rich progress bar with ETA, and one line per method with its live success count."""
+class LiveBar:
+    """A rich progress bar with ETA over ``todo`` jobs, lines added by the caller (``add``); silent
+    without a console. A context manager: the bar shows while inside."""
 
-    def __init__(self, run: BenchmarkRun, counts: dict[str, dict[str, int]], crashed: set[tuple[int, str]],
-                 todo: int, console):
-        self.run, self.counts, self.crashed, self.progress = run, counts, set(crashed), None
+    def __init__(self, todo: int, console):
+        self.progress = None
         if console is None:
             return
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -22,6 +23,26 @@ class ProgressBar:
                                  TextColumn("{task.fields[stats]}"), TimeElapsedColumn(), TextColumn("ETA"),
                                  TimeRemainingColumn(), console=console)
         self.total = self.progress.add_task("this run", total=todo, stats="")
+
+    def __enter__(self):
+        if self.progress is not None:
+            self.progress.start()
+        return self
+
+    def __exit__(self, *exc):
+        if self.progress is not None:
+            self.progress.stop()
+
+
+class ProgressBar(LiveBar):
+    """A rich progress bar with ETA, and one line per method with its live success count."""
+
+    def __init__(self, run: BenchmarkRun, counts: dict[str, dict[str, int]], crashed: set[tuple[int, str]],
+                 todo: int, console):
+        super().__init__(todo, console)
+        self.run, self.counts, self.crashed = run, counts, set(crashed)
+        if self.progress is None:
+            return
         n = len(run.seeds)
         self.tasks = {m: self.progress.add_task(m, total=n, completed=counts[m]["done"], stats=self._stats(m))
                       for m in run.methods}
@@ -47,12 +68,3 @@ class ProgressBar:
         self.progress.update(self.tasks[row["method"]], completed=min(c["done"], len(self.run.seeds)),
                              stats=self._stats(row["method"]))
         self.progress.advance(self.total)
-
-    def __enter__(self):
-        if self.progress is not None:
-            self.progress.start()
-        return self
-
-    def __exit__(self, *exc):
-        if self.progress is not None:
-            self.progress.stop()

@@ -30,6 +30,10 @@ DB_NAME = "results.sqlite"
 
 # runs.status (Planner Arena draws an ENUM column as a stacked bar with these descriptions)
 STATUS = {0: "accepted", 1: "not accepted within max queries", 2: "crash"}
+# runs.status of a planning benchmark (``blind plan-benchmark``): why a plan failed, first cause first
+PLAN_STATUS = {0: "solved", 1: "start invalid", 2: "goal invalid", 3: "start or goal within the planner's margin",
+               4: "timeout", 5: "planner failed", 6: "collides at a waypoint", 7: "collides between waypoints",
+               8: "misses the start or goal", 9: "crash"}
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -62,6 +66,23 @@ CREATE TABLE IF NOT EXISTS queries (
     guidance TEXT,
     trajectory TEXT,
     PRIMARY KEY (episode_id, query_index)
+);
+CREATE TABLE IF NOT EXISTS plans (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    problem_set TEXT NOT NULL,
+    problem TEXT NOT NULL,
+    planner TEXT NOT NULL,
+    config_hash TEXT NOT NULL,
+    success INTEGER NOT NULL,
+    status INTEGER NOT NULL,
+    reason TEXT,
+    time REAL, setup_time REAL,
+    planner_status TEXT, iterations INTEGER, waypoints INTEGER, path_length REAL,
+    start_clearance REAL, goal_clearance REAL, start_map_clearance REAL, goal_map_clearance REAL,
+    true_clearance REAL, self_clearance REAL,
+    timings TEXT, violations TEXT, trajectory TEXT,
+    error TEXT, peak_memory_mb REAL, worker TEXT, finished_at TEXT,
+    UNIQUE (problem_set, problem, planner, config_hash)
 );
 CREATE TABLE IF NOT EXISTS experiments (
     id INTEGER PRIMARY KEY AUTOINCREMENT, name VARCHAR(512),
@@ -96,6 +117,14 @@ CREATE VIEW IF NOT EXISTS bestPlannerConfigs AS
     GROUP BY plannerName ORDER BY avg_solved DESC, avg_total_time ASC;
 """
 
+PLAN_COLUMNS = (
+    "problem_set", "problem", "planner", "config_hash", "success", "status", "reason", "time", "setup_time",
+    "planner_status", "iterations", "waypoints", "path_length", "start_clearance", "goal_clearance",
+    "start_map_clearance", "goal_map_clearance", "true_clearance", "self_clearance", "timings", "violations",
+    "trajectory", "error", "peak_memory_mb", "worker", "finished_at",
+)
+_PLAN_JSON = ("timings", "violations", "trajectory")
+
 EPISODE_COLUMNS = (
     "scenario", "seed", "method", "config_hash", "max_queries", "success", "queries",
     "total_time", "plan_time", "learner_time", "critic_time", "guidance_time", "connect_time",
@@ -128,8 +157,9 @@ class ResultsStore:
 
     # ---- opening -------------------------------------------------------------------------
     @classmethod
-    def create(cls, directory: Path, scenario: str) -> "ResultsStore":
-        """Open ``directory/results.sqlite`` for a run of ``scenario``, creating it when missing."""
+    def create(cls, directory: Path, scenario: str, statuses: dict[int, str] = STATUS) -> "ResultsStore":
+        """Open ``directory/results.sqlite`` for a run of ``scenario``, creating it when missing.
+        ``statuses``: the descriptions of ``runs.status`` (Planner Arena's enum)."""
         directory.mkdir(parents=True, exist_ok=True)
         path = directory / DB_NAME
         fresh = not path.exists() or path.stat().st_size == 0
@@ -147,7 +177,7 @@ class ResultsStore:
                 conn.executemany("INSERT OR IGNORE INTO meta VALUES (?, ?)", [
                     ("application", APPLICATION), ("schema_version", str(SCHEMA_VERSION)), ("scenario", scenario),
                     ("created", _now())])
-                conn.executemany("INSERT OR IGNORE INTO enums VALUES ('status', ?, ?)", list(STATUS.items()))
+                conn.executemany("INSERT OR REPLACE INTO enums VALUES ('status', ?, ?)", list(statuses.items()))
         except sqlite3.DatabaseError as exc:
             conn.close()
             raise BlindError(f"{path}: cannot write the results database: {exc}") from None
@@ -256,11 +286,61 @@ class ResultsStore:
                     (episode_id, experiment_id, planner_id, values["success"], values["total_time"],
                      values["peak_memory_mb"], status, values["queries"], values["plan_time"], values["critic_time"],
                      values["learner_time"], values["seed"]))
-                self.conn.execute(
-                    "UPDATE experiments SET runcount = (SELECT COUNT(*) FROM runs WHERE experimentid = ?), "
-                    "totaltime = (SELECT COALESCE(SUM(time), 0) FROM runs WHERE experimentid = ?) WHERE id = ?",
-                    (experiment_id, experiment_id, experiment_id))
+                self._count_runs(experiment_id)
         return episode_id
+
+    def _count_runs(self, experiment_id: int) -> None:
+        """An experiment's run count and total time, from its runs (inside the caller's transaction)."""
+        self.conn.execute(
+            "UPDATE experiments SET runcount = (SELECT COUNT(*) FROM runs WHERE experimentid = ?), "
+            "totaltime = (SELECT COALESCE(SUM(time), 0) FROM runs WHERE experimentid = ?) WHERE id = ?",
+            (experiment_id, experiment_id, experiment_id))
+
+    # ---- plans (``blind plan-benchmark``) ----------------------------------------------------
+    def finished_plans(self) -> set[tuple[str, str, str, str]]:
+        """(problem set, problem, planner, config hash) of every plan that ran without a crash."""
+        rows = self.conn.execute("SELECT problem_set, problem, planner, config_hash FROM plans WHERE error IS NULL")
+        return {tuple(r) for r in rows}
+
+    def insert_plan(self, row: dict[str, Any], experiment_id: int, planner_id: int) -> int:
+        """Store one plan (a worker's result dict) and its Planner Arena run, in one transaction;
+        an earlier row under the same key (a crash being retried) is replaced."""
+        values = {k: row.get(k) for k in PLAN_COLUMNS}
+        values["success"] = int(bool(values["success"]))
+        values["finished_at"] = values["finished_at"] or _now()
+        for k in _PLAN_JSON:
+            values[k] = _dumps(values[k])
+        key = (values["problem_set"], values["problem"], values["planner"], values["config_hash"])
+        with self.conn:
+            old = self.conn.execute("SELECT id FROM plans WHERE problem_set = ? AND problem = ? AND planner = ? "
+                                    "AND config_hash = ?", key).fetchone()
+            if old is not None:
+                self.conn.execute("DELETE FROM runs WHERE id = ?", (old[0],))
+                self.conn.execute("DELETE FROM plans WHERE id = ?", (old[0],))
+            cur = self.conn.execute(
+                f"INSERT INTO plans ({', '.join(PLAN_COLUMNS)}) VALUES ({', '.join('?' * len(PLAN_COLUMNS))})",
+                [values[k] for k in PLAN_COLUMNS])
+            plan_id = int(cur.lastrowid)
+            self.conn.execute(
+                "INSERT INTO runs (id, experimentid, plannerid, solved, time, memory, status, plan_time) "
+                "VALUES (?,?,?,?,?,?,?,?)",
+                (plan_id, experiment_id, planner_id, values["success"], values["time"], values["peak_memory_mb"],
+                 values["status"], values["time"]))
+            self._count_runs(experiment_id)
+        return plan_id
+
+    def plans(self, where: str = "", params: Iterable = ()) -> list[dict[str, Any]]:
+        """Plan rows as dicts, JSON columns decoded, in insertion order."""
+        sql = f"SELECT id, {', '.join(PLAN_COLUMNS)} FROM plans" + (f" WHERE {where}" if where else "")
+        cur = self.conn.execute(sql + " ORDER BY id", tuple(params))
+        names = [d[0] for d in cur.description]
+        out = []
+        for r in cur:
+            row = dict(zip(names, r))
+            for k in _PLAN_JSON:
+                row[k] = None if row[k] is None else json.loads(row[k])
+            out.append(row)
+        return out
 
     def episodes(self, where: str = "", params: Iterable = ()) -> list[dict[str, Any]]:
         """Episode rows as dicts (``where``: an SQL condition on ``episodes``), in insertion order."""

@@ -108,6 +108,8 @@ def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.r
     """
     spec = scenario.problems
     region: RegionSpec = getattr(spec, which)
+    if region.configuration is not None:
+        return given_configuration(scenario, robot, which), 0
     confirm = confirm or (lambda q: True)
     for attempt in range(1, spec.ik_attempts + 1):
         target = region_pose(region, scene, rng, spec.orientation_tolerance)
@@ -129,6 +131,19 @@ def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.r
         f"frame {region.frame}, clearance {scenario.planner.safe_distance} m)")
 
 
+def given_configuration(scenario: Scenario, robot, which: str) -> np.ndarray:
+    """``problems.<which>.configuration``, checked against the robot's planning joints and limits."""
+    q = np.asarray(getattr(scenario.problems, which).configuration, dtype=float)
+    where = f"{scenario.source or scenario.name}: problems.{which}.configuration"
+    if len(q) != robot.dof:
+        raise BlindError(f"{where}: {len(q)} values for the {robot.dof} planning joints ({', '.join(robot.joint_names)})")
+    outside = [f"{n} = {v:g} not in [{lo:g}, {hi:g}]" for n, v, lo, hi in zip(robot.joint_names, q, robot.lower, robot.upper)
+               if not lo - 1e-9 <= v <= hi + 1e-9]
+    if outside:
+        raise BlindError(f"{where}: outside the joint limits: {'; '.join(outside)}")
+    return q
+
+
 def sample_problem(scenario: Scenario, robot, seed: int) -> Problem:
     """The problem of one seed: a varied scene, a start outside and a goal inside, and the map the
     camera builds at the start configuration.
@@ -136,7 +151,8 @@ def sample_problem(scenario: Scenario, robot, seed: int) -> Problem:
     Start and goal keep at least the planner's safe distance from the TRUE obstacles and are
     free of self-collision. The start must also be clear of what the camera then sees from it
     (the voxels overhang the true surfaces by up to a cell), and so must the goal, so the
-    planner's own constraints are satisfiable.
+    planner's own constraints are satisfiable. A start or goal given as a ``configuration`` (an
+    imported MoveIt request) is used as it is, checked against the joint limits only.
     """
     rng = np.random.default_rng(seed)
     scene = sample_scene(scenario, rng)
@@ -155,7 +171,7 @@ def sample_problem(scenario: Scenario, robot, seed: int) -> Problem:
         return True
 
     start, _ = _ik_in_region(scenario, robot, scene, "start", rng, clear_of_truth, clear_of_what_it_sees)
-    sensed = sensed_at["start"]
+    sensed = sensed_at["start"] if "start" in sensed_at else sense(scenario, scan_poses(robot, start, scenario.sensor), scene)
 
     def goal_ok(q) -> bool:
         return clear_of_truth(q) and robot_clearance(robot, q, sensed.boxes)[0] >= d_s

@@ -91,6 +91,27 @@ class SensedMap:
         """Centres of all known cells (n,3)."""
         return (np.argwhere(self.grid != UNKNOWN) + self.grid_origin + 0.5) * self.resolution
 
+    @classmethod
+    def from_boxes(cls, boxes: Boxes, resolution: float = 0.04, bounds=None) -> "SensedMap":
+        """A fully known map of exact boxes (the planner told the whole scene): the planner's
+        boxes are ``boxes`` themselves; the grid over ``bounds`` ((2,3) lo/hi corners; default the
+        boxes' extent plus one cell) is occupied in cells whose centre lies in a box, free elsewhere."""
+        if bounds is None:
+            corners = boxes.corners().reshape(-1, 3) if len(boxes) else np.zeros((1, 3))
+            bounds = np.array([corners.min(axis=0) - resolution, corners.max(axis=0) + resolution])
+        lo = np.floor(np.asarray(bounds[0], dtype=float) / resolution).astype(np.int64)
+        hi = np.ceil(np.asarray(bounds[1], dtype=float) / resolution).astype(np.int64)
+        shape = tuple(int(n) for n in np.maximum(hi - lo, 0))
+        cells = np.argwhere(np.ones(shape, dtype=bool)) + lo
+        inside = np.zeros(len(cells), dtype=bool)
+        if len(boxes) and len(cells):
+            local = boxes.to_local((cells + 0.5) * resolution)  # (n, B, 3)
+            inside = np.all(np.abs(local) <= boxes.half[None], axis=2).any(axis=1)
+        grid = np.where(inside, OCCUPIED, FREE).astype(np.uint8).reshape(shape)
+        return cls(resolution=float(resolution), occupied=(cells[inside] + 0.5) * resolution, boxes=boxes,
+                   camera_pose=np.eye(4), grid_origin=lo, grid=grid, hits=np.zeros((0, 3)),
+                   camera_poses=np.eye(4)[None], hit_views=np.zeros(0, dtype=int))
+
 
 # --- the camera ------------------------------------------------------------------------------
 
