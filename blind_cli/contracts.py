@@ -1,4 +1,4 @@
-"""The small contracts between the parts of BLIND (DESIGN.md): what flows between them.
+"""The small contracts between the parts of BLIND (docs/design.md): what flows between them.
 
 The key seam is :class:`PlanningProblem` versus :class:`Problem`. A planner is handed a
 ``PlanningProblem``: the robot, start, goal and the SENSED map, nothing else. The TRUE scene

@@ -31,7 +31,7 @@ FETCH_GROUP = ["torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", 
                "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint"]
 FETCH_FIXED = {"head_pan_joint": 0.0, "head_tilt_joint": 0.0,
                "l_gripper_finger_joint": 0.05, "r_gripper_finger_joint": 0.05}
-FETCH_TUCK = np.array([0.1, 1.32, 1.4, -0.2, 1.72, 0.0, 1.66, 0.0])  # NOTES-deps.md
+FETCH_TUCK = np.array([0.1, 1.32, 1.4, -0.2, 1.72, 0.0, 1.66, 0.0])  # docs/fetch.md
 
 PANDA_URDF = "cmeel.prefix/share/example-robot-data/robots/panda_description/urdf/panda_collision.urdf"
 PANDA_SRDF = "cmeel.prefix/share/example-robot-data/robots/panda_description/srdf/panda.srdf"

@@ -228,7 +228,7 @@ class MethodSpec(Strict):
 
 
 def _paper_methods() -> dict[str, MethodSpec]:
-    """DESIGN.md's table: P-TrajOpt, R-BLIND, P-BLIND, BLIND."""
+    """The paper's four methods (docs/design.md): P-TrajOpt, R-BLIND, P-BLIND, BLIND."""
     return {
         "p-trajopt": MethodSpec(planner="trajopt", roadmap=False, learner=None),
         "r-blind": MethodSpec(planner="trajopt", roadmap=True, learner="random"),

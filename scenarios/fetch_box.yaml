@@ -7,7 +7,7 @@ robot:
     head_tilt_joint: 0.85  # 49° down: the whole front wall, top edge included, is in view (blind inspect)
     l_gripper_finger_joint: 0.05
     r_gripper_finger_joint: 0.05
-scene:                   # MotionBenchMaker "box", robot base frame, metres (NOTES-deps.md)
+scene:                   # MotionBenchMaker "box", robot base frame, metres (docs/fetch.md)
   objects:
     - {name: floor,      type: box, size: [0.7, 0.7, 0.04], pose: {position: [0.8, 0.0, 0.44]},  sensed: false}
     - {name: left_wall,  type: box, size: [0.7, 0.04, 0.7], pose: {position: [0.8, 0.35, 0.8]},  sensed: false}
@@ -20,7 +20,7 @@ variation:               # paper Sec. IV: ±10 cm in x and y, ±15° in yaw rela
   y: [-0.1, 0.1]
   yaw_deg: [-15.0, 15.0]
   pivot: [0.8, 0.0, 0.8]  # the box turns about its own centre ("its angle"); about the robot base it would move up to 0.3 m
-sensor:                  # Fetch head camera (NOTES-deps.md), rays subsampled from 640x480
+sensor:                  # Fetch head camera (docs/fetch.md), rays subsampled from 640x480
   width: 160
   height: 120
   fov_deg: 60.0

@@ -22,7 +22,7 @@ from blind_cli.scenario import RobotSpec
 SCENARIO_FIXED = {"head_pan_joint": 0.0, "head_tilt_joint": 0.75,
                   "l_gripper_finger_joint": 0.05, "r_gripper_finger_joint": 0.05}
 
-# The fetch_ros joint table (NOTES-deps.md), written out again here so the test does not trust
+# The fetch_ros joint table (docs/fetch.md), written out again here so the test does not trust
 # our URDF: (origin xyz in the parent, axis, kind) with kind R(evolute), P(rismatic), F(ixed).
 ARM = [
     ((-0.086875, 0, 0.37743), (0, 0, 1), "P"),  # torso_lift_joint

@@ -3,7 +3,7 @@
   Fetch, as the planner of `blind` sees it. Authored for this project; not a copy of fetch_ros.
 
   Kinematics: the joint table of the public fetch_ros URDF (origins, axes, limits; see
-  NOTES-deps.md), plus the frame `head_camera_depth_frame` (0.045 m to the left of
+  docs/fetch.md), plus the frame `head_camera_depth_frame` (0.045 m to the left of
   head_camera_link; x forward, y left, z up; the depth rays run along its +x).
 
   Collision: spheres only, several per link, enclosing the real Fetch collision meshes. The
