@@ -55,5 +55,5 @@ class ConvexQP:
         except Exception:  # a solver crash is a failed step, never a failed plan
             return None
         if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
-            return None  # found=False comes with a garbage x (NOTES-deps.md)
+            return None  # found=False comes with a garbage x (docs/dependencies.md)
         return sol.x[: self.nf]
