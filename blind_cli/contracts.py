@@ -134,10 +134,28 @@ class Critique:
     accepted: bool
     segment_labels: np.ndarray  # (T,) bool
     clearance: np.ndarray | None = None  # (T,) smallest true clearance per segment, if the critic knows it
+    response: "Response | None" = None  # how a person gave it (a person critic only)
 
     def labels(self) -> "Labels":
         """What a learner may see of this critique: the answer and the labels, not the clearance."""
         return Labels(bool(self.accepted), np.asarray(self.segment_labels, dtype=bool).copy())
+
+
+@dataclass(frozen=True)
+class Response:
+    """How a person answered one proposal: every answer with its time, for a user study.
+
+    Times are seconds from the moment the proposal was first on the person's screen (the prompt
+    printed, or the page showing it). ``decide_s``: until accept/reject; ``total_s``: until the
+    critique was complete (the labels of a rejection included)."""
+
+    interface: str  # "terminal" | "web" | a third-party critic's name
+    shown_at: str  # ISO 8601 UTC
+    decide_s: float
+    total_s: float
+    answers: tuple[tuple[float, str, str], ...] = ()  # (seconds, what was asked or clicked, the answer)
+    participant: str = ""
+    truth_good: tuple[bool, ...] | None = None  # the oracle's verdict per labelled unit, to compare with
 
 
 @dataclass(frozen=True)

@@ -133,10 +133,10 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
             frame = footprint_frame(planning.sensed.occupied)
             demo.frame = None if frame is None else frame.tolist()
             demo.collides_with_truth, demo.truth_clearance = truth_check(scenario, problem, plan.path)
-            if spec.vet:
-                from blind_cli.methods import build_critic
+            if spec.vet:  # by the scenario's critic, or the oracle when that is a person
+                from blind_cli.methods import build_automatic_critic
 
-                demo.accepted = build_critic(scenario).review(problem, plan.path).accepted
+                demo.accepted = build_automatic_critic(scenario).review(problem, plan.path).accepted
             break
     demo.seconds = time.perf_counter() - t0
     demo.peak_memory_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

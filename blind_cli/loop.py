@@ -22,7 +22,7 @@ from __future__ import annotations
 import hashlib
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -70,6 +70,25 @@ class Query:
     plan: PlanResult
     critique: Critique
     timings: dict[str, float] = field(default_factory=dict)  # guidance, plan, critic, learner (s)
+
+
+@dataclass(frozen=True)
+class Learned:
+    """What lines 9–10 made of one rejection: the edge costs before and after (None without a
+    roadmap or a learner). A critic that explains itself to a person is told (:class:`Observer`)."""
+
+    query: Query
+    roadmap: ConnectedRoadmap | None
+    before: np.ndarray | None  # (E,) the costs the query's guidance was searched on
+    after: np.ndarray | None  # (E,) the costs the next guidance will be searched on
+    learner: str = ""  # the learner's class name
+
+
+@runtime_checkable
+class Observer(Protocol):
+    """A critic that wants to know what the learner did with its critique (to tell a person)."""
+
+    def learned(self, step: Learned) -> None: ...
 
 
 @dataclass
@@ -132,6 +151,7 @@ def solve(
         t["critic"] = time.perf_counter() - tic
 
         t["learner"] = 0.0
+        before = None if costs is None else np.array(costs, dtype=float)  # a learner may update in place
         if not critique.accepted and learner is not None and guidance is not None:
             tic = time.perf_counter()
             costs = learner.update(g, guidance, critique.labels())  # lines 9–10
@@ -141,6 +161,8 @@ def solve(
         queries.append(query)
         if on_query is not None:
             on_query(query)
+        if not critique.accepted and isinstance(critic, Observer):
+            critic.learned(Learned(query, g, before, costs, type(learner).__name__ if learner is not None else ""))
         if critique.accepted:  # line 6
             break
 

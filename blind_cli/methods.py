@@ -54,6 +54,24 @@ def build_plugin(scenario: Scenario, kind: str, section: PluginSection):
     return registry.create(kind, section.name, validate_plugin_options(scenario, kind, section))
 
 
+def needs_person(name: str) -> bool:
+    """Is critic ``name`` a person (a class with ``person = True``: terminal, web)? Such a critic
+    is never run unattended: not in a benchmark, not to vet hundreds of demonstrations."""
+    return bool(getattr(registry.get("critics", name), "person", False))
+
+
+def automatic_critic_section(scenario: Scenario):
+    """The critic that judges without a person: the scenario's, or the oracle (with the scenario's
+    safety margin) when the scenario's critic is a person. It vets demonstrations (roadmap.vet)."""
+    if needs_person(scenario.critic.name):
+        return critic_section(scenario, "oracle")
+    return scenario.critic
+
+
+def build_automatic_critic(scenario: Scenario):
+    return build_plugin(scenario, "critics", automatic_critic_section(scenario))
+
+
 def expand_methods(scenario: Scenario, methods: str) -> list[str]:
     """``all`` or a comma-separated list, checked against the scenario's methods."""
     names = list(scenario.benchmark.methods) if methods.strip() == "all" else [m.strip() for m in methods.split(",") if m.strip()]

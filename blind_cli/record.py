@@ -51,6 +51,20 @@ def critique_record(q: Query) -> dict[str, Any]:
     }
 
 
+def response_record(q: Query) -> dict[str, Any] | None:
+    """How the person answered (a person critic only): times in seconds from the proposal shown,
+    every answer, and the oracle's verdict per unit beside the person's (agreement)."""
+    r = q.critique.response
+    if r is None:
+        return None
+    return {
+        "interface": r.interface, "participant": r.participant, "shown_at": r.shown_at,
+        "decide_s": float(r.decide_s), "total_s": float(r.total_s),
+        "answers": [{"t_s": float(t), "asked": asked, "answer": answer} for t, asked, answer in r.answers],
+        "truth_good": None if r.truth_good is None else list(r.truth_good),
+    }
+
+
 def query_record(q: Query) -> dict[str, Any]:
     return {
         "index": q.index,
@@ -59,6 +73,7 @@ def query_record(q: Query) -> dict[str, Any]:
         "accepted": bool(q.critique.accepted),
         "critique": critique_record(q),
         "labels": np.asarray(q.critique.segment_labels, dtype=bool).tolist(),  # per trajectory segment, derived
+        "person": response_record(q),
         "plan_status": q.plan.status,
         "valid_on_sensed_map": bool(q.plan.valid_on_sensed_map),
         "violations": {k: float(v) for k, v in q.plan.violations.items()},

@@ -19,8 +19,10 @@ def roadmap_key(scenario: Scenario) -> str:
     parts = scenario.model_dump(include={"robot", "scene", "variation", "sensor", "problems", "roadmap", "seeds"})
     parts["waypoints"] = scenario.planner.waypoints
     parts["safe_distance"] = scenario.planner.safe_distance
-    if scenario.roadmap.vet:  # the critic decides which demos are kept
-        parts["critic"] = scenario.critic.model_dump()
+    if scenario.roadmap.vet:  # the critic decides which demos are kept (never a person: the oracle then)
+        from blind_cli.methods import automatic_critic_section
+
+        parts["critic"] = automatic_critic_section(scenario).model_dump()
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:16]
 
 

@@ -89,3 +89,167 @@ def test_without_guidance_the_units_are_the_trajectory_segments(problem):
 def test_number_spans():
     assert number_spans([3, 4, 5, 9]) == "3-5, 9"
     assert number_spans([1]) == "1" and number_spans([]) == "none"
+
+
+# --- what the person is told -------------------------------------------------------------------
+
+
+def straight_map() -> "SensedMap":
+    """A sensed map that saw free space everywhere around the little roadmap below."""
+    from blind_cli.collision import Boxes
+    from blind_cli.world.sensor import FREE, SensedMap
+
+    res, origin = 0.1, np.array([-10, -10, 0])
+    return SensedMap(res, np.zeros((0, 3)), Boxes.empty(), np.eye(4), origin, np.full((30, 30, 20), FREE, np.uint8),
+                     np.zeros((0, 3)))
+
+
+@pytest.fixture(scope="module")
+def two_routes():
+    """Two demos from x=0 to x=1: A straight (short), B bowed out to y=0.3 (long)."""
+    from blind_cli.roadmap import Roadmap, connect_poses
+
+    def pose(p):
+        P = np.eye(4)
+        P[:3, 3] = p
+        return P
+
+    x = np.linspace(0, 1, 6)
+    demos = [np.stack([x, np.zeros(6), np.ones(6)], 1), np.stack([x, 0.3 * np.sin(np.pi * x), np.ones(6)], 1)]
+    rm = Roadmap.from_poses([np.array([pose(p) for p in d]) for d in demos], [np.zeros((6, 2)), np.ones((6, 2))],
+                            k=3, radius=0.35)  # cross edges both ways between the two demos
+    return connect_poses(rm, pose([-0.05, 0, 1]), pose([1.05, 0, 1]), np.zeros(2), np.ones(2), straight_map(), connect_k=2)
+
+
+def test_what_changed_says_which_costs_moved_and_where_the_guidance_goes(two_routes):
+    from blind_cli.critics.explain import repeated_bad_edges, what_changed, why_kept
+    from blind_cli.learners.penalty import Penalty
+    from blind_cli.loop import Learned
+    from blind_cli.roadmap import base_costs, guidance_search
+
+    g = two_routes
+    learner = Penalty()
+    before = learner.reset(g, np.random.default_rng(0))
+    assert np.array_equal(before, base_costs(g))
+    first = guidance_search(g, before, 21)
+    units = LabelUnits.of(20, first)
+    assert set(g.demo[first.vertices[1:-1]]) == {0}  # the straight route, demo A
+    bad = np.ones(len(units), dtype=bool)
+    bad[1] = False
+    critique = Critique(False, units.segment_labels(bad))
+    query = Query(1, first, PlanResult(np.zeros((21, 2)), PlanResult.CONVERGED), critique)
+
+    after = learner.update(g, first, critique.labels())
+    text = what_changed(Learned(query, g, before, after, "Penalty"), units, 21)
+    assert text.startswith("What changed: Penalty changed 1 of") and "raised segment 2 " in text
+    assert "(you called 2 bad)" in text and "the next guidance moves away from segment" in text
+    nxt = guidance_search(g, after, 21)
+    left = [k + 1 for k, e in enumerate(first.edges) if e not in set(nxt.edges)]
+    assert number_spans(left) in text and 2 in left
+
+    same = what_changed(Learned(query, g, before, before.copy(), "Penalty"), units, 21)
+    assert "left every edge cost as it was; the next guidance is the same route" in same
+    plain = what_changed(Learned(Query(1, None, query.plan, critique), None, None, None), units, 21)
+    assert "nothing is learned without a task model" in plain
+
+    # the same route proposed again: the person is told it repeats what they called bad, and why
+    repeats = repeated_bad_edges(first, units, [(first, units, critique)])
+    assert repeats == {1: ["you called this edge bad in proposal 1 (segment 2 there)"]}
+    why = why_kept(g, before, int(first.edges[1]))
+    m = re.search(r"it costs ([\d.]+) through this edge and ([\d.]+) by the best of the (\d+) other", why)
+    assert m and float(m.group(1)) <= float(m.group(2)), why
+    assert f"its learned cost is {before[first.edges[1]]:.3f}" in why
+
+
+class ScriptedPerson:
+    """A person critic whose answers are a script (the interface part of PersonCritic replaced)."""
+
+    @staticmethod
+    def make(answers, **options):
+        from blind_cli.critics.person import Answer, Clock, PersonCritic
+
+        class Scripted(PersonCritic):
+            interface = "script"
+
+            def __init__(self):
+                super().__init__(PersonCritic.Options(html=False, png=False, **options))
+                self.told, self.shown = [], []
+
+            def ask(self, proposal):
+                self.shown.append(proposal)
+                clock = Clock()
+                accepted, labels = answers.pop(0)
+                clock.note("verdict", "y" if accepted else "n", decision=True)
+                if not accepted:
+                    clock.note("labels", str(labels))
+                return Answer(accepted, np.asarray(labels, dtype=bool), clock.response(self.interface, "s1", proposal.truth_good))
+
+            def tell(self, text):
+                self.told.append(text)
+
+        return Scripted()
+
+
+def test_a_repeated_bad_edge_is_pointed_out_and_times_and_truth_are_recorded(scenario, robot, proposal):
+    from blind_cli.loop import Learned
+
+    Q, guidance = proposal
+    problem = sample_problem(scenario, robot, 2)  # its straight line passes through the sensed front wall
+    bad3 = [True, True, False] + [True] * 6
+    critic = ScriptedPerson.make([(False, bad3), (True, [True] * 9)])
+    Q = np.linspace(problem.start, problem.goal, 21)
+    critique = critic.review(problem, Q, guidance)
+    assert critique.segment_labels.tolist() == LabelUnits.of(20, guidance).segment_labels(bad3).tolist()
+    shown = critic.shown[0]
+    assert shown.penetrating == [k for k, f in enumerate(shown.facts) if f.sensed_clearance < 0] != []
+    assert any("through what the camera saw" in n and "asks you to confirm" in n for n in shown.notes)
+    for k in shown.penetrating:
+        assert "into the sensed map" in shown.facts[k].remarks[0]
+    assert all(0 <= f.seen <= 1 for f in shown.facts)
+    assert len(critique.response.truth_good) == 9 and critique.response.participant == "s1"
+    assert critique.response.decide_s <= critique.response.total_s
+
+    critic.learned(Learned(Query(1, guidance, PlanResult(Q, PlanResult.CONVERGED), critique), None, None, None))
+    assert critic.told == ["What changed: nothing is learned without a task model; the next proposal is planned afresh."]
+    critic.review(problem, Q, guidance)  # the same guidance again
+    again = critic.shown[1]
+    assert again.query == 2 and "you called this edge bad in proposal 1 (segment 3 there)" in again.facts[2].remarks
+    assert any(n.startswith("Segment 3 repeats an edge you called bad") for n in again.notes)
+
+
+def test_the_terminal_asks_again_before_accepting_a_trajectory_through_the_sensed_map(scenario, robot):
+    problem = sample_problem(scenario, robot, 2)
+    Q = np.linspace(problem.start, problem.goal, 6)
+    out = io.StringIO()
+    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=True),
+                            stdin=io.StringIO("y\nn\nbad: 3-5\ny\ny\n"), console=Console(file=out, width=200))
+    critique = critic.review(problem, Q, None)
+    text = out.getvalue()
+    assert "Accept anyway? [y/n]" in text and not critique.accepted
+    assert critique.segment_labels.tolist() == [True, True, False, False, False]
+    answers = [a for _, _, a in critique.response.answers]
+    assert answers == ["y", "n", "bad: 3-5", "y", "y"] and critique.response.decide_s == critique.response.answers[0][0]
+    assert "What the robot knew" in text and "clearance" in text
+
+    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=True),
+                            stdin=io.StringIO("y\ny\n"), console=Console(file=io.StringIO(), width=200))
+    assert critic.review(problem, Q, None).accepted  # confirmed
+
+
+def test_demonstrations_are_vetted_by_the_oracle_when_the_scenario_critic_is_a_person(scenario, tmp_path):
+    from blind_cli.methods import automatic_critic_section, needs_person
+    from blind_cli.roadmap_cache import roadmap_key
+
+    person = scenario.model_copy(update={"critic": scenario.critic.model_copy(update={"name": "terminal"})})
+    assert needs_person("terminal") and not needs_person("oracle")
+    assert automatic_critic_section(person).name == "oracle"
+    assert roadmap_key(person) == roadmap_key(scenario)  # the same cached roadmap
+
+
+def test_a_benchmark_refuses_a_person_critic(tmp_path):
+    from blind_cli.benchmark.runner import plan_benchmark
+    from blind_cli.errors import BlindError
+    from blind_cli.scenario import resolve_scenario
+
+    with pytest.raises(BlindError, match="asks a person"):
+        plan_benchmark(resolve_scenario("fetch_box"), "blind", 1, 0, 1, "terminal", None, tmp_path)

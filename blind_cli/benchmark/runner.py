@@ -24,6 +24,7 @@ from blind_cli.benchmark.progress import ProgressBar
 from blind_cli.benchmark.worker import EpisodeJob, error_message, error_row, peak_memory_mb, run_episode  # noqa: F401
 from blind_cli.errors import BlindError
 from blind_cli.loop import EpisodeStreams, stable_hash  # noqa: F401  (re-exported: the episode streams)
+from blind_cli.methods import needs_person
 from blind_cli.scenario import Scenario
 
 
@@ -111,9 +112,9 @@ def plan_benchmark(scenario_path: Path, methods: str = "all", problems: int | No
     cap = max_queries or scenario.benchmark.max_queries
     critic = critic or scenario.critic.name
     registry.get("critics", critic)  # an unknown name fails here, listing the available ones
-    if critic == "terminal":
-        raise BlindError("--critic terminal asks a person at a prompt; a benchmark needs an automatic critic "
-                         "(e.g. oracle); use `blind solve --critic terminal` for one problem")
+    if needs_person(critic):
+        raise BlindError(f"--critic {critic} asks a person; a benchmark needs an automatic critic "
+                         f"(e.g. oracle); use `blind solve --critic {critic}` for one problem")
     if seed < 0:
         raise BlindError(f"--seed: must be >= 0, got {seed}")
     seeds = [int(s) for s in test_seeds(scenario, seed + n)[seed:]]  # --seed shifts the window of test seeds

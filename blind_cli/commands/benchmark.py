@@ -44,11 +44,19 @@ def benchmark(
 
 @app.command()
 def report(
-    directory: Path = typer.Argument(..., help="a benchmark results directory (or its results.sqlite)"),
+    directory: Path = typer.Argument(..., help="a benchmark results directory (or its results.sqlite), or "
+                                               "a folder of `blind solve` runs (episode.json) with a person as critic"),
 ) -> None:
-    """Table I, summary.json, episodes.csv and queries.png (Fig. 4) from a results store, at any time."""
+    """Table I, summary.json, episodes.csv and queries.png (Fig. 4) from a results store, at any time;
+    for `blind solve` runs, the person's answers: time per query, agreement with the true scene."""
     from blind_cli.benchmark.report import write_report
-    from blind_cli.benchmark.store import ResultsStore
+    from blind_cli.benchmark.store import DB_NAME, ResultsStore
 
+    if not (directory.suffix == ".sqlite" or (directory / DB_NAME).exists()):
+        from blind_cli.study import episode_files, write_study_report
+
+        if episode_files(directory):
+            write_study_report(directory, console=console)
+            return
     with ResultsStore.open(directory) as store:
         write_report(store, store.path.parent, console=console)

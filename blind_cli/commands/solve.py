@@ -38,7 +38,7 @@ def solve(
     """Run BLIND (Algorithm 1) on one problem: guidance, guided TrajOpt, critique, learning."""
     from blind_cli.loop import EpisodeStreams
     from blind_cli.loop import solve as run_algorithm_1
-    from blind_cli.methods import build_critic, build_method
+    from blind_cli.methods import build_critic, build_method, needs_person
     from blind_cli.record import episode_record
     from blind_cli.roadmap import Roadmap
     from blind_cli.roadmap_cache import cached_roadmap
@@ -48,7 +48,7 @@ def solve(
     path = resolve_scenario(scenario)
     sc = load_scenario(path)
     m = build_method(sc, method)
-    judge = build_critic(sc, critic, {"output_dir": str(out)} if (critic or sc.critic.name) == "terminal" else None)
+    judge = build_critic(sc, critic, {"output_dir": str(out)} if needs_person(critic or sc.critic.name) else None)
     robot = load_robot(sc)
     seed = test_seeds(sc, 1)[0] if seed is None else seed
     max_q = max_queries or sc.benchmark.max_queries
