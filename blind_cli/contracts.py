@@ -116,6 +116,7 @@ class PlanResult:
     iterations: int = 0
     timings: dict[str, float] = field(default_factory=dict)  # seconds: total, qp, collision, fk, ...
     valid_on_sensed_map: bool = False  # dense validation against the sensed map
+    details: dict[str, Any] = field(default_factory=dict)  # plain data a planner adds (e.g. how each leg went)
 
     CONVERGED = "converged"
     VIOLATION = "constraint_violation"

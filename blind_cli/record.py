@@ -78,6 +78,7 @@ def query_record(q: Query) -> dict[str, Any]:
         "valid_on_sensed_map": bool(q.plan.valid_on_sensed_map),
         "violations": {k: float(v) for k, v in q.plan.violations.items()},
         "iterations": int(q.plan.iterations),
+        **({"plan_details": q.plan.details} if q.plan.details else {}),
         "timings": {"plan_detail": {k: float(v) for k, v in q.plan.timings.items()},
                     **{k: float(v) for k, v in q.timings.items()}},
     }

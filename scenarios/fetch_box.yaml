@@ -65,3 +65,7 @@ methods:                 # the paper's four (benchmark --methods all), and ours
     roadmap: true
     learner: birl
     learner_options: {bad_edge_cost: 100.0}
+  blind-ompl:            # BLIND's learner with OMPL's constrained planners (atlas, RRTConnect): each leg between two
+    planner: ompl-constrained  # guidance poses in a tube around their segment (README: blind vs blind-ompl)
+    roadmap: true
+    learner: birl
