@@ -215,7 +215,7 @@ def test_a_leg_its_tube_cannot_hold_falls_back_as_the_options_say(scenario, robo
     end_pose = robot.fk(twin)
     for fallback, mode in (("none", "failed"), ("relax", "failed"), ("unconstrained", "unconstrained")):
         planner = ConstrainedOMPL(ConstrainedOMPL.Options(tube_radius=0.01, fallback=fallback, relax_factor=1.5,
-                                                          time_per_leg=0.2), scenario)
+                                                          time_per_leg=0.2))
         planner.ee = EndEffector(robot)
         leg = planner.leg(planning, planning.start, twin[None], end_pose, 5, validity, np.random.default_rng(0))
         assert leg.mode == mode, (fallback, leg.tries)
@@ -248,7 +248,7 @@ def guided(scenario, robot, world):
 
 def test_guided_plan_follows_the_guidance_in_tubes_on_the_sensed_map(scenario, robot, guided):
     planning, guidance = guided
-    planner = ConstrainedOMPL(ConstrainedOMPL.Options(time_per_leg=1.0), scenario)
+    planner = ConstrainedOMPL(ConstrainedOMPL.Options(time_per_leg=1.0))
     result = planner.plan(planning, guidance, np.random.default_rng(0))
     assert isinstance(result, PlanResult)
     assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map, result.violations
@@ -276,7 +276,7 @@ def test_guided_plan_follows_the_guidance_in_tubes_on_the_sensed_map(scenario, r
 
 def test_unguided_plan_is_one_unconstrained_leg(scenario, robot, guided):
     planning, _ = guided
-    result = ConstrainedOMPL(None, scenario).plan(planning, None, np.random.default_rng(1))
+    result = ConstrainedOMPL().plan(planning, None, np.random.default_rng(1))
     assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map
     assert result.details["modes"] == {"unconstrained": 1}
     assert np.allclose(result.waypoints[[0, -1]], [planning.start, planning.goal])
@@ -289,3 +289,11 @@ def test_the_plugin_and_its_method_are_registered(scenario):
     assert registry.get("planners", "ompl-constrained") is ConstrainedOMPL
     method = build_method(scenario, "blind-ompl")
     assert isinstance(method.planner, ConstrainedOMPL) and method.uses_roadmap and method.learner is not None
+
+
+def test_a_spent_time_budget_is_a_timeout_not_a_plan(robot, guided):
+    from blind_cli.contracts import TimeBudget
+
+    planning, guidance = guided
+    result = ConstrainedOMPL().plan(planning, guidance, np.random.default_rng(2), budget=TimeBudget(0.0))
+    assert result.status == PlanResult.TIMEOUT and not result.valid_on_sensed_map

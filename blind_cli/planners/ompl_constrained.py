@@ -49,7 +49,7 @@ from ompl import geometric as og
 from ompl import util as ou
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from blind_cli.contracts import Guidance, PlanningProblem, PlanResult
+from blind_cli.contracts import Guidance, PlanningProblem, PlanResult, TimeBudget
 from blind_cli.errors import BlindError
 from blind_cli.planners.ompl import (
     GEOMETRIC_PLANNERS,
@@ -445,9 +445,8 @@ class ConstrainedOMPL:
                 raise ValueError(f"unknown OMPL planner; this OMPL binding has: {', '.join(usable)}")
             return name
 
-    def __init__(self, options: "ConstrainedOMPL.Options | None" = None, scenario=None):
+    def __init__(self, options: "ConstrainedOMPL.Options | None" = None):
         self.options = options if options is not None else ConstrainedOMPL.Options()
-        self.scenario = scenario
 
     # -- the legs' ends --------------------------------------------------------------------
 
@@ -514,19 +513,25 @@ class ConstrainedOMPL:
     # -- one leg and its fallbacks ---------------------------------------------------------
 
     def leg(self, problem: PlanningProblem, qa, goals: np.ndarray, end_pose: np.ndarray, n: int,
-            validity: SensedValidity, rng) -> Leg:
-        """The leg from qa to one of ``goals`` (best first) in its tube, else as ``fallback`` says."""
+            validity: SensedValidity, rng, budget: TimeBudget | None = None) -> Leg:
+        """The leg from qa to one of ``goals`` (best first) in its tube, else as ``fallback`` says;
+        each OMPL solve gets at most what is left of ``budget``, none once it has run out."""
         o = self.options
+        budget = budget if budget is not None else TimeBudget()
         goals = goals[: o.goal_candidates]
         radii = [o.tube_radius]
         if o.fallback in ("relax", "relax-then-unconstrained"):
             radii += [o.tube_radius * o.relax_factor ** (i + 1) for i in range(o.relax_steps)]
         spent, tries = 0.0, []
+        leg = Leg(None, "failed", None, "timeout")
         for i, radius in enumerate(radii):
+            if budget.expired():
+                return leg
             leg = plan_tube_leg(problem.robot, qa, goals, end_pose, n, validity, radius=radius,
                                 orientation_tolerance=(o.orientation_tolerance * radius / o.tube_radius
                                                        if o.orientation else None),
-                                space=o.space, planner=o.planner, timeout=o.time_per_leg, delta=o.delta,
+                                space=o.space, planner=o.planner, timeout=min(o.time_per_leg, budget.remaining()),
+                                delta=o.delta,
                                 first_solution=o.first_solution, direct_first=o.direct_first, attempts=o.attempts,
                                 margin=o.leg_margin, samples=o.samples, seed=int(rng.integers(2**31 - 1)),
                                 kinematics=self.ee)
@@ -537,10 +542,10 @@ class ConstrainedOMPL:
                     leg.mode = "relaxed"
                 leg.seconds, leg.tries = spent, tries
                 return leg
-        if o.fallback in ("unconstrained", "relax-then-unconstrained"):
+        if o.fallback in ("unconstrained", "relax-then-unconstrained") and not budget.expired():
             t = time.perf_counter()
-            jp = plan_on_sensed_map(problem, qa, goals[0], n, validity, o.planner, o.unconstrained_timeout,
-                                    int(rng.integers(2**31 - 1)))
+            jp = plan_on_sensed_map(problem, qa, goals[0], n, validity, o.planner,
+                                    min(o.unconstrained_timeout, budget.remaining()), int(rng.integers(2**31 - 1)))
             spent += time.perf_counter() - t
             tries.append((None, jp.status, round(time.perf_counter() - t, 4)))
             if jp.path is not None:
@@ -550,7 +555,7 @@ class ConstrainedOMPL:
         return leg
 
     def walk(self, problem: PlanningProblem, guidance: Guidance, validity: SensedValidity,
-             rng: np.random.Generator) -> tuple[list[Leg], list[dict], list[int]]:
+             rng: np.random.Generator, budget: TimeBudget | None = None) -> tuple[list[Leg], list[dict], list[int]]:
         """The legs start → goal through the guidance poses in order.
 
         Which configuration each leg should end in is a shortest path over the candidates
@@ -583,10 +588,10 @@ class ConstrainedOMPL:
             # only ends about as good as the best: with another, an unavoidable switch would come later,
             # on a shorter leg (the last ones into the goal are one or two segments)
             goals = options[j][best[order[best] <= order[best[0]] + END_SLACK]]
-            leg = self.leg(problem, q, goals, end_poses[j], int(tau[j] - tau[i]) + 1, validity, rng)
+            leg = self.leg(problem, q, goals, end_poses[j], int(tau[j] - tau[i]) + 1, validity, rng, budget)
             records.append({**leg.record(int(tau[i]), int(tau[j])),
                             "switch": bool(order[best[0]] - to_go[j][best[0]] >= self.options.switch_cost)})
-            if leg.path is None and j < K - 1:
+            if leg.path is None and j < K - 1 and not (budget is not None and budget.expired()):
                 skipped.append(int(tau[j]))
                 continue
             legs.append(leg)
@@ -609,25 +614,29 @@ class ConstrainedOMPL:
 
     # -- the plan --------------------------------------------------------------------------
 
-    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator) -> PlanResult:
+    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator,
+             budget: TimeBudget | None = None) -> PlanResult:
         """T+1 waypoints through the guidance, each leg in its tube (or as its fallback says),
         validated densely on the sensed map. ``solver_failure``: no path to the goal was found (the
         straight line start → goal is returned, for the record); ``constraint_violation``: the path
-        is not free on the sensed map. ``details["legs"]``: each leg's waypoint range, mode, tube
-        radius, status and seconds; ``details["skipped_poses"]``: guidance timesteps left out."""
+        is not free on the sensed map; ``timeout``: the ``budget`` ran out before the last leg was
+        planned (each OMPL solve gets at most what is left of it). ``details["legs"]``: each leg
+        tried, its waypoint range, mode, tube radius, status, seconds, the plans it tried and
+        whether it is a branch switch; ``details["skipped_poses"]``: guidance timesteps left out."""
         o = self.options
         t0 = time.perf_counter()
         robot, T = problem.robot, problem.waypoints - 1
         validity = SensedValidity(robot, problem.sensed.boxes, o.clearance, o.check_resolution)
         self.ee = EndEffector(robot)
         if guidance is None:
+            timeout = o.unconstrained_timeout if budget is None else min(o.unconstrained_timeout, budget.remaining())
             jp = plan_on_sensed_map(problem, problem.start, problem.goal, T + 1, validity, o.planner,
-                                    o.unconstrained_timeout, int(rng.integers(2**31 - 1)))
+                                    max(timeout, 1e-3), int(rng.integers(2**31 - 1)))
             legs = [Leg(jp.path, "unconstrained" if jp.path is not None else "failed", None, jp.status,
                         jp.seconds, jp.solve_seconds)]
             records, skipped = [legs[0].record(0, T)], []
         else:
-            legs, records, skipped = self.walk(problem, guidance, validity, rng)
+            legs, records, skipped = self.walk(problem, guidance, validity, rng, budget)
         failed = not legs or legs[-1].path is None
         if failed:
             s = np.linspace(0.0, 1.0, T + 1)[:, None]
@@ -649,7 +658,9 @@ class ConstrainedOMPL:
         if not failed:
             violations["tube"] = self.tube_excess(legs, validity)
         valid = bool(np.all(obstacle >= o.clearance) and np.all(self_d >= 0.0))
-        status = PlanResult.FAILURE if failed else (PlanResult.CONVERGED if valid else PlanResult.VIOLATION)
+        timed_out = failed and budget is not None and budget.expired()
+        status = ((PlanResult.TIMEOUT if timed_out else PlanResult.FAILURE) if failed
+                  else (PlanResult.CONVERGED if valid else PlanResult.VIOLATION))
         modes = [r["mode"] for r in records]
         total = time.perf_counter() - t0
         return PlanResult(
