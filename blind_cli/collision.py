@@ -22,6 +22,8 @@ from typing import TYPE_CHECKING, Iterable
 
 import numpy as np
 
+from blind_cli.substeps import substeps
+
 if TYPE_CHECKING:  # pragma: no cover
     from blind_cli.robot import Robot
     from blind_cli.world.scene import Obstacle
@@ -261,9 +263,7 @@ def densify(robot: "Robot", Q, max_joint_step: float, max_point_step: float, ref
     point_steps = np.linalg.norm(np.diff(C, axis=0), axis=2).max(axis=1) / max_point_step
     n = np.maximum(np.ceil(np.maximum(joint_steps, point_steps)), 1).astype(int) if T else np.zeros(0, int)
     for _ in range(refine + 1):
-        seg = np.repeat(np.arange(T), n)
-        frac = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
-        sub = Q[seg] + frac[:, None] * (Q[seg + 1] - Q[seg])
+        sub, seg, _ = substeps(Q, n)
         Qd = np.vstack([sub, Q[-1:]])
         Cd = robot.sphere_centers(Qd)
         move = np.linalg.norm(np.diff(Cd, axis=0), axis=2).max(axis=1)  # (M-1,)

@@ -12,9 +12,11 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
+
+from blind_cli.errors import BlindError
 
 if TYPE_CHECKING:  # pragma: no cover
     from blind_cli.robot import Robot
@@ -77,6 +79,14 @@ class Guidance:
     @property
     def positions(self) -> np.ndarray:
         return self.poses[:, :3, 3]
+
+    def timesteps_for(self, T: int) -> np.ndarray:
+        """The timesteps (K,) as ints, checked for a trajectory of T+1 waypoints: they must rise
+        strictly from 0 to T (a :class:`BlindError` says what they are otherwise)."""
+        tau = np.asarray(self.timesteps, dtype=int)
+        if len(tau) < 2 or tau[0] != 0 or tau[-1] != T or np.any(np.diff(tau) <= 0):
+            raise BlindError(f"guidance timesteps must rise strictly from 0 to T={T}, got {tau.tolist()}")
+        return tau
 
     def edge_of_segment(self, n_segments: int) -> np.ndarray:
         """For each trajectory segment t → t+1, the index k of the guidance edge it belongs to."""
@@ -249,5 +259,3 @@ def number_spans(numbers) -> str:
             start = b
     return ", ".join(out)
 
-
-Options = Any  # a plugin's pydantic options model instance

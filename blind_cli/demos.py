@@ -27,7 +27,6 @@ demo's own problem seed (see :mod:`blind_cli.planners.ompl`) and the roadmap is 
 
 from __future__ import annotations
 
-import multiprocessing
 import resource
 import time
 from dataclasses import asdict, dataclass, field
@@ -37,12 +36,15 @@ import numpy as np
 from blind_cli.errors import BlindError
 from blind_cli.scenario import Scenario
 
+DEMO_PRELOAD = ("blind_cli.demos", "blind_cli.planners.ompl", "blind_cli.world.problems")
 TRUTH_JOINT_STEP = 0.01  # rad; the truth check is finer than the planner's 0.02
 TRUTH_POINT_STEP = 0.01  # m
 
 
 @dataclass
-class Attempt:
+class DemoAttempt:
+    """One try of a demonstration slot on one problem seed, and how it ended."""
+
     seed: int
     status: str  # exact | invalid_start | invalid_goal | timeout | recheck_failed | no_problem
     seconds: float
@@ -56,7 +58,7 @@ class Demo:
     index: int
     path: np.ndarray | None  # (T+1, d)
     seed: int | None = None
-    attempts: list[Attempt] = field(default_factory=list)
+    attempts: list[DemoAttempt] = field(default_factory=list)
     solve_seconds: float = 0.0  # OMPL solve, every attempt
     plan_seconds: float = 0.0  # the whole OMPL call (solve, simplify, re-check), every attempt
     check_seconds: float = 0.0  # validity checks on the sensed map within it
@@ -118,7 +120,7 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
         try:
             problem = sample_problem(scenario, robot, seed)
         except BlindError as exc:  # e.g. no IK solution for this scene's start or goal
-            demo.attempts.append(Attempt(seed, "no_problem", time.perf_counter() - t, str(exc)))
+            demo.attempts.append(DemoAttempt(seed, "no_problem", time.perf_counter() - t, str(exc)))
             continue
         planning = problem.planning  # the planner sees the sensed map, nothing of the true scene
         validity = SensedValidity(robot, planning.sensed.boxes, 0.0, spec.check_resolution)
@@ -127,7 +129,7 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
         demo.solve_seconds += plan.solve_seconds
         demo.plan_seconds += plan.seconds
         demo.check_seconds += validity.seconds
-        demo.attempts.append(Attempt(seed, plan.status, time.perf_counter() - t))
+        demo.attempts.append(DemoAttempt(seed, plan.status, time.perf_counter() - t))
         if plan.path is not None:
             demo.path, demo.seed = plan.path, seed
             frame = footprint_frame(planning.sensed.occupied)
@@ -143,10 +145,6 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
     return demo
 
 
-def _run_demo_task(task: tuple) -> Demo:
-    return run_demo(*task)
-
-
 def demo_slots(scenario: Scenario, n_demos: int, seed: int) -> list[tuple]:
     """(scenario, slot, its seeds) for every slot that may be planned: ``n_demos`` slots, or with
     ``roadmap.vet`` up to ``vet_slots`` of them (only as many as it takes are run)."""
@@ -159,32 +157,30 @@ def demo_slots(scenario: Scenario, n_demos: int, seed: int) -> list[tuple]:
 def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progress: bool = False) -> list[Demo]:
     """The demo slots, in index order, each in a fresh process of a pool of ``jobs`` workers: all
     ``n_demos``, or with ``roadmap.vet`` batches of ``n_demos`` until ``n_demos`` were accepted."""
+    from blind_cli.parallel import imap_processes
+
     tasks = demo_slots(scenario, n_demos, seed)
     vet = scenario.roadmap.vet
-    ctx = multiprocessing.get_context("forkserver")
-    # the server imports this module once; each demo is then a cheap fork of a process that has
-    # never drawn from OMPL's generator (ignored if another caller already started the server)
-    ctx.set_forkserver_preload(["blind_cli.demos", "blind_cli.planners.ompl", "blind_cli.world.problems"])
     demos: list[Demo] = []
     bar = job = None
     if progress:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+        from blind_cli.progress import progress_bar
 
-        columns = (TextColumn("accepted demos" if vet else "demos"), BarColumn(), MofNCompleteColumn(),
-                   TimeElapsedColumn(), TextColumn("{task.fields[note]}"))
-        bar = Progress(*columns, transient=False)
+        bar = progress_bar()
         bar.start()
-        job = bar.add_task("demos", total=n_demos, note="")
+        job = bar.add_task("accepted demos" if vet else "demos", total=n_demos, stats="")
     try:
-        with ctx.Pool(max(1, min(jobs, n_demos)), maxtasksperchild=1) as pool:
-            for lo in range(0, len(tasks), n_demos):
-                for demo in pool.imap_unordered(_run_demo_task, tasks[lo: lo + n_demos]):
-                    demos.append(demo)
-                    if bar is not None:
-                        bar.update(job, completed=min(n_demos, sum(bool(d.accepted) for d in demos)) if vet else len(demos),
-                                   note=_progress_note(demos, vet))
-                if not vet or sum(bool(d.accepted) for d in demos) >= n_demos:
-                    break
+        for lo in range(0, len(tasks), n_demos):
+            # a forkserver imports these once; each demo is then a cheap fork of a process that has
+            # never drawn from OMPL's generator (fresh), whatever ran before it
+            for _, done in imap_processes(run_demo, tasks[lo: lo + n_demos], jobs, context="forkserver",
+                                          preload=DEMO_PRELOAD, fresh=True):
+                demos.append(done.result())
+                if bar is not None:
+                    bar.update(job, completed=min(n_demos, sum(bool(d.accepted) for d in demos)) if vet else len(demos),
+                               stats=_progress_note(demos, vet))
+            if not vet or sum(bool(d.accepted) for d in demos) >= n_demos:
+                break
     finally:
         if bar is not None:
             bar.stop()

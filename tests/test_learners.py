@@ -7,33 +7,15 @@ import pytest
 from pydantic import ValidationError
 
 from blind_cli import registry
-from blind_cli.collision import Boxes
 from blind_cli.contracts import Critique, Guidance, edge_labels
 from blind_cli.learners.birl import (BIRL, Evidence, contradicted_labels, edge_costs, log_likelihood, policy_walk,
                                     raise_contradicted)
 from blind_cli.learners.penalty import Penalty
 from blind_cli.learners.random import RandomCosts
 from blind_cli.roadmap import Roadmap, base_costs, connect_poses, cost_to_go, guidance_search
-from blind_cli.world.sensor import FREE, UNKNOWN, SensedMap
+from test_roadmap import grid_map, pose
 
 T = 20  # trajectory segments (21 waypoints)
-
-
-def grid_map(res, lo, hi, unknown_lo, unknown_hi) -> SensedMap:
-    """A SensedMap observed free in [lo, hi) except the cells centred in [unknown_lo, unknown_hi)."""
-    origin = np.floor(np.asarray(lo) / res).astype(np.int64)
-    shape = np.ceil(np.asarray(hi) / res).astype(np.int64) - origin
-    axes = [(np.arange(n) + o + 0.5) * res for n, o in zip(shape, origin)]
-    centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
-    grid = np.full(tuple(shape), FREE, np.uint8)
-    grid[np.all((centres >= unknown_lo) & (centres < unknown_hi), axis=-1)] = UNKNOWN
-    return SensedMap(res, np.zeros((0, 3)), Boxes.empty(), np.eye(4), origin, grid, np.zeros((0, 3)))
-
-
-def pose(p) -> np.ndarray:
-    P = np.eye(4)
-    P[:3, 3] = p
-    return P
 
 
 @pytest.fixture(scope="module")

@@ -95,6 +95,6 @@ def test_sensed_maps_of_real_problems_give_the_true_relative_motion(scenario, ro
     for other in problems[1:]:
         T = planar_transform(footprint_frame(first.planning.sensed.occupied), footprint_frame(other.planning.sensed.occupied))
         truth = other.scene.transform @ np.linalg.inv(first.scene.transform)
-        edge = first.scene.to_base([[0.45, 0.35, 1.15], [0.45, -0.35, 1.15], [1.15, 0.35, 1.15]])
+        edge = apply(first.scene.transform, [[0.45, 0.35, 1.15], [0.45, -0.35, 1.15], [1.15, 0.35, 1.15]])
         error = np.abs(apply(T, edge) - apply(truth, edge)).max()
         assert error < 0.08 and error < 0.5 * np.abs(edge - apply(truth, edge)).max()

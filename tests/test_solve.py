@@ -79,3 +79,25 @@ def test_accepted_trajectory_is_free_of_the_true_scene(open_scene, robot):
                                          0.0, 0.01, 0.005)
             assert ok, clearance.min()
     assert accepted >= 1
+
+
+def test_plan_is_query_1_of_solve(tmp_path, robot):
+    """``blind plan`` seeds like ``blind solve``: the same guidance and waypoints as its first query."""
+    from blind_cli.roadmap import Roadmap
+    from blind_cli.scenario import RoadmapSpec
+
+    sc = load_scenario(resolve_scenario("fetch_box"))
+    problem = sample_problem(sc, robot, 3)
+    demo = np.linspace(problem.start, problem.goal, 12)
+    # made up in no scene: fetch_box registers demos, these have no frame and stay put
+    rm = Roadmap.from_demos([demo, demo + 0.01], robot, RoadmapSpec(keyposes=5, k=1),
+                            metadata={"demo_frames": [None, None]}).save(tmp_path / "rm.npz")
+    for method, extra in (("blind", ["--roadmap", str(rm)]), ("r-blind", ["--roadmap", str(rm)]), ("p-trajopt", [])):
+        _, episode = run_solve(tmp_path / method, "fetch_box", "--seed", "3", "--max-queries", "1", "-m", method, *extra)
+        out = tmp_path / method / "plan"
+        result = runner.invoke(app, ["plan", "fetch_box", "--seed", "3", "-m", method, "-o", str(out), *extra])
+        assert result.exit_code == 0, result.output
+        plan = json.loads((out / "plan.json").read_text())
+        first = episode["queries"][0]
+        assert plan["waypoints"] == first["waypoints"], method  # bit for bit
+        assert plan["guidance"] == first["guidance"] and (plan["guidance"] is None) == (method == "p-trajopt")

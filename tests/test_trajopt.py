@@ -222,11 +222,10 @@ def test_nearest_twins_keep_the_initial_trajectory_on_one_branch():
     assert np.allclose(r.fk_many(fixed), r.fk_many(flipped))
 
 
-def test_init_ik_modes_and_the_boolean_form():
-    assert TrajOpt.Options(init_ik=True).init_ik == "line"
-    assert TrajOpt.Options(init_ik=False).init_ik == "off"
-    with pytest.raises(ValidationError, match="init_ik"):
-        TrajOpt.Options(init_ik="sideways")
+def test_init_ik_modes():
+    for wrong in ("sideways", True):  # the modes are named (the boolean form is gone)
+        with pytest.raises(ValidationError, match="init_ik"):
+            TrajOpt.Options(init_ik=wrong)
     pb = problem(thin_wall(), waypoints=11)
     q_via = 0.5 * (START + GOAL) + np.array([0.0, 0.0, -0.5, 0.0, 0.3, 0.0, 0.0, 0.0])
     g = guidance_through(pb, q_via, 4)

@@ -7,89 +7,27 @@ many threads ran it."""
 
 from __future__ import annotations
 
-import contextlib
 import os
-import signal
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Callable, Iterator
 
 from blind_cli.benchmark.worker import EpisodeJob, error_row, run_episode
 from blind_cli.errors import BlindError
+from blind_cli.parallel import SINGLE_THREADED as WORKER_ENV
+from blind_cli.parallel import WorkerDied, imap_processes
 
-# Single-threaded BLAS in workers: J workers share the cores, and a BLAS reduction's rounding
-# must not depend on how many threads happened to run it.
-WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-
-
-def _init_worker() -> None:
-    # Ctrl-C reaches the whole process group: the parent alone handles it (and stops the workers).
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-class WorkerDied(BlindError):
-    """A worker process vanished (killed, out of memory, or crashed in native code)."""
-
-
-@contextlib.contextmanager
-def _worker_environment():
-    """Environment variables the worker processes are started with."""
-    saved = {k: os.environ.get(k) for k in WORKER_ENV}
-    for k, v in WORKER_ENV.items():
-        os.environ.setdefault(k, v)
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
-def _terminate(pool: ProcessPoolExecutor) -> None:
-    """Stop the workers now: ``shutdown`` alone would wait for the running episodes to finish."""
-    procs = list((getattr(pool, "_processes", None) or {}).values())  # no public API before Python 3.14
-    for p in procs:
-        if p.is_alive():
-            p.terminate()
-    for p in procs:
-        p.join(timeout=5)
+__all__ = ["WORKER_ENV", "WorkerDied", "check_executor", "execute", "run_process_pool", "run_ray"]
 
 
 def run_process_pool(jobs: list[EpisodeJob], workers: int, work: Callable[..., dict] = run_episode,
                      failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[EpisodeJob, dict]]:
-    """Run ``jobs`` in a spawn-context process pool; yield (job, result) as each finishes."""
-    import multiprocessing
-
-    if not jobs:
-        return
-    ctx = multiprocessing.get_context("spawn")
-    with _worker_environment():
-        pool = ProcessPoolExecutor(max_workers=max(1, min(workers, len(jobs))), mp_context=ctx,
-                                   initializer=_init_worker)
-        pending = {pool.submit(work, *job.arguments()): job for job in jobs}  # spawns the workers
-    clean = False
-    try:
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                job = pending.pop(fut)
-                try:
-                    row = fut.result()
-                except BrokenProcessPool:
-                    raise WorkerDied("a worker process died (killed, out of memory, or a crash in native code)") from None
-                except Exception as exc:  # e.g. a result that did not unpickle
-                    row = failed(job, exc)
-                yield job, row
-        clean = True
-    finally:
-        if not clean:
-            # No Future.cancel() here: Python 3.11's pool then fails on cancelled futures while it
-            # marks the rest broken. Killed workers break the pool, which ends its manager thread.
-            _terminate(pool)
-        pool.shutdown(wait=True)
-
+    """Run ``jobs`` in a spawn-context process pool (:func:`blind_cli.parallel.imap_processes`,
+    single-threaded BLAS); yield (job, result) as each finishes."""
+    for i, fut in imap_processes(work, [job.arguments() for job in jobs], workers, env=WORKER_ENV):
+        try:
+            row = fut.result()
+        except Exception as exc:  # e.g. a result that did not unpickle
+            row = failed(jobs[i], exc)
+        yield jobs[i], row
 
 
 def run_ray(jobs: list[EpisodeJob], workers: int | None, address: str | None, work: Callable[..., dict] = run_episode,

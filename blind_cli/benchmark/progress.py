@@ -17,11 +17,9 @@ class LiveBar:
         self.progress = None
         if console is None:
             return
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        from blind_cli.progress import progress_bar
 
-        self.progress = Progress(TextColumn("{task.description:>12}"), BarColumn(bar_width=30), MofNCompleteColumn(),
-                                 TextColumn("{task.fields[stats]}"), TimeElapsedColumn(), TextColumn("ETA"),
-                                 TimeRemainingColumn(), console=console)
+        self.progress = progress_bar(console)
         self.total = self.progress.add_task("this run", total=todo, stats="")
 
     def __enter__(self):

@@ -39,33 +39,52 @@ def plan(
     seed: int = typer.Option(None, "--seed", "-s", help="problem seed (default: the scenario's first test seed)"),
     planner: str = typer.Option(None, "--planner", "-p", help="trajopt, ompl, or any installed planner (default: the scenario's)"),
     roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap file: plan guided by its least-cost path"),
+    method: str = typer.Option(
+        None, "--method", "-m",
+        help="the method whose first query this is: its learner's initial costs pick the guidance, and the "
+             "random streams are its episode's (default: blind with a roadmap, p-trajopt without)"),
+    time_limit: float = typer.Option(None, "--time-limit", min=0.0, help="seconds the planner may take (default: no limit)"),
     out: Path = typer.Option(Path("out/plan"), "--out", "-o", help="output directory"),
 ) -> None:
-    """Plan one problem on the sensed map and write plan.json and plan.png."""
-    from blind_cli.methods import build_plugin
+    """Plan one problem on the sensed map and write plan.json and plan.png.
+
+    The plan is query 1 of ``blind solve`` with the same scenario, seed, method and roadmap:
+    the same guidance, the same random streams, the same waypoints."""
+    from blind_cli.contracts import TimeBudget
+    from blind_cli.errors import BlindError
+    from blind_cli.loop import EpisodeStreams
+    from blind_cli.methods import build_method, build_plugin
     from blind_cli.roadmap import Roadmap, connect, guidance_search
+    from blind_cli.scenario import method_sections
     from blind_cli.scenario import load_scenario, resolve_scenario
     from blind_cli.viz.plan import plot_plan
     from blind_cli.world.problems import load_robot, sample_problem, test_seeds
 
     sc = load_scenario(resolve_scenario(scenario))
-    name = planner or sc.planner.name
-    # another plugin's options would not validate against this one's Options
-    section = sc.planner.model_copy(update={"name": name, "options": sc.planner.options if name == sc.planner.name else {}})
-    the_planner = build_plugin(sc, "planners", section)
+    method = method or ("blind" if roadmap is not None else "p-trajopt")
+    m = build_method(sc, method)  # an unknown method names the scenario's
+    if roadmap is not None and not m.uses_roadmap:
+        raise BlindError(f"--method {method}: uses no roadmap, so --roadmap would not guide it")
+    planner_section, _ = method_sections(sc, method)
+    name = planner or planner_section.name
+    if name == planner_section.name:
+        the_planner = m.planner
+    else:  # another plugin's options would not validate against this one's Options
+        the_planner = build_plugin(sc, "planners", planner_section.model_copy(update={"name": name, "options": {}}))
     task_model = Roadmap.load(roadmap) if roadmap is not None else None
     robot = load_robot(sc)
     seed = test_seeds(sc, 1)[0] if seed is None else seed
     problem = sample_problem(sc, robot, seed)
-    plan_rng, learn_rng = np.random.default_rng(seed).spawn(2)
+    streams = EpisodeStreams.of(seed, method)  # blind solve's streams for episode (seed, method)
 
     guidance = None
     if task_model is not None:
         g = connect(task_model, problem.planning, sc.roadmap)
-        costs = build_plugin(sc, "learners", sc.learner).reset(g, learn_rng)
+        costs = m.learner.reset(g, streams.learner) if m.learner is not None else np.zeros(len(g.edges))  # as loop.solve
         guidance = guidance_search(g, costs, problem.planning.waypoints)
 
-    result = the_planner.plan(problem.planning, guidance, plan_rng)
+    budget = TimeBudget(time_limit) if time_limit is not None else None
+    result = the_planner.plan(problem.planning, guidance, streams.planner, budget=budget)
     out.mkdir(parents=True, exist_ok=True)
     (out / "plan.json").write_text(json.dumps(plan_record(problem, result, guidance, seed, name, sc.name), indent=1))
     plot_plan(out / "plan.png", problem, result, guidance, name)

@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from blind_cli.collision import point_signed_distance
 from blind_cli.contracts import Critique, Guidance, Problem
 from blind_cli.errors import BlindError
+from blind_cli.substeps import substeps
 
 
 @dataclass(frozen=True)
@@ -77,12 +78,7 @@ def subdivide(robot, trajectory: np.ndarray, max_joint_step: float, max_point_st
 
 
 def _cut(robot, Q: np.ndarray, counts: np.ndarray) -> Subdivision:
-    T = len(counts)
-    segment = np.repeat(np.arange(T), counts + 1)
-    starts = np.concatenate([[0], np.cumsum(counts + 1)[:-1]])
-    k = np.arange(len(segment)) - starts[segment]
-    alpha = (k / counts[segment])[:, None]
-    configurations = Q[segment] + alpha * (Q[segment + 1] - Q[segment])
+    configurations, segment, k = substeps(Q, counts, ends=True)
     first = np.flatnonzero(k < counts[segment])
     return Subdivision(configurations, robot.sphere_centers(configurations), segment, first, counts)
 

@@ -37,6 +37,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from blind_cli import collision
 from blind_cli.contracts import Guidance, PlanningProblem, PlanResult, TimeBudget
 from blind_cli.errors import BlindError
+from blind_cli.substeps import substeps
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)  # the default prints debug lines on every solve
 
@@ -100,9 +101,7 @@ def waypoints_along(vertices: np.ndarray, n: int) -> np.ndarray:
     pieces = np.ones(len(length), dtype=int)
     for _ in range(n - 1 - len(length)):  # at most n steps, once per plan
         pieces[np.argmax(length / pieces)] += 1
-    seg = np.repeat(np.arange(len(length)), pieces)
-    frac = (np.arange(pieces.sum()) - np.repeat(np.cumsum(pieces) - pieces, pieces)) / np.repeat(pieces, pieces)
-    return np.vstack([V[seg] + frac[:, None] * (V[seg + 1] - V[seg]), V[-1:]])
+    return np.vstack([substeps(V, pieces)[0], V[-1:]])
 
 
 def subdivide(q0: np.ndarray, q1: np.ndarray, resolution: float) -> np.ndarray:
@@ -393,9 +392,7 @@ class GuidedOMPL:
         T = problem.waypoints - 1
         if guidance is None:
             return [problem.start, problem.goal], [0, T]
-        tau = np.asarray(guidance.timesteps, dtype=int)
-        if len(tau) < 2 or tau[0] != 0 or tau[-1] != T or np.any(np.diff(tau) <= 0):
-            raise BlindError(f"guidance timesteps must rise strictly from 0 to T={T}, got {tau.tolist()}")
+        tau = guidance.timesteps_for(T)
         qs, ts = [np.asarray(problem.start, float)], [0]
         for k in range(1, len(tau) - 1):
             q = problem.robot.ik(guidance.poses[k], rng, seed_q=guidance.configurations[k],

@@ -16,7 +16,7 @@ from blind_cli.errors import RoadmapError
 from blind_cli.features import get_feature_set
 from blind_cli.registration import registered
 from blind_cli.roadmap.dp import LevelDP, out_csr
-from blind_cli.roadmap.graph import Roadmap, poses_from
+from blind_cli.roadmap.graph import KeyposeGraph, Roadmap
 
 if TYPE_CHECKING:  # pragma: no cover
     from blind_cli.contracts import PlanningProblem
@@ -27,7 +27,7 @@ CONNECT_WINDOW = 0.3  # start connects to vertices with t <= this, the goal from
 
 
 @dataclass
-class ConnectedRoadmap:
+class ConnectedRoadmap(KeyposeGraph):
     """G' (Alg. 1 line 1): the roadmap's vertices and edges (same ids) plus a start and a goal
     vertex and their edges, edge features, a topological order and the DP schedule."""
 
@@ -51,14 +51,6 @@ class ConnectedRoadmap:
     switch_cost: float = 0.0  # base cost of an edge from one demonstration to another
 
     @property
-    def n_vertices(self) -> int:
-        return len(self.t)
-
-    @property
-    def n_edges(self) -> int:
-        return len(self.edges)
-
-    @property
     def edge_lengths(self) -> np.ndarray:
         """(E,) end-effector distance between the ends of each edge."""
         return np.linalg.norm(self.positions[self.edges[:, 1]] - self.positions[self.edges[:, 0]], axis=1)
@@ -72,10 +64,6 @@ class ConnectedRoadmap:
     def out_of(self, v: int) -> np.ndarray:
         """Edge ids leaving vertex ``v`` (the actions available at state v)."""
         return self.out_edges[self.out_ptr[v] : self.out_ptr[v + 1]]
-
-    def poses(self, vertices: np.ndarray | None = None) -> np.ndarray:
-        v = slice(None) if vertices is None else np.asarray(vertices)
-        return poses_from(self.positions[v], self.quaternions[v])
 
 
 def base_costs(g: ConnectedRoadmap) -> np.ndarray:

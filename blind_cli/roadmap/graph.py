@@ -73,8 +73,30 @@ def cross_edges(positions: np.ndarray, t: np.ndarray, demo: np.ndarray, k: int, 
     return np.concatenate(found).astype(np.int64)
 
 
+class KeyposeGraph:
+    """What G and G' share: vertices with end-effector positions, orientations and times t, and edges."""
+
+    positions: np.ndarray
+    quaternions: np.ndarray
+    t: np.ndarray
+    edges: np.ndarray
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.t)
+
+    @property
+    def n_edges(self) -> int:
+        return len(self.edges)
+
+    def poses(self, vertices: np.ndarray | None = None) -> np.ndarray:
+        """(K,4,4) end-effector poses of ``vertices`` (all when None)."""
+        v = slice(None) if vertices is None else np.asarray(vertices)
+        return poses_from(self.positions[v], self.quaternions[v])
+
+
 @dataclass
-class Roadmap:
+class Roadmap(KeyposeGraph):
     """The task model G: end-effector keyposes of past demos and forward-in-time edges."""
 
     positions: np.ndarray  # (V,3) end-effector positions, base frame
@@ -100,25 +122,12 @@ class Roadmap:
         self.order = np.lexsort((np.arange(len(self.t)), self.t))
 
     @property
-    def n_vertices(self) -> int:
-        return len(self.t)
-
-    @property
-    def n_edges(self) -> int:
-        return len(self.edges)
-
-    @property
     def n_demos(self) -> int:
         return len(np.unique(self.demo))
 
     def for_planning(self) -> "Roadmap":
         """This roadmap with only the :data:`PLANNING_METADATA` (what learners are given)."""
         return replace(self, metadata={k: self.metadata[k] for k in PLANNING_METADATA if k in self.metadata})
-
-    def poses(self, vertices: np.ndarray | None = None) -> np.ndarray:
-        """(K,4,4) end-effector poses of ``vertices`` (all when None)."""
-        v = slice(None) if vertices is None else np.asarray(vertices)
-        return poses_from(self.positions[v], self.quaternions[v])
 
     @classmethod
     def from_poses(

@@ -133,10 +133,6 @@ class Scene:
         """The sampled yaw of the scene (rad)."""
         return float(np.arctan2(self.transform[1, 0], self.transform[0, 0]))
 
-    def to_base(self, points) -> np.ndarray:
-        """Points given in the scene frame, in the base frame."""
-        return np.asarray(points, dtype=float) @ self.transform[:3, :3].T + self.transform[:3, 3]
-
     def surface_points(self, n: int, rng: np.random.Generator, sensed: bool | None = None
                        ) -> tuple[np.ndarray, np.ndarray]:
         """About n points spread uniformly by area over the obstacles' surfaces.

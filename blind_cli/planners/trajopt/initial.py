@@ -9,7 +9,6 @@ import numpy as np
 
 from blind_cli.collision import robot_clearance, self_clearance
 from blind_cli.contracts import Guidance, PlanningProblem
-from blind_cli.errors import BlindError
 
 
 def straight_line(start: np.ndarray, goal: np.ndarray, n: int) -> np.ndarray:
@@ -29,9 +28,7 @@ def guided_initial(problem: PlanningProblem, guidance: Guidance, rng: np.random.
     neighbours; the stored configuration is kept when that IK fails.
     """
     T = problem.waypoints - 1
-    tau = np.asarray(guidance.timesteps, dtype=int)
-    if len(tau) < 2 or tau[0] != 0 or tau[-1] != T or np.any(np.diff(tau) <= 0):
-        raise BlindError(f"guidance timesteps must rise strictly from 0 to T={T}, got {tau.tolist()}")
+    tau = guidance.timesteps_for(T)
     Q = np.array(guidance.configurations, dtype=float)
     Q[0], Q[-1] = problem.start, problem.goal
     Q = nearest_twins(problem.robot, Q, tau)

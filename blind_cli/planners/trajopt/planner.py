@@ -7,7 +7,7 @@ import time
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 from blind_cli.contracts import Guidance, PlanningProblem, PlanResult, TimeBudget
 from blind_cli.errors import BlindError
@@ -64,11 +64,6 @@ class TrajOpt:
             description="plain mode / restarts: mid-time waypoint moved this far toward a random configuration")
         validate_joint_step: float = Field(default=0.05, gt=0, description="dense validation joint step (rad)")
         validate_point_step: float = Field(default=0.03, gt=0, description="dense validation sphere step (m)")
-
-        @field_validator("init_ik", mode="before")
-        @classmethod
-        def _init_ik_bool(cls, value):  # the earlier boolean form: true = line, false = off
-            return {True: "line", False: "off"}.get(value, value) if isinstance(value, bool) else value
 
     def __init__(self, options: "TrajOpt.Options | None" = None):
         import qpsolvers
