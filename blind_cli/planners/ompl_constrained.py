@@ -464,9 +464,7 @@ class ConstrainedOMPL:
         """
         robot, o = problem.robot, self.options
         T = problem.waypoints - 1
-        tau = np.asarray(guidance.timesteps, dtype=int)
-        if len(tau) < 2 or tau[0] != 0 or tau[-1] != T or np.any(np.diff(tau) <= 0):
-            raise BlindError(f"guidance timesteps must rise strictly from 0 to T={T}, got {tau.tolist()}")
+        tau = guidance.timesteps_for(T)
         K = len(tau)
         found: list[list[np.ndarray]] = [[] for _ in range(K)]
         chains = ((range(1, K - 1), problem.start), (range(K - 2, 0, -1), problem.goal))
