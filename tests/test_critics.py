@@ -236,7 +236,7 @@ def test_terminal_writes_an_offline_html_view_and_pngs(scenario, problem, tmp_pa
     html = (tmp_path / "problem0-query1.html").read_text()
     assert not re.search(r"https?://", html)  # nothing is fetched at view time
     assert "<canvas" in html and "<script src" not in html and "<link" not in html
-    data = json.loads(re.search(r"const D = (.*?);\n", html).group(1))
+    data = json.loads(re.search(r"window.BLIND_DATA = (.*?); window.BLIND_API", html).group(1))
     assert data["segments"] == 4 and len(data["ee"]) == 4 * data["framesPerSegment"] + 1
     assert np.array(data["spheres"]).shape == (len(data["ee"]), len(problem.robot.sphere_radii), 3)
     assert len(data["voxels"]) == len(problem.planning.sensed.occupied) > 0

@@ -64,7 +64,7 @@ def test_one_numbering_in_table_prompts_pictures_html_and_record(scenario, probl
     plt.close(fig)
 
     html = (tmp_path / "problem0-query1.html").read_text()
-    data = json.loads(re.search(r"const D = (.*?);\n", html).group(1))
+    data = json.loads(re.search(r"window.BLIND_DATA = (.*?); window.BLIND_API", html).group(1))
     assert sorted({u + 1 for u in data["units"]}) == numbers and data["unitKind"] == "guidance edge"
     assert data["units"] == units.of_segment.tolist()
 
@@ -253,3 +253,47 @@ def test_a_benchmark_refuses_a_person_critic(tmp_path):
 
     with pytest.raises(BlindError, match="asks a person"):
         plan_benchmark(resolve_scenario("fetch_box"), "blind", 1, 0, 1, "terminal", None, tmp_path)
+
+
+# --- the arm, the scene, the legend ------------------------------------------------------------
+
+
+def test_the_critique_picture_shows_the_arm_panels_not_triple_lines_and_a_legend_for_every_mark(problem, proposal):
+    from blind_cli.viz.scene import THIN
+
+    Q, guidance = proposal
+    units = LabelUnits.of(20, guidance)
+    critique = Critique(False, units.segment_labels(np.arange(9) % 3 > 0))
+    fig = critique_figure(problem, Q, guidance, critique)
+    view3, top = fig.axes[:2]
+    poses = sum(len({a, (a + b + 1) // 2} - {b + 1}) for a, b in (units.segments(k) for k in range(9))) + 1
+    for ax in (view3, top):
+        arms = [line for line in ax.lines if line.get_gid() == "arm"]
+        assert len(arms) == poses  # a few arm poses per segment, each through every joint and the hand
+        assert all(len(line.get_xydata() if ax is top else line.get_data_3d()[0]) == problem.robot.dof + 1 for line in arms)
+        for ob in problem.scene.obstacles:
+            drawn = [line for line in ax.lines if line.get_gid() == f"scene:{ob.name}"]
+            thin = min(ob.size) <= THIN * max(ob.size)
+            assert len(drawn) == (1 if thin else 12), ob.name  # a wall is one outline, not two faces' edges
+    legend = {t.get_text() for t in fig.legends[0].get_texts()}
+    for mark in ("true scene, sensed", "true scene, unseen", "sensed voxels", "good segment", "bad segment",
+                 "arm (joints) at a segment's start and middle", "waypoint", "guidance pose", "start", "goal"):
+        assert mark in legend
+    plt.close(fig)
+
+
+def test_the_html_view_draws_the_arm_and_names_every_mark(problem, proposal, tmp_path):
+    from blind_cli.viz.html import page, view_data
+    from blind_cli.viz.scene import arm_spheres
+
+    Q, guidance = proposal
+    data = view_data(problem, Q, guidance)
+    assert data["arm"] == arm_spheres(problem.robot).tolist() and 0 < sum(data["arm"]) < len(data["radii"])
+    assert len(data["anchors"]) == 9 == len(set(data["units"]))
+    walls = [o for o, ob in zip(data["obstacles"], problem.scene.obstacles) if ob.name.endswith("wall")]
+    assert walls and all(len(o["faces"]) == 1 and len(o["lines"]) == 1 for o in walls)
+    html = page(data)
+    for mark in ("true scene, seen by the camera", "true scene, not seen", "sensed voxels", "robot at the slider",
+                 "its arm, in the colour of the segment", "where that segment starts and ends", "good segment",
+                 "waypoint", "guidance pose", "start", "goal", "hand at the slider"):
+        assert mark in html

@@ -29,7 +29,7 @@ def _labels(q) -> str:
 def solve(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
     method: str = typer.Option("blind", "--method", "-m", help="p-trajopt, r-blind, p-blind, blind, or one the scenario defines"),
-    critic: str = typer.Option(None, "--critic", "-c", help="oracle, terminal, or any installed critic (default: the scenario's)"),
+    critic: str = typer.Option(None, "--critic", "-c", help="oracle, terminal (a prompt), web (a local page), or any installed critic (default: the scenario's)"),
     seed: int = typer.Option(None, "--seed", "-s", help="problem seed (default: the scenario's first test seed)"),
     roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap file (default: build and cache one)"),
     out: Path = typer.Option(Path("out/solve"), "--out", "-o", help="output directory"),
@@ -71,8 +71,12 @@ def solve(
         plot_critique(out / f"query_{q.index:02d}.png", problem, q.plan.waypoints, q.guidance, q.critique)
 
     streams = EpisodeStreams.of(seed, method)  # the same streams as benchmark episode (seed, method)
-    episode = run_algorithm_1(problem, m.planner, judge, max_q, streams, roadmap=task_model, learner=m.learner,
-                              roadmap_spec=sc.roadmap, method=method, on_query=show)
+    try:
+        episode = run_algorithm_1(problem, m.planner, judge, max_q, streams, roadmap=task_model, learner=m.learner,
+                                  roadmap_spec=sc.roadmap, method=method, on_query=show)
+    finally:
+        if hasattr(judge, "close"):  # the browser critic: tell the page, stop serving
+            judge.close()
     (out / "episode.json").write_text(json.dumps(episode_record(episode, problem, sc.name), indent=1))
     outcome = "[green]success[/]" if episode.success else f"[red]no accepted trajectory in {max_q} queries[/]"
     console.print(f"{outcome} after {len(episode.queries)} quer{'y' if len(episode.queries) == 1 else 'ies'}"

@@ -94,6 +94,16 @@ def notes(proposal: "Proposal", repeats: dict[int, list[str]], last: "Learned | 
     return out
 
 
+def confirm_question(proposal: "Proposal") -> str | None:
+    """What a person must confirm before accepting a trajectory through the sensed map (None: nothing)."""
+    deep = proposal.penetrating
+    if not deep:
+        return None
+    worst = min(proposal.facts[k].sensed_clearance for k in deep)
+    return (f"Segment{'s' if len(deep) > 1 else ''} {number_spans([k + 1 for k in deep])} "
+            f"pass{'' if len(deep) > 1 else 'es'} up to {100 * -worst:.1f} cm into what the camera saw. Accept anyway?")
+
+
 def what_changed(step: "Learned", units: LabelUnits, n_waypoints: int) -> str:
     """One line after a critique: which edge costs the learner moved and where the next guidance goes."""
     if step.roadmap is None or step.query.guidance is None:

@@ -77,6 +77,17 @@ class Answer:
     response: Response
 
 
+def page_extra(proposal: Proposal) -> dict:
+    """What the viewer shows of a proposal beside the 3-D view: the table, the remarks, the words."""
+    return {
+        "facts": [{"wp": [f.first, f.last + 1], "seen": round(f.seen, 4), "clearance": round(f.sensed_clearance, 4),
+                   "remarks": list(f.remarks)} for f in proposal.facts],
+        "notes": list(proposal.notes),
+        "columns": explain.COLUMNS.format(d_s=proposal.problem.planning.safe_distance),
+        "confirm": explain.confirm_question(proposal),
+    }
+
+
 class Clock:
     """Times of one proposal's answers, from the moment it was shown."""
 
@@ -215,7 +226,7 @@ class PersonCritic:
 
             written.append(write_trajectory_html(proposal.stem.with_suffix(".html"), proposal.problem,
                                                  proposal.trajectory, proposal.guidance, None,
-                                                 title=proposal.title))
+                                                 title=proposal.title, extra=page_extra(proposal)))
         if self.options.png:
             from blind_cli.viz.critique import plot_critique
 

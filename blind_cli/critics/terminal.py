@@ -31,7 +31,6 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from blind_cli.contracts import number_spans
 from blind_cli.critics import explain
 from blind_cli.critics.person import Answer, Clock, PersonCritic, Proposal, UnitFacts
 from blind_cli.errors import BlindError
@@ -169,12 +168,9 @@ class TerminalCritic(PersonCritic):
 
         count = len(proposal.units)
         accepted = self.ask_line("Accept this trajectory? [y/n]", yes_no, decision=True)
-        if accepted and proposal.penetrating:
-            deep = proposal.penetrating
-            worst = min(proposal.facts[k].sensed_clearance for k in deep)
-            accepted = self.ask_line(
-                f"Segment{'s' if len(deep) > 1 else ''} {number_spans([k + 1 for k in deep])} pass{'' if len(deep) > 1 else 'es'} up to "
-                f"{100 * -worst:.1f} cm into what the camera saw. Accept anyway? [y/n]", yes_no)
+        confirm = explain.confirm_question(proposal)
+        if accepted and confirm:
+            accepted = self.ask_line(confirm + " [y/n]", yes_no)
         if accepted:
             labels = np.ones(count, dtype=bool)
         else:

@@ -25,15 +25,33 @@ _EDGES = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count(
 _FACES = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
 
 
+THIN = 0.15  # a box thinner than this share of its longest side is drawn as its mid-plane (a wall, a lid)
+
+
+def _panel(size: np.ndarray) -> np.ndarray | None:
+    """The mid-plane rectangle (5,3), closed, of a thin box of full lengths ``size``; None if not thin.
+    Two faces 4 cm apart, seen at a slant, read as two or three parallel lines per edge."""
+    thin = int(np.argmin(size))
+    if size[thin] > THIN * size.max():
+        return None
+    u, v = [i for i in range(3) if i != thin]
+    corners = np.zeros((5, 3))
+    for k, (su, sv) in enumerate(((-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1))):
+        corners[k, u], corners[k, v] = su * size[u] / 2, sv * size[v] / 2
+    return corners
+
+
 def obstacle_lines(obstacle: "Obstacle", circle_points: int = 24) -> list[np.ndarray]:
-    """Polylines (n,3) outlining an obstacle: box edges, cylinder rims and sides, sphere great circles."""
+    """Polylines (n,3) outlining an obstacle: box edges (a thin box: the outline of its mid-plane),
+    cylinder rims and sides, sphere great circles."""
     pose = np.asarray(obstacle.pose, dtype=float)
     size = np.asarray(obstacle.size, dtype=float)
     a = np.linspace(0, 2 * np.pi, circle_points + 1)
     ring = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1)
     if obstacle.type == "box":
+        panel = _panel(size)
         c = _CUBE * size / 2
-        local = [c[[i, j]] for i, j in _EDGES]
+        local = [panel] if panel is not None else [c[[i, j]] for i, j in _EDGES]
     elif obstacle.type == "cylinder":
         r, half = size[0], size[1] / 2
         local = [ring * r + [0, 0, -half], ring * r + [0, 0, half]]
@@ -43,6 +61,57 @@ def obstacle_lines(obstacle: "Obstacle", circle_points: int = 24) -> list[np.nda
         r = size[0]
         local = [ring * r, ring[:, [0, 2, 1]] * r, ring[:, [2, 0, 1]] * r]
     return [p @ pose[:3, :3].T + pose[:3, 3] for p in local]
+
+
+def obstacle_faces(obstacle: "Obstacle", circle_points: int = 24) -> list[np.ndarray]:
+    """Polygons (n,3) to fill, translucent, so an obstacle reads as a solid: a thin box's mid-plane,
+    a box's six faces, a cylinder's two caps; a sphere has none (its circles suffice)."""
+    pose = np.asarray(obstacle.pose, dtype=float)
+    size = np.asarray(obstacle.size, dtype=float)
+    if obstacle.type == "box":
+        panel = _panel(size)
+        local = [panel[:4]] if panel is not None else [(_CUBE * size / 2)[f] for f in _FACES]
+    elif obstacle.type == "cylinder":
+        a = np.linspace(0, 2 * np.pi, circle_points, endpoint=False)
+        ring = np.stack([size[0] * np.cos(a), size[0] * np.sin(a), np.zeros_like(a)], axis=1)
+        local = [ring + [0, 0, -size[1] / 2], ring + [0, 0, size[1] / 2]]
+    else:
+        local = []
+    return [p @ pose[:3, :3].T + pose[:3, 3] for p in local]
+
+
+def arm_spheres(robot: "Robot") -> np.ndarray:
+    """(S,) the spheres of the arm: moved by a planning joint other than those that move every moving
+    sphere (Fetch's torso lift carries the head too; its arm is what the shoulder joints move)."""
+    rng = np.random.default_rng(0)
+    q = robot.lower + rng.uniform(0.3, 0.7, robot.dof) * (robot.upper - robot.lower)
+    _, J = robot.sphere_centers_and_jacobians(q[None])
+    affected = np.abs(J[0]).max(axis=1) > 1e-9  # (S, d)
+    moving = affected.any(axis=1)
+    if not moving.any():
+        return moving
+    body = affected[moving].all(axis=0)  # joints that move every moving sphere
+    arm = affected[:, ~body].any(axis=1)
+    return arm if arm.any() else moving
+
+
+def arm_skeleton(robot: "Robot", Q: np.ndarray) -> np.ndarray:
+    """(n, d+1, 3): the origin of every planning joint, in chain order, then the end effector: the
+    arm drawn as bones, light enough to show many poses in one picture."""
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    points = [robot.fk_many(Q, frame=name)[:, :3, 3] for name in robot.joint_names] + [robot.fk_many(Q)[:, :3, 3]]
+    return np.stack(points, axis=1)
+
+
+def path_midpoint(path: np.ndarray) -> np.ndarray:
+    """The point half-way along a polyline (n,3) by arc length: where a segment's number goes."""
+    step = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    if len(step) == 0 or step.sum() == 0:
+        return path[len(path) // 2]
+    s = np.concatenate([[0.0], np.cumsum(step)])
+    i = int(np.clip(np.searchsorted(s, s[-1] / 2), 1, len(path) - 1))
+    a = (s[-1] / 2 - s[i - 1]) / max(step[i - 1], 1e-12)
+    return path[i - 1] + a * (path[i] - path[i - 1])
 
 
 def draw_boxes_wireframe(ax, obstacles: "Iterable[Obstacle] | Boxes", color: str | None = None,
