@@ -297,3 +297,32 @@ def test_the_html_view_draws_the_arm_and_names_every_mark(problem, proposal, tmp
                  "its arm, in the colour of the segment", "where that segment starts and ends", "good segment",
                  "waypoint", "guidance pose", "start", "goal", "hand at the slider"):
         assert mark in html
+
+
+def test_the_view_draws_the_robots_own_meshes_when_a_package_has_them(problem, proposal):
+    import importlib.util
+
+    from blind_cli.viz.html import view_data
+    from blind_cli.viz.meshes import _mesh_sources, read_stl, robot_meshes, thin
+
+    if importlib.util.find_spec("rtbdata") is None:
+        pytest.skip("rtb-data (the meshes extra, Fetch's meshes) is not installed")
+    robot = problem.robot
+    meshes = robot_meshes(robot)
+    assert [link for link, _, _ in meshes] == list(dict.fromkeys(robot.sphere_links))  # every link with spheres
+    q = np.zeros(robot.dof)
+    centres = robot.sphere_centers(q[None])[0]
+    for link, vertices, faces in meshes:
+        assert 0 < len(faces) <= 300 and faces.max() < len(vertices)
+        T = robot.fk(q, link)
+        world = vertices @ T[:3, :3].T + T[:3, 3]
+        mine = [i for i, name in enumerate(robot.sphere_links) if name == link]
+        near = np.linalg.norm(world[:, None] - centres[mine][None], axis=-1) <= robot.sphere_radii[mine] + 0.02
+        assert near.any(axis=1).mean() > 0.95, link  # the mesh sits where the link's spheres are
+    Q, guidance = proposal
+    data = view_data(problem, Q, guidance)
+    assert np.array(data["linkPoses"]).shape == (len(data["ee"]), len(meshes), 12)
+    assert "meshes" not in view_data(problem, Q, guidance, meshes=False)
+    v, f = read_stl(_mesh_sources("fetch")["wrist_roll_link"][0])
+    v2, f2 = thin(v, f, 100)
+    assert len(f2) <= 100 < len(f) and np.ptp(v2, axis=0).max() <= np.ptp(v, axis=0).max() + 1e-9

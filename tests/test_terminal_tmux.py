@@ -54,13 +54,13 @@ class Pane:
 
 def test_a_person_answers_blind_solve_in_a_real_terminal(tmp_path):
     data = yaml.safe_load(resolve_scenario("fetch_box").read_text())
-    data["critic"] = {"name": "terminal", "options": {"participant": "p01"}}
+    data["critic"] = {"name": "terminal"}
     scenario = tmp_path / "fetch_box_person.yaml"
     scenario.write_text(yaml.safe_dump(data))
     out = tmp_path / "run"
     blind = Path(sys.executable).parent / "blind"
     env = f"-u COLUMNS -u LINES BLIND_CACHE={shlex.quote(os.environ['BLIND_CACHE'])}"  # the pane's own size
-    command = (f"env {env} {shlex.quote(str(blind))} solve {shlex.quote(str(scenario))} --seed 0 -q 2 "
+    command = (f"env {env} {shlex.quote(str(blind))} solve {shlex.quote(str(scenario))} --seed 0 -q 2 --participant p01 "
                f"-o {shlex.quote(str(out))}; echo EXIT=$?; sleep 600")
     pane = Pane(command, f"blind-test-{os.getpid()}")
     try:

@@ -10,6 +10,7 @@ import typer
 from rich.console import Console
 
 from blind_cli.app import app
+from blind_cli.errors import BlindError
 from blind_cli.scenario import load_scenario, resolve_scenario
 
 console = Console(stderr=False)
@@ -34,6 +35,7 @@ def solve(
     roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap file (default: build and cache one)"),
     out: Path = typer.Option(Path("out/solve"), "--out", "-o", help="output directory"),
     max_queries: int = typer.Option(None, "--max-queries", "-q", help="max_q of Algorithm 1 (default: the scenario's)"),
+    participant: str = typer.Option(None, "--participant", help="a person critic: who answers (recorded in episode.json)"),
 ) -> None:
     """Run BLIND (Algorithm 1) on one problem: guidance, guided TrajOpt, critique, learning."""
     from blind_cli.loop import EpisodeStreams
@@ -48,7 +50,11 @@ def solve(
     path = resolve_scenario(scenario)
     sc = load_scenario(path)
     m = build_method(sc, method)
-    judge = build_critic(sc, critic, {"output_dir": str(out)} if needs_person(critic or sc.critic.name) else None)
+    person = needs_person(critic or sc.critic.name)
+    if participant is not None and not person:
+        raise BlindError(f"--participant: critic {critic or sc.critic.name!r} is not a person (use --critic terminal or web)")
+    judge = build_critic(sc, critic, ({"output_dir": str(out)} | ({"participant": participant} if participant else {}))
+                         if person else None)
     robot = load_robot(sc)
     seed = test_seeds(sc, 1)[0] if seed is None else seed
     max_q = max_queries or sc.benchmark.max_queries

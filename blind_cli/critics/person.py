@@ -118,6 +118,7 @@ class PersonCritic:
 
     person: ClassVar[bool] = True  # needs a person: never run unattended (benchmark, vetting demos)
     interface: ClassVar[str] = "person"
+    pictures_first: ClassVar[bool] = True  # write the pictures before asking (the person looks at them)
 
     class Options(BaseModel):
         model_config = ConfigDict(extra="forbid", frozen=True)
@@ -130,6 +131,8 @@ class PersonCritic:
             default=True, description="record the oracle's verdict on the same units beside the person's (never shown)")
         safety_margin: float = Field(default=0.0, ge=0, description="the recorded oracle's margin (a scenario's "
                                                                       "critic.safety_margin)")
+        meshes: bool = Field(default=True, description="draw the robot's meshes in the 3-D view when an installed "
+                                                        "package has them (the meshes extra); its spheres otherwise")
         max_joint_step: float = Field(default=0.02, gt=0, description="joint step of the sensed-clearance check (rad)")
         max_point_step: float = Field(default=0.01, gt=0, description="sphere step of the sensed-clearance check (m)")
 
@@ -149,7 +152,11 @@ class PersonCritic:
     def review(self, problem: Problem, trajectory: np.ndarray, guidance: Guidance | None = None) -> Critique:
         """Show the proposal, ask for acceptance and, on rejection, a label per unit."""
         proposal = self.propose(problem, np.asarray(trajectory, dtype=float), guidance)
+        if self.pictures_first:
+            proposal.pictures = self.pictures(proposal)
         answer = self.ask(proposal)
+        if not self.pictures_first:  # the page shows the proposal itself: its files are the record
+            proposal.pictures = self.pictures(proposal)
         units = proposal.units
         labels = np.ones(len(units), dtype=bool) if answer.accepted else np.asarray(answer.unit_labels, dtype=bool)
         critique = Critique(accepted=bool(answer.accepted), segment_labels=units.segment_labels(labels),
@@ -193,7 +200,6 @@ class PersonCritic:
                                           max_point_step=self.options.max_point_step,
                                           safety_margin=self.options.safety_margin)).review(problem, Q)
             proposal.truth_good = units.labels(truth.segment_labels)
-        proposal.pictures = self.pictures(proposal)
         return proposal
 
     def unit_facts(self, problem: Problem, Q: np.ndarray, units: LabelUnits) -> list[UnitFacts]:
@@ -226,7 +232,8 @@ class PersonCritic:
 
             written.append(write_trajectory_html(proposal.stem.with_suffix(".html"), proposal.problem,
                                                  proposal.trajectory, proposal.guidance, None,
-                                                 title=proposal.title, extra=page_extra(proposal)))
+                                                 title=proposal.title, extra=page_extra(proposal),
+                                                 meshes=self.options.meshes))
         if self.options.png:
             from blind_cli.viz.critique import plot_critique
 

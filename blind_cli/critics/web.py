@@ -159,6 +159,7 @@ class WebCritic(PersonCritic):
     """A person judges each proposal on a local web page and answers there."""
 
     interface = "web"
+    pictures_first = False  # the page is the view; the files are written after the answer
 
     class Options(PersonCritic.Options):
         port: int = Field(default=0, ge=0, le=65535, description="port on 127.0.0.1 (0: a random free one)")
@@ -247,8 +248,8 @@ class WebCritic(PersonCritic):
     def view(self, proposal: Proposal) -> dict:
         from blind_cli.viz.html import view_data
 
-        return view_data(proposal.problem, proposal.trajectory, proposal.guidance, None,
-                         title=proposal.title) | page_extra(proposal)
+        return view_data(proposal.problem, proposal.trajectory, proposal.guidance, None, title=proposal.title,
+                         meshes=self.options.meshes) | page_extra(proposal)
 
 
 def _has_display() -> bool:

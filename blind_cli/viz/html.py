@@ -31,9 +31,27 @@ def _round(a, digits: int = 4):
     return np.round(np.asarray(a, dtype=float), digits).tolist()
 
 
+def mesh_data(robot, frames: np.ndarray, arm: np.ndarray) -> dict:
+    """The robot's link meshes and each link's pose at every frame, when a package has them
+    (:mod:`blind_cli.viz.meshes`); empty otherwise."""
+    from blind_cli.viz.meshes import robot_meshes
+
+    meshes = robot_meshes(robot)
+    if not meshes:
+        return {}
+    links = [link for link, _, _ in meshes]
+    poses = np.stack([robot.fk_many(frames, frame=link)[:, :3, :] for link in links], axis=1)  # (F, L, 3, 4)
+    on_arm = {link for link, a in zip(robot.sphere_links, arm) if a}
+    return {"meshes": [{"link": link, "arm": link in on_arm, "v": _round(v), "f": f.tolist()} for link, v, f in meshes],
+            "linkPoses": _round(poses.reshape(len(frames), len(links), 12)),
+            "meshOfSphere": [links.index(link) if link in links else -1 for link in robot.sphere_links]}
+
+
 def view_data(problem: Problem, trajectory: np.ndarray, guidance: Guidance | None = None,
-              critique: Critique | None = None, frames_per_segment: int = 6, title: str = "") -> dict:
-    """The JSON the viewer draws: everything in the robot base frame (metres, z up)."""
+              critique: Critique | None = None, frames_per_segment: int = 6, title: str = "",
+              meshes: bool = True) -> dict:
+    """The JSON the viewer draws: everything in the robot base frame (metres, z up). ``meshes``:
+    the robot's link meshes too, when an installed package has them (the spheres otherwise)."""
     robot = problem.robot
     Q = np.asarray(trajectory, dtype=float)
     T = len(Q) - 1
@@ -73,7 +91,7 @@ def view_data(problem: Problem, trajectory: np.ndarray, guidance: Guidance | Non
         "axes": _round(axes),
         "bounds": [_round(points.min(axis=0)), _round(points.max(axis=0))],
         "safeDistance": float(problem.planning.safe_distance),
-    }
+    } | (mesh_data(robot, frames, arm) if meshes else {})
 
 
 def _asset(name: str) -> str:
@@ -94,11 +112,11 @@ def page(data: dict | None, api: str | None = None, title: str = "") -> str:
 
 def write_trajectory_html(path, problem: Problem, trajectory: np.ndarray, guidance: Guidance | None = None,
                           critique: Critique | None = None, title: str = "", frames_per_segment: int = 6,
-                          extra: dict | None = None) -> Path:
+                          extra: dict | None = None, meshes: bool = True) -> Path:
     """Write the self-contained viewer of ``trajectory`` to ``path`` (HTML) and return the path.
     ``extra``: more for the page (a person critic's ``facts``, ``notes``, ``columns``)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    data = view_data(problem, trajectory, guidance, critique, frames_per_segment, title) | (extra or {})
+    data = view_data(problem, trajectory, guidance, critique, frames_per_segment, title, meshes) | (extra or {})
     path.write_text(page(data), encoding="utf-8")
     return path

@@ -63,12 +63,28 @@
     }
     const items = [];  // depth-sorted: sensed voxels (squares) and the robot's spheres (shaded discs)
     if (on('vx')) D.voxels.forEach(p => { const q = proj(p); if (q[2] > 0.01) items.push([q[2], q, 'voxel', 0]); });
+    const meshed = D.meshes && on('ms');
     if (on('rb')) {
-      D.spheres[frame].forEach((p, i) => { const q = proj(p); if (q[2] > 0.01) items.push([q[2], q, D.arm[i] ? 'arm' : 'body', i]); });
+      D.spheres[frame].forEach((p, i) => { if (meshed && D.meshOfSphere[i] >= 0) return;
+        const q = proj(p); if (q[2] > 0.01) items.push([q[2], q, D.arm[i] ? 'arm' : 'body', i]); });
+      if (meshed) D.meshes.forEach((m, l) => {  // the link's mesh where the slider is: flat-shaded triangles
+        const T = D.linkPoses[frame][l];
+        const w = m.v.map(v => [T[0] * v[0] + T[1] * v[1] + T[2] * v[2] + T[3], T[4] * v[0] + T[5] * v[1] + T[6] * v[2] + T[7],
+                                T[8] * v[0] + T[9] * v[1] + T[10] * v[2] + T[11]]);
+        const q = w.map(proj);
+        m.f.forEach(f => { const a = q[f[0]], b = q[f[1]], c = q[f[2]]; if (a[2] <= 0.01 || b[2] <= 0.01 || c[2] <= 0.01) return;
+          const nrm = unit(cross(sub(w[f[1]], w[f[0]]), sub(w[f[2]], w[f[0]])));
+          items.push([(a[2] + b[2] + c[2]) / 3, [a, b, c], 'tri', [m.arm, 0.35 + 0.65 * Math.abs(dot(nrm, fw))]]); });
+      });
     }
     items.sort((a, b) => b[0] - a[0]);
     const armColor = colorOf(current);
     for (const [z, q, kind, i] of items) {
+      if (kind === 'tri') {
+        g.beginPath(); g.moveTo(q[0][0], q[0][1]); g.lineTo(q[1][0], q[1][1]); g.lineTo(q[2][0], q[2][1]); g.closePath();
+        g.fillStyle = shade(i[0] ? armColor : '#9aa5b1', i[1] - 1 + 0.3); g.fill(); g.strokeStyle = g.fillStyle; g.lineWidth = 0.5; g.stroke();
+        continue;
+      }
       if (kind === 'voxel') {
         const h = Math.max(1, 0.5 * foc * D.resolution / z);
         g.fillStyle = 'rgba(110,110,110,0.55)'; g.fillRect(q[0] - h, q[1] - h, 2 * h, 2 * h);
@@ -130,6 +146,7 @@
     if (!labels || labels.length !== U) labels = new Array(U).fill(null);
     $('title').textContent = D.title || 'trajectory';
     $('t').max = F - 1;
+    $('ms-box').hidden = !D.meshes;
     const strip = $('strip'); strip.innerHTML = '';
     for (let k = 0; k < U; k++) { const [a, b] = span(k); const d = make('div', {title: 'segment ' + (k + 1) + ': waypoints ' + a + '–' + b}, String(k + 1));
       d.dataset.unit = k; d.style.flexGrow = b - a; d.addEventListener('click', () => pick(k)); strip.appendChild(d); }
@@ -240,7 +257,7 @@
     timer = setInterval(() => { frame = Math.min(F - 1, frame + 1); draw(); if (frame >= F - 1) toggle(); }, 60);
   }
   $('play').addEventListener('click', toggle);
-  ['sc', 'vx', 'rb', 'gh', 'nm'].forEach(id => $(id).addEventListener('change', draw));
+  ['sc', 'vx', 'rb', 'ms', 'gh', 'nm'].forEach(id => $(id).addEventListener('change', draw));
   window.addEventListener('keydown', e => {
     if (!D || e.target.tagName === 'INPUT' && e.target.type !== 'range' || e.ctrlKey || e.metaKey || e.altKey) return;
     if (!$('modal').hidden) { if (e.key === 'Escape') $('modal-no').click(); else if (e.key === 'Enter') $('modal-yes').click(); return; }
