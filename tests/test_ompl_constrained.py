@@ -15,7 +15,7 @@ from pydantic import ValidationError
 from blind_cli import collision
 from blind_cli.collision import Boxes
 from blind_cli.contracts import Guidance, PlanResult
-from blind_cli.planners.ompl import GEOMETRIC_PLANNERS, SensedValidity, plan_on_sensed_map
+from blind_cli.planners.ompl import GEOMETRIC_PLANNERS, SensedValidity, plan_on_sensed_map, subdivide
 from blind_cli.planners.ompl_constrained import (
     SPACES,
     UNSUPPORTED,
@@ -132,14 +132,14 @@ def test_every_state_of_a_leg_is_in_its_tube(robot, free_leg, space):
 
 def test_a_straight_tube_in_free_space_gives_a_straight_end_effector_path(robot, free_leg):
     """A 1 cm tube around a 12 cm segment: the end effector goes from one end to the other along
-    it, at the waypoints and between them (joint-space straight lines at the validity's sub-steps)."""
+    it, at the waypoints and between them (joint-space straight lines, every 5 mrad)."""
     qa, qb, Fa, Fb = free_leg
     validity = free_validity(robot)
     leg = plan_tube_leg(robot, qa, qb[None], Fb, 11, validity, radius=0.01, orientation_tolerance=None,
                         timeout=5.0, direct_first=False, margin=0.5, seed=5)
     assert leg.mode == "constrained", leg
     a, b = Fa[:3, 3], Fb[:3, 3]
-    dense = np.vstack([validity.substeps(x, y) for x, y in zip(leg.path[:-1], leg.path[1:])])
+    dense = np.vstack([subdivide(x, y, 0.005) for x, y in zip(leg.path[:-1], leg.path[1:])])
     assert tube_distance(robot, leg.path, a, b).max() <= 0.01 + 1e-9
     assert tube_distance(robot, dense, a, b).max() <= 0.015
     p = robot.fk_many(leg.path)[:, :3, 3]

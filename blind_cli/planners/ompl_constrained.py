@@ -18,7 +18,7 @@ radius r: every state keeps its end effector within r of the segment's line, and
 weight w = r / ``orientation_tolerance``, within that angle of the slerped guidance orientation.
 The line is capped at the segment's ends by the validity checker (the end effector within r of
 the segment itself), so the tube is the capsule around the segment. The Jacobian is analytic,
-from pinocchio through :meth:`Robot.jacobian` (LOCAL_WORLD_ALIGNED): the offset rows are
+from pinocchio (:class:`EndEffector`, as :meth:`Robot.jacobian`: LOCAL_WORLD_ALIGNED): the offset rows are
 [e₁; e₂]ᵀ J_v, the orientation rows Jlog₃(E)(Rᵀ J_ω − Eᵀ ω ∂s/∂q) with E = R_refᵀ R, ω =
 log₃(R_iᵀ R_j) and ∂s/∂q = uᵀ J_v / L inside the segment.
 
@@ -29,15 +29,29 @@ discrete geodesics (steps of ``delta``), so the solution is interpolated densely
 leg's waypoints by joint arc length (choosing geodesic states, which lie on the manifold) and
 each waypoint is checked against the constraint with our own forward kinematics.
 
+The legs' ends. Each inner pose has candidate configurations: IK along a chain from the start,
+along a chain back from the goal and from the vertex's stored configuration, and every twin of
+those (``Robot.equivalent_configurations``), valid on the sensed map. Which one each leg ends in
+is a shortest path over the candidates (dynamic programming back from the goal): fewest *branch
+switches* first (legs whose straight joint segment leaves the tube: the start's, the
+demonstrations' and the goal's IK branches differ, and moving between two branches moves the
+end effector far from the guidance), made as early as possible (``switch_early``: before the arm
+reaches in among the obstacles near the goal), then the smoothest, Σ‖Δq‖²/Δτ as in (1a). A leg
+whose straight segment stays in the tube and is valid is taken as it is ("direct"); otherwise
+OMPL plans it in the tube toward the best candidates at once.
+
 A leg that cannot be planned in its tube falls back as ``fallback`` says: the tube ``relax_factor``
-times wider (``relax_steps`` times), then an unconstrained OMPL leg; ``PlanResult.details["legs"]``
-records each leg's mode. A leg that no mode plans drops its end pose, as the plain guided OMPL
-planner does. Determinism is that of :mod:`blind_cli.planners.ompl` (the first plan of a process is
-seeded, later ones depend on the sequence before them).
+times wider (``relax_steps`` times), and/or an unconstrained OMPL leg; ``PlanResult.details["legs"]``
+records each leg's mode, the plans it tried and whether it is a switch. A leg that no mode plans
+drops its end pose, as the plain guided OMPL planner does. Each tube solve is limited in CPU time
+(``time_per_leg``, :func:`cpu_termination`) and by what is left of the plan's time budget.
+Determinism is that of :mod:`blind_cli.planners.ompl` (the first plan of a process is seeded,
+later ones depend on the sequence before them; a solve cut off by its limit is not reproducible).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Literal
@@ -60,6 +74,7 @@ from blind_cli.planners.ompl import (
     recheck,
     seed_ompl,
     simplify,
+    subdivide,
 )
 from blind_cli.planners.trajopt import twins_of
 
@@ -284,17 +299,28 @@ class _Space:
         return int(self.css.getChartCount()) if self.kind != "projected" else 0
 
 
+def cpu_termination(seconds: float, wall: float = math.inf):
+    """OMPL's termination after ``seconds`` of this process's CPU time, or ``wall`` seconds of wall
+    time, whichever comes first. A CPU-time limit gives a loaded machine the same search as an idle
+    one (a 0.1 s wall limit at a load of 16 on 2 cores leaves the planner about 12 ms)."""
+    deadline = time.process_time() + seconds
+    cpu = ob.PlannerTerminationCondition(lambda: time.process_time() >= deadline)
+    return cpu if math.isinf(wall) else ob.plannerOrTerminationCondition(cpu, ob.timedPlannerTerminationCondition(wall))
+
+
 def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray, n: int, validity: SensedValidity,
                   *, radius: float, orientation_tolerance: float | None, space: str = "atlas",
-                  planner: str = "RRTConnect", timeout: float = 0.5, delta: float = 0.05, first_solution: bool = True,
+                  planner: str = "RRTConnect", timeout: float = 0.5, wall: float = math.inf, delta: float = 0.05,
+                  first_solution: bool = True,
                   direct_first: bool = True, attempts: int = 2, margin: float = np.inf, samples: int = 50,
-                  seed: int = 0, kinematics: EndEffector | None = None) -> Leg:
+                  resolution: float = 0.02, seed: int = 0, kinematics: EndEffector | None = None) -> Leg:
     """qa → any of ``goals`` (m,d), configurations at ``end_pose``, in ``n`` waypoints, the end
     effector in the tube of ``radius`` m around FK(qa) → end_pose.
 
     First the straight joint segment to each goal in turn (nearest first), if ``direct_first``,
-    taken when it is valid and in the tube at the validity's sub-steps; else OMPL on the
-    constrained space, toward every goal at once (``ob.GoalStates``): solve within ``timeout``,
+    taken when it is valid and in the tube every ``resolution`` rad of joint motion; else OMPL on the
+    constrained space, toward every goal at once (``ob.GoalStates``): solve within ``timeout``
+    CPU seconds (and ``wall`` seconds, :func:`cpu_termination`),
     simplify, interpolate along the geodesics, resample, re-check (validity and tube); a re-check
     failure starts a new attempt (``attempts``), a timeout ends the leg.
     """
@@ -305,7 +331,7 @@ def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray
     constraint = TubeConstraint(robot, ee(qa)[0], end_pose, radius, orientation_tolerance, ee)
     if direct_first:
         for qb in goals:  # the tube first: a few FK calls, where the swept check costs a sphere pass per sub-step
-            if constraint.in_tube(validity.substeps(qa, qb)) and validity.segment_valid(qa, qb):
+            if constraint.in_tube(subdivide(qa, qb, resolution)) and validity.segment_valid(qa, qb):
                 path = qa + np.linspace(0.0, 1.0, n)[:, None] * (qb - qa)
                 return Leg(path, "direct", radius, "exact", time.perf_counter() - t0, tube=constraint)
     seed_ompl(seed)
@@ -342,7 +368,7 @@ def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray
     for _ in range(attempts):
         ss.clear()
         t = time.perf_counter()
-        ss.solve(ob.timedPlannerTerminationCondition(float(timeout)))
+        ss.solve(cpu_termination(float(timeout), wall - (time.perf_counter() - t0)))
         leg.solve_seconds += time.perf_counter() - t
         if not ss.haveExactSolutionPath():
             leg.status = "timeout"
@@ -361,7 +387,7 @@ def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray
         if not constraint.in_tube(W, slack=1.0 + 1e-6):
             leg.status = "off_constraint"
             continue
-        if recheck(W, validity.is_valid, validity.joint_step, validity.segment_valid):
+        if recheck(W, validity.is_valid, resolution, validity.segment_valid):
             leg.path, leg.mode, leg.status = W, "constrained", "exact"
             break
         leg.status = "recheck_failed"
@@ -399,7 +425,9 @@ class ConstrainedOMPL:
                                       "(slerped along the leg)")
         orientation_tolerance: float = Field(
             default=0.3, gt=0, description="largest angle from the slerped guidance orientation (rad), with orientation")
-        time_per_leg: float = Field(default=0.1, gt=0, description="seconds per OMPL solve of one leg")
+        time_per_leg: float = Field(
+            default=0.1, gt=0, description="CPU seconds per OMPL solve of one leg (its own core's time: a loaded "
+                                           "machine searches as long as an idle one)")
         fallback: Literal["none", "relax", "unconstrained", "relax-then-unconstrained"] = Field(
             default="unconstrained",
             description="a leg not planned in its tube: given up (none), planned in wider tubes (relax), planned "
@@ -466,26 +494,49 @@ class ConstrainedOMPL:
         T = problem.waypoints - 1
         tau = guidance.timesteps_for(T)
         K = len(tau)
+        memo = self._memo(problem)
+
+        def seeded_ik(k, seed):  # from its seed alone: deterministic, no random draw, so memoised
+            key = (guidance.poses[k].tobytes(), np.asarray(seed, float).tobytes())
+            if key not in memo:
+                memo[key] = robot.ik(guidance.poses[k], rng, seed_q=seed, attempts=1)
+            return memo[key]
+
         found: list[list[np.ndarray]] = [[] for _ in range(K)]
         chains = ((range(1, K - 1), problem.start), (range(K - 2, 0, -1), problem.goal))
         for order, previous in chains:
             for k in order:
-                q = robot.ik(guidance.poses[k], rng, seed_q=previous, attempts=1)
+                q = seeded_ik(k, previous)
                 if q is not None:
                     found[k].append(q)
                     previous = q
         out = [np.asarray(problem.start, float)[None]]
         for k in range(1, K - 1):
-            q = robot.ik(guidance.poses[k], rng, seed_q=guidance.configurations[k],
-                         attempts=1 if found[k] else o.ik_attempts)
-            out.append(self.valid_twins(robot, found[k] + ([q] if q is not None else []), validity))
+            q = seeded_ik(k, guidance.configurations[k])
+            if q is None and not found[k]:
+                q = robot.ik(guidance.poses[k], rng, attempts=o.ik_attempts)
+            out.append(self.valid_twins(robot, found[k] + ([q] if q is not None else []), validity, memo))
         return out + [np.asarray(problem.goal, float)[None]]
 
+    def _memo(self, problem: PlanningProblem) -> dict:
+        """Seeded IK solutions and validity verdicts of one problem (its sensed map and ends), kept
+        across the queries of an episode: later guidances revisit most of the same vertices."""
+        key = (id(problem.sensed), problem.start.tobytes(), problem.goal.tobytes())
+        if getattr(self, "_memo_key", None) != key:
+            self._memo_key, self._memo_store = key, {}
+        return self._memo_store
+
     @staticmethod
-    def valid_twins(robot, configurations, validity: SensedValidity) -> np.ndarray:
+    def valid_twins(robot, configurations, validity: SensedValidity, memo: dict | None = None) -> np.ndarray:
         """Every twin of the configurations that is valid on the sensed map, duplicates removed, (m,d)."""
-        twins = [t for q in configurations for t in twins_of(robot, q)]
-        twins = [np.clip(t, robot.lower, robot.upper) for t in twins if validity.is_valid(t)]
+        memo = {} if memo is None else memo
+        twins = []
+        for t in (t for q in configurations for t in twins_of(robot, q)):
+            key = ("valid", t.tobytes())
+            if key not in memo:
+                memo[key] = validity.is_valid(t)
+            if memo[key]:
+                twins.append(np.clip(t, robot.lower, robot.upper))
         if not twins:
             return np.zeros((0, robot.dof))
         return np.unique(np.round(np.array(twins), 9), axis=0)
@@ -528,10 +579,11 @@ class ConstrainedOMPL:
             leg = plan_tube_leg(problem.robot, qa, goals, end_pose, n, validity, radius=radius,
                                 orientation_tolerance=(o.orientation_tolerance * radius / o.tube_radius
                                                        if o.orientation else None),
-                                space=o.space, planner=o.planner, timeout=min(o.time_per_leg, budget.remaining()),
+                                space=o.space, planner=o.planner, timeout=o.time_per_leg, wall=budget.remaining(),
                                 delta=o.delta,
                                 first_solution=o.first_solution, direct_first=o.direct_first, attempts=o.attempts,
-                                margin=o.leg_margin, samples=o.samples, seed=int(rng.integers(2**31 - 1)),
+                                margin=o.leg_margin, samples=o.samples, resolution=o.check_resolution,
+                                seed=int(rng.integers(2**31 - 1)),
                                 kinematics=self.ee)
             spent += leg.seconds
             tries.append((radius, leg.mode if leg.path is not None else leg.status, round(leg.seconds, 4)))
@@ -601,12 +653,12 @@ class ConstrainedOMPL:
     def tube_excess(self, legs: list[Leg], validity: SensedValidity) -> float:
         """How far (m) the end effector leaves the nominal tube (``tube_radius``) anywhere along the
         legs planned in a tube, between waypoints too (the trajectory is straight in joint space
-        between them; checked at the validity's sub-steps); unconstrained legs are not counted."""
+        between them; checked every ``check_resolution`` rad); unconstrained legs are not counted."""
         worst = 0.0
         for leg in legs:
             if leg.tube is None or leg.mode == "unconstrained":
                 continue
-            Q = np.vstack([validity.substeps(a, b) for a, b in zip(leg.path[:-1], leg.path[1:])])
+            Q = np.vstack([subdivide(a, b, self.options.check_resolution) for a, b in zip(leg.path[:-1], leg.path[1:])])
             worst = max(worst, float(leg.tube.segment_distance(self.ee.positions(Q)).max()) - self.options.tube_radius)
         return max(worst, 0.0)
 
@@ -622,7 +674,7 @@ class ConstrainedOMPL:
         tried, its waypoint range, mode, tube radius, status, seconds, the plans it tried and
         whether it is a branch switch; ``details["skipped_poses"]``: guidance timesteps left out."""
         o = self.options
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), time.process_time()
         robot, T = problem.robot, problem.waypoints - 1
         validity = SensedValidity(robot, problem.sensed.boxes, o.clearance, o.check_resolution)
         self.ee = EndEffector(robot)
@@ -663,8 +715,8 @@ class ConstrainedOMPL:
         total = time.perf_counter() - t0
         return PlanResult(
             waypoints=W, status=status, violations=violations, iterations=len(records),
-            timings={"total": total, "ompl": sum(leg.solve_seconds for leg in legs),
-                     "collision": validity.seconds},
+            timings={"total": total, "cpu": time.process_time() - cpu0,
+                     "ompl": sum(leg.solve_seconds for leg in legs), "collision": validity.seconds},
             valid_on_sensed_map=valid,
             details={"legs": records, "skipped_poses": sorted(skipped),
                      "modes": {m: modes.count(m) for m in sorted(set(modes))}},
