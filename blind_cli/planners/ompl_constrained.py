@@ -130,6 +130,30 @@ class EndEffector:
         """(n,3) end-effector positions of configurations (n,d)."""
         return np.array([self(q)[0][:3, 3] for q in np.atleast_2d(Q)])
 
+    def reach(self, target: np.ndarray, seed: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+              iterations: int = 100, damping: float = 1e-4, max_step: float = 0.5,
+              tol_pos: float = 1e-3, tol_rot: float = 1e-2) -> tuple[np.ndarray, float, float]:
+        """The configuration nearest ``target`` (4,4) that damped Gauss–Newton finds from ``seed``
+        within the joint limits, with its position (m) and orientation (rad) errors: an exact IK
+        solution when both are within tolerance, else the closest it came (a pose just out of
+        reach, e.g. with the torso at its limit, is still approached). Deterministic."""
+        q = np.clip(np.asarray(seed, float), lower, upper)
+        best = (q, np.inf, np.inf)
+        for _ in range(iterations):
+            F, J = self(q)
+            E = target[:3, :3].T @ F[:3, :3]
+            r = np.concatenate([F[:3, 3] - target[:3, 3], pin.log3(E)])
+            pos, rot = float(np.linalg.norm(r[:3])), float(np.linalg.norm(r[3:]))
+            if pos + rot < best[1] + best[2]:
+                best = (q, pos, rot)
+            if pos <= tol_pos and rot <= tol_rot:
+                break
+            A = np.vstack([J[:3], pin.Jlog3(E) @ (F[:3, :3].T @ J[3:])])
+            dq = -A.T @ np.linalg.solve(A @ A.T + damping * np.eye(6), r)
+            dq *= min(1.0, max_step / (np.abs(dq).max() + 1e-12))
+            q = np.clip(q + dq, lower, upper)
+        return best
+
 
 # --- the constraint ----------------------------------------------------------------------------
 
@@ -460,6 +484,9 @@ class ConstrainedOMPL:
         unconstrained_timeout: float = Field(
             default=0.5, gt=0, description="seconds of an unconstrained fallback leg (and of the unguided plan)")
         ik_attempts: int = Field(default=3, gt=0, description="IK random restarts for a guidance pose no seeded IK reaches")
+        reach_tolerance: float = Field(
+            default=0.03, ge=0, description="a guidance pose no IK reaches is approached when the closest "
+                                            "configuration comes this near (m; and within orientation_tolerance)")
         clearance: float = Field(default=0.0, ge=0, description="distance kept from sensed obstacles (m)")
         check_resolution: float = Field(default=0.02, gt=0, description="joint step of every validity check (rad)")
 
@@ -479,16 +506,20 @@ class ConstrainedOMPL:
     # -- the legs' ends --------------------------------------------------------------------
 
     def candidates(self, problem: PlanningProblem, guidance: Guidance, validity: SensedValidity,
-                   rng: np.random.Generator) -> list[np.ndarray]:
+                   rng: np.random.Generator) -> tuple[list[np.ndarray], list[np.ndarray], dict[int, float]]:
         """Per guidance pose, configurations reaching it that are valid on the sensed map, (m_k,d)
-        (start and goal: themselves alone; a pose without any: (0,d)).
+        (start and goal: themselves alone; a pose without any: (0,d)), the pose each leg there
+        ends at, and the timesteps of poses only approached, with the distance left (m).
 
-        IK is solved along a chain from the start (each pose seeded at the previous one's
-        solution), along a chain back from the goal, and seeded from the vertex's stored
-        configuration (the demonstration's branch), each from its seed alone (random restarts,
-        which land on any branch, only when all three fail: ``ik_attempts``); every twin of those
+        IK (:meth:`EndEffector.reach`) is solved along a chain from the start (each pose seeded
+        at the previous one's solution), along a chain back from the goal, and seeded from the
+        vertex's stored configuration (the demonstration's branch); random restarts (which land
+        on any branch: ``ik_attempts``) only when none converges. Every twin of the solutions
         (``Robot.equivalent_configurations``: the same pose, another branch of Fetch's
-        roll-flex-roll joints) is a candidate.
+        roll-flex-roll joints) is a candidate. A pose no IK reaches (registration may move a
+        vertex out of reach) is approached: the closest solution, within ``reach_tolerance`` and
+        ``orientation_tolerance``, and its twins stand in for it, and its legs end at the pose
+        it reaches.
         """
         robot, o = problem.robot, self.options
         T = problem.waypoints - 1
@@ -496,27 +527,41 @@ class ConstrainedOMPL:
         K = len(tau)
         memo = self._memo(problem)
 
-        def seeded_ik(k, seed):  # from its seed alone: deterministic, no random draw, so memoised
-            key = (guidance.poses[k].tobytes(), np.asarray(seed, float).tobytes())
+        def reach(k, seed):  # deterministic (no random draw), so memoised across the episode's queries
+            key = ("reach", guidance.poses[k].tobytes(), np.asarray(seed, float).tobytes())
             if key not in memo:
-                memo[key] = robot.ik(guidance.poses[k], rng, seed_q=seed, attempts=1)
+                memo[key] = self.ee.reach(guidance.poses[k], seed, robot.lower, robot.upper)
             return memo[key]
 
-        found: list[list[np.ndarray]] = [[] for _ in range(K)]
+        exact = lambda r: r[1] <= 1e-3 and r[2] <= 1e-2  # noqa: E731  (Robot.ik's tolerances)
+        found: list[list[tuple]] = [[] for _ in range(K)]
         chains = ((range(1, K - 1), problem.start), (range(K - 2, 0, -1), problem.goal))
         for order, previous in chains:
             for k in order:
-                q = seeded_ik(k, previous)
-                if q is not None:
-                    found[k].append(q)
-                    previous = q
-        out = [np.asarray(problem.start, float)[None]]
+                r = reach(k, previous)
+                found[k].append(r)
+                previous = r[0]
+        out, ends, approached = [np.asarray(problem.start, float)[None]], [robot.fk(problem.start)], {}
         for k in range(1, K - 1):
-            q = seeded_ik(k, guidance.configurations[k])
-            if q is None and not found[k]:
-                q = robot.ik(guidance.poses[k], rng, attempts=o.ik_attempts)
-            out.append(self.valid_twins(robot, found[k] + ([q] if q is not None else []), validity, memo))
-        return out + [np.asarray(problem.goal, float)[None]]
+            found[k].append(reach(k, guidance.configurations[k]))
+            solutions = [r[0] for r in found[k] if exact(r)]
+            end_pose = guidance.poses[k]
+            if not solutions:
+                key = ("restart", guidance.poses[k].tobytes())
+                if key not in memo:
+                    memo[key] = robot.ik(guidance.poses[k], rng, attempts=o.ik_attempts)
+                if memo[key] is not None:
+                    solutions = [memo[key]]
+            if not solutions:
+                q, position, angle = min(found[k], key=lambda r: r[1] / o.reach_tolerance + r[2] / o.orientation_tolerance)
+                if position <= o.reach_tolerance and angle <= o.orientation_tolerance:
+                    solutions, end_pose = [q], self.ee(q)[0].copy()
+                    approached[int(tau[k])] = position
+            out.append(self.valid_twins(robot, solutions, validity, memo))
+            ends.append(end_pose)
+        out.append(np.asarray(problem.goal, float)[None])
+        ends.append(robot.fk(problem.goal))
+        return out, ends, approached
 
     def _memo(self, problem: PlanningProblem) -> dict:
         """Seeded IK solutions and validity verdicts of one problem (its sensed map and ends), kept
@@ -619,13 +664,14 @@ class ConstrainedOMPL:
         tried, and the skipped timesteps.
         """
         robot = problem.robot
-        options = self.candidates(problem, guidance, validity, rng)
+        options, ends, approached = self.candidates(problem, guidance, validity, rng)
+        self.approached = approached
         kept = [k for k in range(len(options)) if len(options[k])]  # start and goal always
         skipped = [int(guidance.timesteps[k]) for k in range(len(options)) if not len(options[k])]
         tau = np.asarray(guidance.timesteps, dtype=int)[kept]
         options = [options[k] for k in kept]
         K = len(kept)
-        end_poses = [guidance.poses[k] for k in kept[:-1]] + [robot.fk(problem.goal)]
+        end_poses = [ends[k] for k in kept]
         to_go = [np.zeros(1)] * K  # cost from each candidate of pose k to the goal
         for k in range(K - 2, -1, -1):
             step = self.step_costs(robot, options[k], options[k + 1], end_poses[k + 1], int(tau[k + 1] - tau[k]), k)
@@ -684,9 +730,10 @@ class ConstrainedOMPL:
                                     max(timeout, 1e-3), int(rng.integers(2**31 - 1)))
             legs = [Leg(jp.path, "unconstrained" if jp.path is not None else "failed", None, jp.status,
                         jp.seconds, jp.solve_seconds)]
-            records, skipped = [legs[0].record(0, T)], []
+            records, skipped, approached = [legs[0].record(0, T)], [], {}
         else:
             legs, records, skipped = self.walk(problem, guidance, validity, rng, budget)
+            approached = self.approached
         failed = not legs or legs[-1].path is None
         if failed:
             s = np.linspace(0.0, 1.0, T + 1)[:, None]
@@ -719,5 +766,6 @@ class ConstrainedOMPL:
                      "ompl": sum(leg.solve_seconds for leg in legs), "collision": validity.seconds},
             valid_on_sensed_map=valid,
             details={"legs": records, "skipped_poses": sorted(skipped),
+                     "approached_poses": {str(t): round(d, 5) for t, d in approached.items()},
                      "modes": {m: modes.count(m) for m in sorted(set(modes))}},
         )
