@@ -154,7 +154,7 @@ def test_what_changed_says_which_costs_moved_and_where_the_guidance_goes(two_rou
 
     # the same route proposed again: the person is told it repeats what they called bad, and why
     repeats = repeated_bad_edges(first, units, [(first, units, critique)])
-    assert repeats == {1: ["you called this edge bad in proposal 1 (segment 2 there)"]}
+    assert repeats == {1: ["proposal 1 (segment 2 there)"]}
     why = why_kept(g, before, int(first.edges[1]))
     m = re.search(r"it costs ([\d.]+) through this edge and ([\d.]+) by the best of the (\d+) other", why)
     assert m and float(m.group(1)) <= float(m.group(2)), why
@@ -213,8 +213,8 @@ def test_a_repeated_bad_edge_is_pointed_out_and_times_and_truth_are_recorded(sce
     assert critic.told == ["What changed: nothing is learned without a task model; the next proposal is planned afresh."]
     critic.review(problem, Q, guidance)  # the same guidance again
     again = critic.shown[1]
-    assert again.query == 2 and "you called this edge bad in proposal 1 (segment 3 there)" in again.facts[2].remarks
-    assert any(n.startswith("Segment 3 repeats an edge you called bad") for n in again.notes)
+    assert again.query == 2 and "you called it bad in proposal 1 (segment 3 there)" in again.facts[2].remarks
+    assert any(n.startswith("Segment 3 is an edge you called bad in proposal 1 (segment 3 there)") for n in again.notes)
 
 
 def test_the_terminal_asks_again_before_accepting_a_trajectory_through_the_sensed_map(scenario, robot):
@@ -326,3 +326,26 @@ def test_the_view_draws_the_robots_own_meshes_when_a_package_has_them(problem, p
     v, f = read_stl(_mesh_sources("fetch")["wrist_roll_link"][0])
     v2, f2 = thin(v, f, 100)
     assert len(f2) <= 100 < len(f) and np.ptp(v2, axis=0).max() <= np.ptp(v, axis=0).max() + 1e-9
+
+
+def test_a_session_stopped_midway_keeps_every_answer_given(tmp_path):
+    """The person stops after one critique (here: their input ends): episode.json holds it, unfinished."""
+    import yaml
+    from typer.testing import CliRunner
+
+    from blind_cli.app import app
+    from blind_cli.scenario import resolve_scenario
+
+    data = yaml.safe_load(resolve_scenario("fetch_box").read_text())
+    data["critic"] = {"name": "terminal", "options": {"assume_tty": True, "png": False, "html": False}}
+    scenario = tmp_path / "person.yaml"
+    scenario.write_text(yaml.safe_dump(data))
+    out = tmp_path / "run"
+    result = CliRunner().invoke(app, ["solve", str(scenario), "-m", "p-trajopt", "--seed", "1", "-q", "3",
+                                      "--participant", "p9", "-o", str(out)], input="n\nbad: 1-3\ngood: 4-20\n")
+    assert result.exit_code != 0 and "input ended" in str(result.exception)
+    record = json.loads((out / "episode.json").read_text())
+    assert record["finished"] is False and record["n_queries"] == 1
+    q = record["queries"][0]
+    assert q["critique"]["unit"] == "trajectory segment" and q["critique"]["good"][:4] == [False, False, False, True]
+    assert q["person"]["participant"] == "p9" and [a["answer"] for a in q["person"]["answers"]][:2] == ["n", "bad: 1-3"]

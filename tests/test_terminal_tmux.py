@@ -107,7 +107,7 @@ def test_a_person_answers_blind_solve_in_a_real_terminal(tmp_path):
     times = [a["t_s"] for a in person["answers"]]
     assert times == sorted(times) and person["decide_s"] == times[0] <= person["total_s"] == times[-1]
     assert len(person["truth_good"]) == n
-    assert second_q["accepted"] and second_q["person"]["answers"][0]["answer"] == "y"
+    assert second_q["accepted"] and second_q["person"]["answers"][0]["answer"] == "y" and record["finished"] is True
 
     result = CliRunner().invoke(app, ["report", str(out)], terminal_width=160)
     assert result.exit_code == 0, result.output

@@ -38,7 +38,7 @@ def solve(
     participant: str = typer.Option(None, "--participant", help="a person critic: who answers (recorded in episode.json)"),
 ) -> None:
     """Run BLIND (Algorithm 1) on one problem: guidance, guided TrajOpt, critique, learning."""
-    from blind_cli.loop import EpisodeStreams
+    from blind_cli.loop import Episode, EpisodeStreams
     from blind_cli.loop import solve as run_algorithm_1
     from blind_cli.methods import build_critic, build_method, needs_person
     from blind_cli.record import episode_record
@@ -67,6 +67,14 @@ def solve(
     out.mkdir(parents=True, exist_ok=True)
     console.print(f"[bold]{sc.name}[/] · method [bold]{method}[/] · critic {critic or sc.critic.name} · seed {seed}")
 
+    answered = []
+
+    def write(episode, finished: bool) -> None:
+        record = episode_record(episode, problem, sc.name) | {"finished": finished}
+        tmp = out / "episode.json.tmp"
+        tmp.write_text(json.dumps(record, indent=1))
+        tmp.replace(out / "episode.json")  # never half a file
+
     def show(q):
         g = "-" if q.guidance is None else str(len(q.guidance))
         verdict = "[green]accepted[/]" if q.critique.accepted else "[red]rejected[/]"
@@ -74,7 +82,10 @@ def solve(
             f"query {q.index}: guidance {g} poses · plan {q.plan.status} in {q.timings['plan']:.2f} s"
             f" · {verdict} {_labels(q)} · learner {q.timings['learner']:.2f} s"
         )
-        plot_critique(out / f"query_{q.index:02d}.png", problem, q.plan.waypoints, q.guidance, q.critique)
+        answered.append(q)  # a session stopped later keeps every answer given so far
+        write(Episode(method, seed, bool(q.critique.accepted), list(answered)), finished=False)
+        if not person:  # a person critic writes its own pictures, while the person waits less
+            plot_critique(out / f"query_{q.index:02d}.png", problem, q.plan.waypoints, q.guidance, q.critique)
 
     streams = EpisodeStreams.of(seed, method)  # the same streams as benchmark episode (seed, method)
     try:
@@ -83,7 +94,7 @@ def solve(
     finally:
         if hasattr(judge, "close"):  # the browser critic: tell the page, stop serving
             judge.close()
-    (out / "episode.json").write_text(json.dumps(episode_record(episode, problem, sc.name), indent=1))
+    write(episode, finished=True)
     outcome = "[green]success[/]" if episode.success else f"[red]no accepted trajectory in {max_q} queries[/]"
     console.print(f"{outcome} after {len(episode.queries)} quer{'y' if len(episode.queries) == 1 else 'ies'}"
                   f" · {episode.timings['total']:.1f} s · wrote {out / 'episode.json'} and {len(episode.queries)} picture(s)")

@@ -38,7 +38,8 @@ def unit_remarks(seen: float, clearance: float, safe_distance: float) -> tuple[s
 
 def repeated_bad_edges(guidance: Guidance | None, units: LabelUnits,
                        history: list[tuple[Guidance | None, LabelUnits, Critique]]) -> dict[int, list[str]]:
-    """Units (0-based) whose guidance edge the person called bad in an earlier proposal → remarks."""
+    """Units (0-based) whose guidance edge the person called bad in an earlier proposal → where:
+    ``["proposal 1 (segment 4 there)", ...]``."""
     if guidance is None:
         return {}
     out: dict[int, list[str]] = {}
@@ -48,7 +49,7 @@ def repeated_bad_edges(guidance: Guidance | None, units: LabelUnits,
                 continue
             where = np.flatnonzero(past.edges == edge)
             if len(where) and not past_units.labels(critique.segment_labels)[where[0]]:
-                out.setdefault(k, []).append(f"you called this edge bad in proposal {i} (segment {where[0] + 1} there)")
+                out.setdefault(k, []).append(f"proposal {i} (segment {where[0] + 1} there)")
     return out
 
 
@@ -87,7 +88,7 @@ def notes(proposal: "Proposal", repeats: dict[int, list[str]], last: "Learned | 
         out.append(f"Segment{'s' if len(blind) > 1 else ''} {number_spans([k + 1 for k in blind])} move mostly "
                    "through space the camera never saw: the planner took it as free.")
     for k, remarks in sorted(repeats.items()):
-        line = f"Segment {k + 1} repeats an edge you called bad ({'; '.join(remarks)})"
+        line = f"Segment {k + 1} is an edge you called bad in {' and in '.join(remarks)}"
         if last is not None and last.roadmap is not None and last.after is not None and proposal.guidance is not None:
             line += ": " + why_kept(last.roadmap, last.after, int(proposal.guidance.edges[k]))
         out.append(line + ".")

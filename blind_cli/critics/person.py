@@ -191,7 +191,8 @@ class PersonCritic:
         facts = self.unit_facts(problem, Q, units)
         repeats = explain.repeated_bad_edges(guidance, units, [(p.guidance, p.units, c) for p, c in history])
         facts = [UnitFacts(f.first, f.last, f.ee_start, f.ee_end, f.seen, f.sensed_clearance,
-                           f.remarks + tuple(repeats.get(k, ()))) for k, f in enumerate(facts)]
+                           f.remarks + tuple(f"you called it bad in {where}" for where in repeats.get(k, ())))
+                 for k, f in enumerate(facts)]
         proposal = Proposal(problem, Q, guidance, units, facts, len(history) + 1, stem)
         proposal.notes = explain.notes(proposal, repeats, self._last_learned.get(seed),
                                        problem.planning.safe_distance)
