@@ -10,6 +10,8 @@ third-party plugin gets the same error messages as a built-in one.
 
 from __future__ import annotations
 
+import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -18,14 +20,27 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from blind_cli.errors import BlindError
 
-Vec3 = tuple[float, float, float]
+# Bounds. Every number of a scenario is finite (no NaN or inf anywhere: ``Strict``) and within a
+# range a robot workspace can have, so that a value which validates also runs: positions within
+# WORKSPACE metres of the robot base, angles within one turn, counts within what a run can hold.
+WORKSPACE = 100.0  # m
+TURN = 6.2832  # rad: 2π, rounded up so that 6.2832 written for a full turn is accepted
+SEED_MAX = 10**12  # seeds are stored as SQLite integers (int64); far below, seed + offsets included
+
+Coordinate = Annotated[float, Field(ge=-WORKSPACE, le=WORKSPACE)]
+Length = Annotated[float, Field(gt=0, le=WORKSPACE)]
+Extent = Annotated[float, Field(ge=0, le=WORKSPACE)]
+Angle = Annotated[float, Field(ge=-TURN, le=TURN)]  # rad
+Degrees = Annotated[float, Field(ge=-360, le=360)]
+Vec3 = tuple[Coordinate, Coordinate, Coordinate]
+Rpy = tuple[Angle, Angle, Angle]
 Range = tuple[float, float]
 
 
 class Strict(BaseModel):
-    """Base of every scenario model: unknown keys are errors, values are immutable."""
+    """Base of every scenario model: unknown keys are errors, values are immutable, numbers finite."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def _ordered(value: Range) -> Range:
@@ -43,14 +58,14 @@ class RobotSpec(Strict):
     )
     end_effector_frame: str | None = None
     camera_frame: str | None = None
-    fixed_joints: dict[str, float] = Field(
+    fixed_joints: dict[str, Coordinate] = Field(
         default_factory=dict, description="values of joints that are not planned (head, fingers)"
     )
 
 
 class Pose(Strict):
     position: Vec3 = (0.0, 0.0, 0.0)
-    rpy: Vec3 = Field(default=(0.0, 0.0, 0.0), description="roll, pitch, yaw in radians")
+    rpy: Rpy = Field(default=(0.0, 0.0, 0.0), description="roll, pitch, yaw in radians")
 
 
 class Primitive(Strict):
@@ -58,7 +73,7 @@ class Primitive(Strict):
 
     name: str = ""
     type: Literal["box", "cylinder", "sphere"]
-    size: list[float]
+    size: list[Length] = Field(max_length=3)
     pose: Pose = Pose()
     sensed: bool = Field(default=True, description="false: the sensor cannot detect it (e.g. glass)")
 
@@ -75,15 +90,15 @@ class Primitive(Strict):
 class SceneSpec(Strict):
     """The TRUE scene (what the person sees), in the robot base frame, before variation."""
 
-    objects: list[Primitive] = Field(min_length=1)
+    objects: list[Primitive] = Field(min_length=1, max_length=10_000)
 
 
 class VariationSpec(Strict):
     """How training and test scenes differ: a planar offset and a yaw of the whole scene about a pivot."""
 
-    x: Range = (0.0, 0.0)
-    y: Range = (0.0, 0.0)
-    yaw_deg: Range = (0.0, 0.0)
+    x: tuple[Coordinate, Coordinate] = (0.0, 0.0)
+    y: tuple[Coordinate, Coordinate] = (0.0, 0.0)
+    yaw_deg: tuple[Degrees, Degrees] = (0.0, 0.0)
     pivot: Vec3 = Field(default=(0.0, 0.0, 0.0), description="point the yaw turns about")
 
     _x = field_validator("x")(_ordered)
@@ -91,20 +106,23 @@ class VariationSpec(Strict):
     _yaw = field_validator("yaw_deg")(_ordered)
 
 
+MAX_CELLS_PER_RAY = 1000  # OctoMap traces every reading cell by cell; its keys reach ±32768 cells
+
+
 class SensorSpec(Strict):
     """A pinhole depth camera at the robot's camera frame, integrated into an OctoMap."""
 
-    width: int = Field(default=160, gt=0, description="image columns (rays)")
-    height: int = Field(default=120, gt=0, description="image rows (rays)")
+    width: int = Field(default=160, gt=0, le=8192, description="image columns (rays)")
+    height: int = Field(default=120, gt=0, le=8192, description="image rows (rays)")
     fov_deg: float = Field(default=60.0, gt=0, lt=180, description="horizontal field of view")
-    min_range: float = Field(default=0.35, ge=0)
-    max_range: float = Field(default=4.5, gt=0)
-    resolution: float = Field(default=0.04, gt=0, description="OctoMap voxel edge (m)")
-    scan_pan_deg: list[float] = Field(
-        default_factory=lambda: [0.0], min_length=1,
+    min_range: float = Field(default=0.35, ge=0, le=WORKSPACE)
+    max_range: float = Field(default=4.5, gt=0, le=WORKSPACE)
+    resolution: float = Field(default=0.04, ge=0.001, le=1.0, description="OctoMap voxel edge (m)")
+    scan_pan_deg: list[Degrees] = Field(
+        default_factory=lambda: [0.0], min_length=1, max_length=64,
         description="head scan: pan offsets (deg) about the pan frame's z axis; every (pan, tilt) view is fused into one OctoMap")
-    scan_tilt_deg: list[float] = Field(
-        default_factory=lambda: [0.0], min_length=1,
+    scan_tilt_deg: list[Degrees] = Field(
+        default_factory=lambda: [0.0], min_length=1, max_length=64,
         description="head scan: tilt offsets (deg) about the tilt frame's y axis (negative looks up)")
     pan_frame: str = Field(default="head_pan_link", description="frame whose z axis the head pans about")
     tilt_frame: str = Field(default="head_tilt_link", description="frame whose y axis the head tilts about")
@@ -119,21 +137,30 @@ class SensorSpec(Strict):
             raise ValueError("min_range must be below max_range")
         return self
 
+    @field_validator("resolution")
+    @classmethod
+    def _cells_per_ray(cls, resolution: float, info) -> float:
+        max_range = info.data.get("max_range")
+        if max_range is not None and max_range / resolution > MAX_CELLS_PER_RAY:
+            raise ValueError(f"a reading may cross at most {MAX_CELLS_PER_RAY} cells: max_range / resolution is "
+                             f"{max_range:g} / {resolution:g}; coarsen resolution or shorten max_range")
+        return resolution
+
 
 class RegionSpec(Strict):
     """A box of end-effector positions: centre ± tolerance, in the scene frame (moves with the scene);
     or one joint configuration (a MoveIt request's start state or joint goal), used as it is."""
 
     center: Vec3 | None = Field(default=None, description="centre of the end-effector region (m)")
-    configuration: list[float] | None = Field(
-        default=None, min_length=1,
+    configuration: list[Coordinate] | None = Field(
+        default=None, min_length=1, max_length=64,
         description="planning-joint values (robot.planning_joints order): this very configuration, no IK sampling "
                     "and no clearance check; it does not move with the scene's variation")
-    tolerance: Vec3 = (0.1, 0.1, 0.1)
+    tolerance: tuple[Extent, Extent, Extent] = (0.1, 0.1, 0.1)
     frame: Literal["scene", "base"] = Field(
         default="scene", description="scene: the region moves with the varied scene; base: fixed"
     )
-    orientation_rpy: Vec3 = Field(
+    orientation_rpy: Rpy = Field(
         default=(0.0, 0.0, 0.0), description="end-effector orientation (base frame, before the scene's yaw)"
     )
 
@@ -158,33 +185,33 @@ class ProblemSpec(Strict):
 
     start: RegionSpec
     goal: RegionSpec
-    orientation_tolerance: float = Field(default=0.0, ge=0, description="random tilt (rad) allowed")
-    ik_attempts: int = Field(default=200, gt=0, description="IK samples before giving up")
+    orientation_tolerance: float = Field(default=0.0, ge=0, le=3.1416, description="random tilt (rad) allowed")
+    ik_attempts: int = Field(default=200, gt=0, le=10_000, description="IK samples before giving up")
     ik_candidates: int = Field(
-        default=1, gt=0, description="IK solutions per sampled pose; the one farthest from the true obstacles is kept")
+        default=1, gt=0, le=100, description="IK solutions per sampled pose; the one farthest from the true obstacles is kept")
 
 
 class RoadmapSpec(Strict):
     """The task model G (paper Sec. III-A)."""
 
-    demos: int = Field(default=10, gt=0, description="training scenes, one demonstration each")
+    demos: int = Field(default=10, gt=0, le=10_000, description="training scenes, one demonstration each")
     demo_planner: str = Field(default="RRTConnect", description="OMPL geometric planner for demos")
-    demo_timeout: float = Field(default=2.0, gt=0, description="seconds per OMPL solve")
-    demo_retries: int = Field(default=5, ge=0, description="new problems tried when a demo plan fails")
+    demo_timeout: float = Field(default=2.0, gt=0, le=3600, description="seconds per OMPL solve")
+    demo_retries: int = Field(default=5, ge=0, le=100, description="new problems tried when a demo plan fails")
     vet: bool = Field(default=False, description="show every demonstration to the critic in its own training scene and build G "
                                                "from the accepted ones only; false: the paper's G, colliding demos kept")
-    vet_slots: int = Field(default=400, gt=0, description="with vet: demonstrations planned at most to find `demos` accepted ones")
-    keyposes: int = Field(default=11, ge=2, description="roadmap vertices per demonstration")
-    k: int = Field(default=3, ge=0, description="cross edges per vertex to other demos")
-    radius: float = Field(default=0.25, gt=0, description="cross edge radius (m, end-effector position)")
-    connect_k: int = Field(default=4, gt=0, description="edges from start / to goal")
-    switch_cost: float = Field(default=0.0, ge=0, description="base cost of a cross edge between two demonstrations (m of "
+    vet_slots: int = Field(default=400, gt=0, le=100_000, description="with vet: demonstrations planned at most to find `demos` accepted ones")
+    keyposes: int = Field(default=11, ge=2, le=1000, description="roadmap vertices per demonstration")
+    k: int = Field(default=3, ge=0, le=100, description="cross edges per vertex to other demos")
+    radius: float = Field(default=0.25, gt=0, le=WORKSPACE, description="cross edge radius (m, end-effector position)")
+    connect_k: int = Field(default=4, gt=0, le=1000, description="edges from start / to goal")
+    switch_cost: float = Field(default=0.0, ge=0, le=1e6, description="base cost of a cross edge between two demonstrations (m of "
                                                            "end-effector length): guidance keeps to one demonstrated "
                                                            "route unless switching saves this much (ours)")
     features: str = Field(default="paper", description="edge feature set")
     register_demos: bool = Field(default=False, description="move each demo's poses by the planar motion between the sensed "
                                                       "footprint of its training scene and the problem's (ours)")
-    check_resolution: float = Field(default=0.02, gt=0, description="joint-space step for segment checks (rad)")
+    check_resolution: float = Field(default=0.02, ge=1e-3, le=1.0, description="joint-space step for segment checks (rad)")
 
 
 class PluginSection(Strict):
@@ -194,13 +221,13 @@ class PluginSection(Strict):
 
 class PlannerSection(PluginSection):
     name: str = "trajopt"
-    waypoints: int = Field(default=21, ge=3, description="T + 1 waypoints of every trajectory")
-    safe_distance: float = Field(default=0.02, ge=0, description="d_s of eq. (1d), metres")
+    waypoints: int = Field(default=21, ge=3, le=1000, description="T + 1 waypoints of every trajectory")
+    safe_distance: float = Field(default=0.02, ge=0, le=1.0, description="d_s of eq. (1d), metres")
 
 
 class CriticSection(PluginSection):
     name: str = "oracle"
-    safety_margin: float = Field(default=0.0, ge=0, description="clearance below which a segment is bad (m)")
+    safety_margin: float = Field(default=0.0, ge=0, le=1.0, description="clearance below which a segment is bad (m)")
 
 
 class LearnerSection(PluginSection):
@@ -238,20 +265,21 @@ def _paper_methods() -> dict[str, MethodSpec]:
 
 
 class BenchmarkSpec(Strict):
-    problems: int = Field(default=100, gt=0)
-    max_queries: int = Field(default=10, gt=0, description="max_q of Algorithm 1 (also for blind solve)")
+    problems: int = Field(default=100, gt=0, le=100_000)
+    max_queries: int = Field(default=10, gt=0, le=1000, description="max_q of Algorithm 1 (also for blind solve)")
     methods: list[str] = Field(default_factory=lambda: ["p-trajopt", "r-blind", "p-blind", "blind"])
 
 
 class SeedSpec(Strict):
     """Where the seeded generators start: training and test problems never share a seed."""
 
-    train: int = 1_000_000
-    test: int = 0
+    train: int = Field(default=1_000_000, ge=0, le=SEED_MAX)
+    test: int = Field(default=0, ge=0, le=SEED_MAX)
 
 
 class Scenario(Strict):
-    name: str
+    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=100,
+                      description="names the cache and output files: letters, digits, _ . -")
     description: str = ""
     robot: RobotSpec = RobotSpec()
     scene: SceneSpec
@@ -286,8 +314,10 @@ def _loc(loc: tuple) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        else:
+        elif re.fullmatch(r"[\w+.-]+", str(part), flags=re.ASCII):
             out += ("." if out else "") + str(part)
+        else:  # a key of the user's with spaces or control characters: quoted, so the line stays one line
+            out += f"[{str(part)!r}]"
     return out or "(top level)"
 
 
@@ -300,7 +330,7 @@ def format_validation_errors(source: str, err: ValidationError, prefix: str = ""
         path = _loc(loc)
         if prefix:
             path = prefix + ("" if path.startswith("[") else ".") + path if path != "(top level)" else prefix
-        msg = e["msg"]
+        msg = e["msg"].removeprefix("Value error, ")
         if e["type"] == "extra_forbidden":
             msg = "unknown key (not a setting of this section)"
         elif e["type"] == "missing":
@@ -369,7 +399,23 @@ def scenario_errors(path: Path) -> tuple[Scenario | None, list[str]]:
         registry.get("robots", scenario.robot.name)
     except registry.PluginError as exc:
         errors.append(f"{path}: robot.name: {exc}")
+    if not errors:
+        from blind_cli.resources import scenario_resource_errors
+
+        errors.extend(f"{path}: {line}" for line in scenario_resource_errors(scenario))
     return scenario, errors
+
+
+def _non_finite(value: Any, path: str) -> str | None:
+    """The path of the first NaN or infinite number in plugin options (as pydantic names it), else None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return path
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    for key, item in items:
+        found = _non_finite(item, f"{path}[{key}]" if isinstance(key, int) else f"{path}.{key}")
+        if found is not None:
+            return found
+    return None
 
 
 def validate_plugin_options(scenario: Scenario, kind: str, section: PluginSection, where: str | None = None):
@@ -377,6 +423,9 @@ def validate_plugin_options(scenario: Scenario, kind: str, section: PluginSectio
     from blind_cli import registry
 
     where = where or kind[:-1]
+    bad = _non_finite(section.options, f"{where}.options")
+    if bad is not None:  # a plugin's Options may allow inf; no scenario value may be NaN or infinite
+        raise ScenarioError(f"{scenario.source}: {bad}: Input should be a finite number")
     plugin = registry.get(kind, section.name)
     model = getattr(plugin, "Options", None)
     if model is None:
@@ -407,6 +456,14 @@ def method_sections(scenario: Scenario, name: str) -> tuple[PluginSection, Plugi
 
 def critic_section(scenario: Scenario, name: str | None = None, options: dict | None = None) -> PluginSection:
     return _overlay(scenario.critic, name or scenario.critic.name, options or {})
+
+
+def with_demos(scenario: Scenario, demos: int | None) -> Scenario:
+    """The scenario with ``roadmap.demos`` set to ``demos`` (``--demos``; None: unchanged). The
+    roadmap cache and a benchmark's episode keys follow, as they hash the roadmap settings."""
+    if demos is None:
+        return scenario
+    return scenario.model_copy(update={"roadmap": scenario.roadmap.model_copy(update={"demos": int(demos)})})
 
 
 def load_scenario(path: str | Path) -> Scenario:

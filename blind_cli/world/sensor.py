@@ -26,6 +26,7 @@ import numpy as np
 import octomap
 from scipy.spatial.transform import Rotation
 
+from blind_cli import resources
 from blind_cli.collision import Boxes
 from blind_cli.scenario import Scenario, SensorSpec
 from blind_cli.world.scene import Obstacle, Scene
@@ -251,11 +252,10 @@ def merge_voxels(cells: np.ndarray, resolution: float) -> Boxes:
     for order in permutations(range(3)):
         grid = np.transpose(occ, order).copy()
         found = []
-        while True:
-            flat = np.flatnonzero(grid)
-            if len(flat) == 0:
-                break
-            i, j, k = np.unravel_index(flat[0], grid.shape)
+        for first in np.flatnonzero(grid):  # the first remaining cell: a cell once cleared stays cleared
+            if not grid.flat[first]:
+                continue
+            i, j, k = np.unravel_index(first, grid.shape)
             run = grid[i:, j, k]
             i1 = i + (np.argmin(run) if not run.all() else len(run))
             rows = grid[i:i1, j:, k].all(axis=0)
@@ -302,6 +302,16 @@ def scan_poses(robot, q, sensor: SensorSpec) -> np.ndarray:
     return np.array(out)
 
 
+def check_mapping(scenario: Scenario, readings: list[np.ndarray], poses: np.ndarray) -> None:
+    """Fail with one line, before OctoMap allocates, if the readings would trace more cells than the
+    memory limit holds (each reading crosses at most its length / resolution + 1 cells)."""
+    res = scenario.sensor.resolution
+    cells = sum(float(np.sum(np.linalg.norm(r - p[:3, 3], axis=1))) / res + len(r) for r, p in zip(readings, poses))
+    resources.check(resources.octree_bytes(cells),
+                    f"{scenario.source or scenario.name}: sensor.resolution: mapping {sum(map(len, readings))} depth "
+                    f"readings at {res:g} m (up to {cells:.3g} cells)")
+
+
 def sense(scenario: Scenario, camera_pose: np.ndarray, scene: Scene) -> SensedMap:
     """What the robot's depth camera at ``camera_pose`` (4,4) — or at each of the views (K,4,4) of
     a head scan, fused into one OctoMap — learns about ``scene``: a SensedMap."""
@@ -309,13 +319,17 @@ def sense(scenario: Scenario, camera_pose: np.ndarray, scene: Scene) -> SensedMa
     poses = np.array(camera_pose, dtype=float).reshape(-1, 4, 4)
     camera_pose = poses[0]
     readings = [depth_readings(sensor, pose, scene.sensed) for pose in poses]
+    check_mapping(scenario, readings, poses)
     occ, free = fused_cells(zip(readings, poses[:, :3, 3]), sensor.resolution)
     hits = np.concatenate(readings)
     hit_views = np.repeat(np.arange(len(poses)), [len(r) for r in readings])
     known = np.concatenate([occ, free])
     if len(known):
         lo = known.min(axis=0)
-        grid = np.zeros(tuple(known.max(axis=0) - lo + 1), dtype=np.uint8)
+        shape = tuple(known.max(axis=0) - lo + 1)
+        resources.check(3.0 * np.prod(shape, dtype=float),  # the grid and merge_voxels' two boolean copies
+                        f"{scenario.source or scenario.name}: sensor.resolution: a {' × '.join(map(str, shape))} known-cell grid")
+        grid = np.zeros(shape, dtype=np.uint8)
         grid[tuple((free - lo).T)] = FREE
         grid[tuple((occ - lo).T)] = OCCUPIED
     else:
