@@ -154,9 +154,11 @@ def demo_slots(scenario: Scenario, n_demos: int, seed: int) -> list[tuple]:
     return [(scenario, i, attempt_seeds(seeds, slots, i)) for i in range(slots)]
 
 
-def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progress: bool = False) -> list[Demo]:
+def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progress=False) -> list[Demo]:
     """The demo slots, in index order, each in a fresh process of a pool of ``jobs`` workers: all
-    ``n_demos``, or with ``roadmap.vet`` batches of ``n_demos`` until ``n_demos`` were accepted."""
+    ``n_demos``, or with ``roadmap.vet`` batches of ``n_demos`` until ``n_demos`` were accepted (or a
+    whole batch has planned none: more batches would fail as it did). ``progress``: a console to
+    show progress on (True: rich's default console)."""
     from blind_cli.parallel import imap_processes
 
     tasks = demo_slots(scenario, n_demos, seed)
@@ -164,11 +166,11 @@ def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progre
     demos: list[Demo] = []
     bar = job = None
     if progress:
-        from blind_cli.progress import progress_bar
+        from blind_cli.progress import progress as show_progress
 
-        bar = progress_bar()
-        bar.start()
+        bar = show_progress(None if progress is True else progress)
         job = bar.add_task("accepted demos" if vet else "demos", total=n_demos, stats="")
+        bar.start()
     try:
         for lo in range(0, len(tasks), n_demos):
             # a forkserver imports these once; each demo is then a cheap fork of a process that has
@@ -179,7 +181,7 @@ def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progre
                 if bar is not None:
                     bar.update(job, completed=min(n_demos, sum(bool(d.accepted) for d in demos)) if vet else len(demos),
                                stats=_progress_note(demos, vet))
-            if not vet or sum(bool(d.accepted) for d in demos) >= n_demos:
+            if not vet or sum(bool(d.accepted) for d in demos) >= n_demos or all(d.path is None for d in demos):
                 break
     finally:
         if bar is not None:
@@ -196,7 +198,22 @@ def _progress_note(demos: list[Demo], vet: bool) -> str:
     return " · ".join(notes)
 
 
-def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int = 1, progress: bool = False):
+def short_roadmap(metadata: dict) -> str | None:
+    """A warning when G holds fewer demonstrations than asked for (vetting ran out of slots, or
+    demos failed every attempt), else None; from the roadmap's metadata, so a cached one says it too."""
+    asked, kept = metadata.get("demos_requested"), metadata.get("demos")
+    if asked is None or kept is None or kept >= asked:
+        return None
+    if metadata.get("vetted"):
+        why = (f"the critic accepted {metadata.get('demos_accepted')} of the {metadata.get('demos_planned')} planned "
+               f"({metadata.get('demos_rejected')} rejected) in roadmap.vet_slots = {metadata.get('vet_slots')} slots; "
+               f"raise roadmap.vet_slots")
+    else:
+        why = f"{metadata.get('demos_failed')} failed every attempt; raise roadmap.demo_retries or roadmap.demo_timeout"
+    return f"the task model holds {kept} demonstrations, not the {asked} asked for (roadmap.demos): {why}"
+
+
+def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int = 1, progress=False):
     """The task model G from ``n_demos`` demonstrations: (Roadmap, summary dict).
 
     ``robot`` builds the roadmap's vertices (FK of the demos); the workers load their own robot
@@ -205,9 +222,13 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
     """
     from blind_cli.roadmap import Roadmap
 
+    from blind_cli.preflight import PROBES, require_a_problem
+
     if n_demos < 1:
         raise BlindError(f"--demos must be at least 1, got {n_demos}")
     t0 = time.perf_counter()
+    # a region no IK reaches would otherwise cost every slot all its retries before the build fails
+    require_a_problem(scenario, robot, training_seeds(scenario, seed, PROBES))
     demos = run_demos(scenario, n_demos, seed, jobs, progress)
     good = [d for d in demos if d.path is not None]
     if not good:
@@ -232,7 +253,11 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
         "demo_truth_clearance": [d.truth_clearance for d in good],
         "demos_failed": len(demos) - planned,
         "vetted": scenario.roadmap.vet,
+        "demos_requested": n_demos,
         "demos_planned": planned,
+        "demos_accepted": sum(bool(d.accepted) for d in demos) if scenario.roadmap.vet else None,
+        "demos_rejected": sum(d.accepted is False for d in demos) if scenario.roadmap.vet else None,
+        "vet_slots": max(scenario.roadmap.vet_slots, n_demos) if scenario.roadmap.vet else None,
         "demo_frames": [d.frame for d in good],
     }
     roadmap = Roadmap.from_demos([d.path for d in good], robot, scenario.roadmap, metadata=metadata)

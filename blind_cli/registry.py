@@ -73,8 +73,35 @@ def get(kind: str, name: str):
     return same[0].load()
 
 
+def missing_requirements(distribution: str, extras: list[str]) -> list[str]:
+    """The requirements of ``distribution``'s ``extras`` that are not installed (``["example-robot-data>=4"]``)."""
+    import re
+    from importlib.metadata import PackageNotFoundError, distribution as installed
+
+    try:
+        requires = installed(distribution).requires or []
+    except PackageNotFoundError:
+        return []
+    missing = []
+    for req in requires:
+        spec, _, marker = req.partition(";")
+        wanted = re.findall(r"""extra\s*==\s*["']([^"']+)["']""", marker)
+        if not any(e in wanted for e in extras):
+            continue
+        name = re.match(r"[A-Za-z0-9._-]+", spec.strip()).group(0)
+        try:
+            installed(name)
+        except PackageNotFoundError:
+            missing.append(spec.strip())
+    return missing
+
+
 def status(plugin: Plugin) -> str:
-    """"ok", or the import error of a broken plugin."""
+    """"ok", the requirements its entry point's extras name that are missing, or its import error."""
+    extras = list(getattr(plugin.entry_point, "extras", []) or [])
+    missing = missing_requirements(plugin.distribution, extras) if extras else []
+    if missing:
+        return f"needs {', '.join(missing)}: pip install '{plugin.distribution}[{','.join(extras)}]'"
     try:
         plugin.load()
         return "ok"

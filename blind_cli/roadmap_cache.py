@@ -31,17 +31,23 @@ def cached_roadmap(scenario: Scenario, robot, console=None, jobs: int | None = N
     from blind_cli.demos import build_roadmap
     from blind_cli.roadmap import Roadmap
 
+    from blind_cli.demos import short_roadmap
+
     path = cache_dir() / f"{scenario.name}-{roadmap_key(scenario)}.roadmap.npz"
     if path.exists():
         if console is not None:
             console.print(f"roadmap: {path} (cached)")
-        return Roadmap.load(path)
-    if console is not None:
-        console.print(f"roadmap: building {scenario.roadmap.demos} demonstrations (cached afterwards in {path})")
-    roadmap, _summary = build_roadmap(scenario, robot, scenario.roadmap.demos, scenario.seeds.train, jobs=jobs or os.cpu_count() or 1,
-                                      progress=console is not None)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.npz")
-    roadmap.save(tmp)
-    tmp.replace(path)  # a half-written cache file is never picked up
+        roadmap = Roadmap.load(path)
+    else:
+        if console is not None:
+            console.print(f"roadmap: building {scenario.roadmap.demos} demonstrations (cached afterwards in {path})")
+        roadmap, _summary = build_roadmap(scenario, robot, scenario.roadmap.demos, scenario.seeds.train,
+                                          jobs=jobs or os.cpu_count() or 1,
+                                          progress=console if console is not None else False)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        roadmap.save(tmp)
+        tmp.replace(path)  # a half-written cache file is never picked up
+    if console is not None and (short := short_roadmap(roadmap.metadata)) is not None:
+        console.print(f"[bold yellow]warning: {short}[/]")
     return roadmap

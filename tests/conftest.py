@@ -3,7 +3,19 @@ import os
 import matplotlib
 
 matplotlib.use("Agg")
-os.environ.setdefault("BLIND_CACHE", os.path.join(os.path.dirname(__file__), "..", "out", "test-cache"))
+# The suite's own roadmap cache, never the user's: a test run must not write into BLIND_CACHE. Roadmaps
+# already built there are copied in (read, not written) so that the suite does not rebuild them.
+USER_CACHE = os.environ.get("BLIND_CACHE")
+TEST_CACHE = os.path.abspath(os.environ.get("BLIND_TEST_CACHE",
+                                            os.path.join(os.path.dirname(__file__), "..", "out", "test-cache")))
+os.environ["BLIND_CACHE"] = TEST_CACHE
+if USER_CACHE and os.path.isdir(USER_CACHE) and os.path.realpath(USER_CACHE) != os.path.realpath(TEST_CACHE):
+    import shutil
+
+    os.makedirs(TEST_CACHE, exist_ok=True)
+    for name in os.listdir(USER_CACHE):
+        if name.endswith(".roadmap.npz") and not os.path.exists(os.path.join(TEST_CACHE, name)):
+            shutil.copyfile(os.path.join(USER_CACHE, name), os.path.join(TEST_CACHE, name))
 
 import blind_cli.cli  # noqa: E402,F401  attaches every command to the app
 

@@ -20,8 +20,10 @@ runner = CliRunner()
 def run_solve(tmp_path, *args):
     out = tmp_path / "solve"
     result = runner.invoke(app, ["solve", *args, "-o", str(out)])
-    assert result.exit_code == 0, result.output
-    return out, json.loads((out / "episode.json").read_text())
+    assert result.exit_code in (0, 1), result.output
+    record = json.loads((out / "episode.json").read_text())
+    assert result.exit_code == (0 if record["success"] else 1)  # 1: no trajectory was accepted (--help says so)
+    return out, record
 
 
 def check_record(record, max_queries):

@@ -96,15 +96,16 @@ def prepare_roadmap(scenario, directory: Path, given: Path | None, console=None)
 
 def plan_benchmark(scenario_path: Path, methods: str = "all", problems: int | None = None, seed: int = 0,
                    max_queries: int | None = None, critic: str | None = None, roadmap: Path | None = None,
-                   output: Path | None = None, console=None) -> BenchmarkRun:
-    """Resolve the command's options against the scenario; build (or reuse) the shared roadmap."""
+                   output: Path | None = None, console=None, demos: int | None = None) -> BenchmarkRun:
+    """Resolve the command's options against the scenario; build (or reuse) the shared roadmap
+    (of ``demos`` demonstrations when given, else the scenario's ``roadmap.demos``)."""
     from blind_cli import registry
     from blind_cli.benchmark.store import ResultsStore
     from blind_cli.methods import expand_methods, resolved_options
-    from blind_cli.scenario import load_scenario
+    from blind_cli.scenario import load_scenario, with_demos
     from blind_cli.world.problems import test_seeds
 
-    scenario = load_scenario(scenario_path)
+    scenario = with_demos(load_scenario(scenario_path), demos)
     names = expand_methods(scenario, methods)
     if not names:
         raise BlindError("--methods: no method given")

@@ -8,6 +8,8 @@ import typer
 from rich.console import Console
 
 from blind_cli.app import app
+from blind_cli.commands.options import demos_option, field_range, max_queries_option, output_directory
+from blind_cli.scenario import SEED_MAX, BenchmarkSpec
 
 console = Console()
 
@@ -16,10 +18,12 @@ console = Console()
 def benchmark(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
     methods: str = typer.Option("all", "--methods", "-m", help="all (the scenario's benchmark.methods) or a comma-separated list"),
-    problems: int = typer.Option(None, "--problems", "-n", min=1, help="test problems (default: scenario benchmark.problems)"),
-    seed: int = typer.Option(0, "--seed", "-s", min=0, help="skip this many test seeds (a different window of test problems)"),
-    max_queries: int = typer.Option(None, "--max-queries", "-q", min=1, help="max_q (default: scenario benchmark.max_queries)"),
-    jobs: int = typer.Option(None, "--jobs", "-j", min=1, help="parallel episodes (default: all CPUs)"),
+    problems: int = typer.Option(None, "--problems", "-n", **field_range(BenchmarkSpec, "problems"),
+                                 help="test problems (default: scenario benchmark.problems)"),
+    seed: int = typer.Option(0, "--seed", "-s", min=0, max=SEED_MAX, help="skip this many test seeds (a different window of test problems)"),
+    max_queries: int = max_queries_option(),
+    demos: int = demos_option(short=False),
+    jobs: int = typer.Option(None, "--jobs", "-j", min=1, max=256, help="parallel episodes (default: all CPUs)"),
     executor: str = typer.Option("process", "--executor", "-e", help="process (a local process pool) or ray"),
     address: str = typer.Option(None, "--address", help="ray: address of an existing cluster (default: start a local one)"),
     critic: str = typer.Option(None, "--critic", "-c", help="an automatic critic (default: the scenario's, oracle)"),
@@ -34,8 +38,10 @@ def benchmark(
     from blind_cli.scenario import resolve_scenario
 
     check_executor(executor)
+    if output is not None:
+        output_directory(output, "--output")
     run = plan_benchmark(resolve_scenario(scenario), methods, problems, seed, max_queries, critic, roadmap, output,
-                         console=console)
+                         console=console, demos=demos)
     try:
         run_benchmark(run, jobs=jobs, executor=executor, address=address, console=console)
     except KeyboardInterrupt:

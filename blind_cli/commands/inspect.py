@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.table import Table
 
 from blind_cli.app import app
+from blind_cli.commands.options import output_directory, seed_option
 
 console = Console()
 
@@ -84,7 +85,7 @@ def _xyz(p) -> str:
 @app.command()
 def inspect(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
-    seed: int = typer.Option(None, "--seed", "-s", help="problem seed (default: the scenario's first test seed)"),
+    seed: int = seed_option(),
     out: Path = typer.Option(Path("out/inspect"), "--out", "-o", help="output directory for inspect.png"),
     roadmap: Path = typer.Option(None, "--roadmap", "-r",
                                  help="also draw this task-model roadmap connected to the problem, with its first guidance"),
@@ -95,6 +96,7 @@ def inspect(
     from blind_cli.world.sensor import sense
 
     sc = load_scenario(resolve_scenario(scenario))
+    output_directory(out)
     t0 = time.perf_counter()
     robot = load_robot(sc)
     t_robot = time.perf_counter() - t0
@@ -115,8 +117,9 @@ def inspect(
     console.print(obstacles)
 
     summary = Table("", "", title=f"{sc.name} · problem {seed}", show_header=False)
-    summary.add_row("scene offset (x, y)", f"{scene.offset[0]:+.3f}, {scene.offset[1]:+.3f} m")
-    summary.add_row("scene yaw", f"{np.rad2deg(scene.yaw):+.1f}°")
+    dx, dy = scene.offset(sc.variation.pivot)
+    summary.add_row("scene offset (x, y)", f"{dx:+.3f}, {dy:+.3f} m (variation.x, variation.y)")
+    summary.add_row("scene yaw", f"{np.rad2deg(scene.yaw):+.1f}° about the pivot {_xyz(sc.variation.pivot)} (variation.yaw_deg)")
     summary.add_row("camera at", _xyz(sensed.camera_pose[:3, 3]))
     summary.add_row("depth readings", f"{len(sensed.hits)} of {sc.sensor.width * sc.sensor.height} rays")
     summary.add_row("occupied voxels", f"{len(sensed.occupied)} (resolution {sensed.resolution:g} m)")

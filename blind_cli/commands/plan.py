@@ -10,6 +10,7 @@ import typer
 from rich.console import Console
 
 from blind_cli.app import app
+from blind_cli.commands.options import output_directory, seed_option
 
 console = Console()
 
@@ -36,7 +37,7 @@ def plan_record(problem, result, guidance, seed: int, planner: str, scenario: st
 @app.command()
 def plan(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
-    seed: int = typer.Option(None, "--seed", "-s", help="problem seed (default: the scenario's first test seed)"),
+    seed: int = seed_option(),
     planner: str = typer.Option(None, "--planner", "-p", help="trajopt, ompl, or any installed planner (default: the scenario's)"),
     roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap file: plan guided by its least-cost path"),
     method: str = typer.Option(
@@ -61,6 +62,7 @@ def plan(
     from blind_cli.world.problems import load_robot, sample_problem, test_seeds
 
     sc = load_scenario(resolve_scenario(scenario))
+    output_directory(out)
     method = method or ("blind" if roadmap is not None else "p-trajopt")
     m = build_method(sc, method)  # an unknown method names the scenario's
     if roadmap is not None and not m.uses_roadmap:
@@ -85,7 +87,6 @@ def plan(
 
     budget = TimeBudget(time_limit) if time_limit is not None else None
     result = the_planner.plan(problem.planning, guidance, streams.planner, budget=budget)
-    out.mkdir(parents=True, exist_ok=True)
     (out / "plan.json").write_text(json.dumps(plan_record(problem, result, guidance, seed, name, sc.name), indent=1))
     plot_plan(out / "plan.png", problem, result, guidance, name)
 

@@ -9,6 +9,7 @@ import typer
 from rich.console import Console
 
 from blind_cli.app import app
+from blind_cli.commands.options import demos_option, output_file, seed_option
 
 console = Console()
 
@@ -23,9 +24,9 @@ def companion(path: Path, suffix: str) -> Path:
 def build_roadmap_command(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
     out: Path = typer.Option(None, "--out", "-o", help="roadmap file (default: out/<scenario>.roadmap.npz)"),
-    demos: int = typer.Option(None, "--demos", "-n", min=1, help="demonstrations (default: the scenario's roadmap.demos)"),
-    seed: int = typer.Option(None, "--seed", "-s", help="first training seed (default: the scenario's seeds.train)"),
-    jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="worker processes planning demos in parallel"),
+    demos: int = demos_option(),
+    seed: int = seed_option("first training seed (default: the scenario's seeds.train)"),
+    jobs: int = typer.Option(1, "--jobs", "-j", min=1, max=256, help="worker processes planning demos in parallel"),
     plot: bool = typer.Option(True, "--plot/--no-plot", help="also draw the roadmap (PNG next to the file)"),
 ) -> None:
     """Plan demonstrations with OMPL on training scenes' sensed maps and build the task-model roadmap."""
@@ -36,13 +37,12 @@ def build_roadmap_command(
     sc = load_scenario(resolve_scenario(scenario))
     n = demos if demos is not None else sc.roadmap.demos
     seed = sc.seeds.train if seed is None else seed
-    out = out if out is not None else Path("out") / f"{sc.name}.roadmap.npz"
+    out = output_file(out if out is not None else Path("out") / f"{sc.name}.roadmap.npz")
     robot = load_robot(sc)
     console.print(f"[bold]{sc.name}[/] · {n} demonstrations with OMPL {sc.roadmap.demo_planner} on sensed maps"
                   f" · seeds from {seed} · {jobs} job{'s' if jobs > 1 else ''}")
-    roadmap, summary = build_roadmap(sc, robot, n, seed, jobs=jobs, progress=True)
+    roadmap, summary = build_roadmap(sc, robot, n, seed, jobs=jobs, progress=console)
 
-    out.parent.mkdir(parents=True, exist_ok=True)
     roadmap.save(out)
     summary_path = companion(out, ".summary.json")
     summary_path.write_text(json.dumps(summary, indent=1))
@@ -58,6 +58,10 @@ def build_roadmap_command(
                            f" {summary['n_edges']} edges) over the nominal box")
         console.print(f"picture: {png}")
     colour = "yellow" if summary["demos_colliding_with_truth"] else "green"
+    from blind_cli.demos import short_roadmap
+
+    if (short := short_roadmap(roadmap.metadata)) is not None:
+        console.print(f"[bold yellow]warning: {short}[/]")
     if summary["vetted"]:
         console.print(f"vetted by the {sc.critic.name} critic: kept {summary['n_demos']} accepted of {summary['n_planned']} planned"
                       f" ({summary['n_rejected']} rejected) · [{colour}]{summary['demos_colliding_with_truth']} kept demos hit the"

@@ -10,8 +10,11 @@ import typer
 from rich.console import Console
 
 from blind_cli.app import app
+from blind_cli.commands.options import demos_option, max_queries_option, output_directory, seed_option
 from blind_cli.errors import BlindError
-from blind_cli.scenario import load_scenario, resolve_scenario
+from blind_cli.scenario import load_scenario, resolve_scenario, with_demos
+
+NOT_ACCEPTED = 1  # exit status of a run in which the critic accepted no trajectory
 
 console = Console(stderr=False)
 
@@ -31,13 +34,17 @@ def solve(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
     method: str = typer.Option("blind", "--method", "-m", help="p-trajopt, r-blind, p-blind, blind, or one the scenario defines"),
     critic: str = typer.Option(None, "--critic", "-c", help="oracle, terminal (a prompt), web (a local page), or any installed critic (default: the scenario's)"),
-    seed: int = typer.Option(None, "--seed", "-s", help="problem seed (default: the scenario's first test seed)"),
+    seed: int = seed_option(),
     roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap file (default: build and cache one)"),
     out: Path = typer.Option(Path("out/solve"), "--out", "-o", help="output directory"),
-    max_queries: int = typer.Option(None, "--max-queries", "-q", help="max_q of Algorithm 1 (default: the scenario's)"),
+    max_queries: int = max_queries_option(),
+    demos: int = demos_option(),
     participant: str = typer.Option(None, "--participant", help="a person critic: who answers (recorded in episode.json)"),
 ) -> None:
-    """Run BLIND (Algorithm 1) on one problem: guidance, guided TrajOpt, critique, learning."""
+    """Run BLIND (Algorithm 1) on one problem: guidance, guided TrajOpt, critique, learning.
+
+    Exit status: 0 if the critic accepted a trajectory, 1 if it accepted none in --max-queries, 2 on bad input.
+    """
     from blind_cli.loop import Episode, EpisodeStreams
     from blind_cli.loop import solve as run_algorithm_1
     from blind_cli.methods import build_critic, build_method, needs_person
@@ -48,7 +55,8 @@ def solve(
     from blind_cli.world.problems import load_robot, sample_problem, test_seeds
 
     path = resolve_scenario(scenario)
-    sc = load_scenario(path)
+    sc = with_demos(load_scenario(path), demos)
+    output_directory(out)
     m = build_method(sc, method)
     person = needs_person(critic or sc.critic.name)
     if participant is not None and not person:
@@ -57,14 +65,13 @@ def solve(
                          if person else None)
     robot = load_robot(sc)
     seed = test_seeds(sc, 1)[0] if seed is None else seed
-    max_q = max_queries or sc.benchmark.max_queries
+    max_q = sc.benchmark.max_queries if max_queries is None else max_queries
 
     task_model = None
     if m.uses_roadmap:
         task_model = Roadmap.load(roadmap) if roadmap is not None else cached_roadmap(sc, robot, console)
 
     problem = sample_problem(sc, robot, seed)
-    out.mkdir(parents=True, exist_ok=True)
     console.print(f"[bold]{sc.name}[/] · method [bold]{method}[/] · critic {critic or sc.critic.name} · seed {seed}")
 
     answered = []
@@ -98,3 +105,5 @@ def solve(
     outcome = "[green]success[/]" if episode.success else f"[red]no accepted trajectory in {max_q} queries[/]"
     console.print(f"{outcome} after {len(episode.queries)} quer{'y' if len(episode.queries) == 1 else 'ies'}"
                   f" · {episode.timings['total']:.1f} s · wrote {out / 'episode.json'} and {len(episode.queries)} picture(s)")
+    if not episode.success:
+        raise typer.Exit(NOT_ACCEPTED)

@@ -123,10 +123,11 @@ class Scene:
     def sensed(self) -> tuple[Obstacle, ...]:
         return tuple(o for o in self.obstacles if o.sensed)
 
-    @property
-    def offset(self) -> np.ndarray:
-        """The sampled planar offset of the scene frame (x, y)."""
-        return self.transform[:2, 3].copy()
+    def offset(self, pivot) -> np.ndarray:
+        """The sampled planar offset (x, y) of a scene varied about ``pivot`` (``variation.pivot``):
+        the translation of :func:`variation_transform`, without the part the yaw about the pivot adds."""
+        pivot = np.asarray(pivot, dtype=float)
+        return (self.transform[:3, 3] - pivot + self.transform[:3, :3] @ pivot)[:2]
 
     @property
     def yaw(self) -> float:

@@ -1,0 +1,66 @@
+"""Options several commands share, range-checked with the scenario schema's own bounds.
+
+A value outside its range is a usage error (one line, exit code 2) before any work starts, and the
+same range holds for an option and the scenario setting it overrides (``--demos`` and
+``roadmap.demos``), because both read the bound from the schema's field.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from annotated_types import Ge, Gt, Le, Lt
+
+from blind_cli.errors import BlindError
+from blind_cli.scenario import SEED_MAX, BenchmarkSpec, RoadmapSpec
+
+
+def field_range(model, name: str) -> dict[str, int | None]:
+    """``{"min": ..., "max": ...}`` of an integer field of a schema model (for ``typer.Option``)."""
+    lo = hi = None
+    for m in model.model_fields[name].metadata:
+        if isinstance(m, Ge):
+            lo = m.ge
+        elif isinstance(m, Gt):
+            lo = m.gt + 1
+        elif isinstance(m, Le):
+            hi = m.le
+        elif isinstance(m, Lt):
+            hi = m.lt - 1
+    return {"min": lo, "max": hi}
+
+
+def seed_option(help: str = "problem seed (default: the scenario's first test seed)"):
+    return typer.Option(None, "--seed", "-s", min=0, max=SEED_MAX, help=help)
+
+
+def max_queries_option():
+    return typer.Option(None, "--max-queries", "-q", **field_range(BenchmarkSpec, "max_queries"),
+                        help="max_q of Algorithm 1 (default: the scenario's benchmark.max_queries)")
+
+
+def demos_option(short: bool = True):
+    return typer.Option(None, "--demos", *(["-n"] if short else []), **field_range(RoadmapSpec, "demos"),
+                        help="demonstrations in the task-model roadmap (default: the scenario's roadmap.demos)")
+
+
+def output_directory(path: Path, option: str = "--out") -> Path:
+    """``path`` created as a directory, or one line saying why it cannot be (a file is there, no permission)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise BlindError(f"{option} {path}: is a file, expected a directory (or a path that does not exist yet)")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BlindError(f"{option} {path}: cannot create the directory: {exc.strerror or exc}") from None
+    return path
+
+
+def output_file(path: Path, option: str = "--out") -> Path:
+    """``path`` to be written as a file: its directory created, and not a directory itself."""
+    path = Path(path)
+    if path.is_dir():
+        raise BlindError(f"{option} {path}: is a directory, expected a file name")
+    output_directory(path.parent, option)
+    return path
