@@ -46,7 +46,7 @@ class DemoAttempt:
     """One try of a demonstration slot on one problem seed, and how it ended."""
 
     seed: int
-    status: str  # exact | invalid_start | invalid_goal | timeout | recheck_failed | no_problem
+    status: str  # exact | invalid_start | invalid_goal | timeout | recheck_failed | no_problem | worker_died
     seconds: float
     message: str = ""
 
@@ -159,7 +159,7 @@ def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progre
     ``n_demos``, or with ``roadmap.vet`` batches of ``n_demos`` until ``n_demos`` were accepted (or a
     whole batch has planned none: more batches would fail as it did). ``progress``: a console to
     show progress on (True: rich's default console)."""
-    from blind_cli.parallel import imap_processes
+    from blind_cli.parallel import WorkerDied, imap_processes
 
     tasks = demo_slots(scenario, n_demos, seed)
     vet = scenario.roadmap.vet
@@ -175,9 +175,13 @@ def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progre
         for lo in range(0, len(tasks), n_demos):
             # a forkserver imports these once; each demo is then a cheap fork of a process that has
             # never drawn from OMPL's generator (fresh), whatever ran before it
-            for _, done in imap_processes(run_demo, tasks[lo: lo + n_demos], jobs, context="forkserver",
+            for i, done in imap_processes(run_demo, tasks[lo: lo + n_demos], jobs, context="forkserver",
                                           preload=DEMO_PRELOAD, fresh=True):
-                demos.append(done.result())
+                try:
+                    demos.append(done.result())
+                except WorkerDied as exc:  # killed, out of memory: the slot planned nothing, the others go on
+                    _, index, seeds = tasks[lo + i]
+                    demos.append(Demo(index, None, attempts=[DemoAttempt(seeds[0], "worker_died", 0.0, str(exc))]))
                 if bar is not None:
                     bar.update(job, completed=min(n_demos, sum(bool(d.accepted) for d in demos)) if vet else len(demos),
                                stats=_progress_note(demos, vet))

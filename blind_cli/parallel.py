@@ -1,7 +1,15 @@
 """Local worker processes: the one process pool behind every parallel loop (benchmark episodes,
 demonstrations). Results come back as each task finishes; Ctrl-C reaches the parent alone, which
-stops the workers; a worker that dies (killed, out of memory, a crash in native code) is a
-:class:`WorkerDied` error, never a hang.
+stops the workers; a worker that dies (killed, out of memory, a crash in native code) costs its own
+task alone — that task's future holds a :class:`WorkerDied` error, the others run on — never a hang.
+
+``concurrent.futures.ProcessPoolExecutor`` marks every pending task broken when one worker dies,
+and ``multiprocessing.Pool`` waits for the lost task forever. Here each worker runs one task at a
+time over its own pipe, and the parent waits on the pipes and the processes together: an answer is
+the task's result; a process that ends without answering is that task's :class:`WorkerDied`, and a
+new worker takes the next task. When the caller stops early (Ctrl-C, SIGTERM under the ``blind``
+command, an exception, a closed generator) the workers are terminated, and on Linux the kernel
+kills them if the parent itself is killed: none outlives a run.
 """
 
 from __future__ import annotations
@@ -11,9 +19,10 @@ import multiprocessing
 import os
 import signal
 import sys
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
-from typing import Callable, Iterator, Sequence
+from collections import deque
+from concurrent.futures import Future
+from dataclasses import dataclass
+from typing import Any, Callable, Iterator, Sequence
 
 from blind_cli.errors import BlindError
 
@@ -21,16 +30,9 @@ from blind_cli.errors import BlindError
 # must not depend on how many threads happened to run it.
 SINGLE_THREADED = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
-RECYCLES = sys.version_info >= (3, 11)  # ProcessPoolExecutor(max_tasks_per_child=...)
-
 
 class WorkerDied(BlindError):
     """A worker process vanished (killed, out of memory, or crashed in native code)."""
-
-
-def _init_worker() -> None:
-    # Ctrl-C reaches the whole process group: the parent alone handles it (and stops the workers).
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @contextlib.contextmanager
@@ -50,76 +52,143 @@ def environment(env: dict[str, str] | None):
                 os.environ[k] = v
 
 
-def _terminate(pool: ProcessPoolExecutor) -> None:
-    """Stop the workers now: ``shutdown`` alone would wait for the running tasks to finish."""
-    procs = list((getattr(pool, "_processes", None) or {}).values())  # no public API before Python 3.14
-    for p in procs:
-        if p.is_alive():
-            p.terminate()
-    for p in procs:
-        p.join(timeout=5)
+def _die_with_parent() -> None:
+    """Linux: the kernel kills this worker when the parent process dies, even by SIGKILL."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+
+
+def _serve(conn, fn: Callable) -> None:
+    """A worker: ``fn(*task)`` for every task the parent sends, until it sends None or goes away.
+    Answers (True, result) or (False, the exception)."""
+    # Ctrl-C reaches the whole process group: the parent alone handles it (and stops the workers).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent()
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            return
+        if task is None:
+            return
+        try:
+            answer = (True, fn(*task))
+        except Exception as exc:
+            answer = (False, exc)
+        try:
+            conn.send(answer)
+        except Exception as exc:  # a result or an exception that does not pickle
+            conn.send((False, RuntimeError(f"the worker's answer did not pickle: {type(exc).__name__}: {exc}")))
+
+
+@dataclass
+class _Worker:
+    process: Any
+    conn: Any
+    task: int | None = None  # index of the task it runs
+
+    def died(self) -> WorkerDied:
+        self.process.join(timeout=5)
+        code = self.process.exitcode
+        how = (f"by {signal.Signals(-code).name}" if code is not None and code < 0 and -code in signal.valid_signals()
+               else f"with exit code {code}")
+        return WorkerDied(f"the worker process running it died {how} (killed, out of memory, or a crash in native code)")
+
+
+def _start(ctx, fn: Callable, env: dict[str, str] | None) -> _Worker:
+    parent, child = ctx.Pipe()
+    with environment(env):
+        process = ctx.Process(target=_serve, args=(child, fn), daemon=True)
+        process.start()
+    child.close()
+    return _Worker(process, parent)
+
+
+def _stop(pool: list[_Worker]) -> None:
+    """Idle workers are told to finish, busy ones terminated (their tasks are not reported)."""
+    for w in pool:
+        if w.process.is_alive():
+            if w.task is None:
+                with contextlib.suppress(OSError):
+                    w.conn.send(None)
+            else:
+                w.process.terminate()
+    for w in pool:
+        w.process.join(timeout=5)
+        if w.process.is_alive():
+            w.process.kill()
+            w.process.join()
+        w.conn.close()
 
 
 def imap_processes(fn: Callable, tasks: Sequence[tuple], workers: int, *, context: str = "spawn",
                    preload: Sequence[str] = (), fresh: bool = False,
                    env: dict[str, str] | None = None) -> Iterator[tuple[int, Future]]:
     """``fn(*task)`` for every task in a pool of ``workers`` processes of multiprocessing
-    ``context``; yields (index of the task, its finished future) as each finishes.
+    ``context``; yields (index of the task, its finished future) as each finishes. The future of a
+    task whose worker died holds a :class:`WorkerDied`; the other tasks run on.
 
     ``preload``: modules a forkserver imports once. ``fresh``: every task in a new worker (a
     forkserver's cheap fork), so no task sees what another left in its process (OMPL's global
     generator). ``env``: the workers' environment (:data:`SINGLE_THREADED`).
     """
+    from multiprocessing.connection import wait as ready
+
     if not tasks:
         return
     ctx = multiprocessing.get_context(context)
     if preload:
         ctx.set_forkserver_preload(list(preload))  # ignored once the server runs
-    workers = max(1, min(workers, len(tasks)))
-    if fresh and not RECYCLES:
-        yield from _one_pool_per_task(fn, tasks, workers, ctx, env)
-        return
-    with environment(env):
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
-                                   **({"max_tasks_per_child": 1} if fresh else {}))
-        pending = {pool.submit(fn, *task): i for i, task in enumerate(tasks)}  # spawns the workers
-    clean = False
+    queue = deque(range(len(tasks)))
+    pool: list[_Worker] = []
     try:
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                i = pending.pop(fut)
-                if isinstance(fut.exception(), BrokenProcessPool):
-                    raise WorkerDied("a worker process died (killed, out of memory, or a crash in native code)")
-                yield i, fut
-        clean = True
-    finally:
-        if not clean:
-            # No Future.cancel() here: Python 3.11's pool then fails on cancelled futures while it
-            # marks the rest broken. Killed workers break the pool, which ends its manager thread.
-            _terminate(pool)
-        pool.shutdown(wait=True)
+        pool = [_start(ctx, fn, env) for _ in range(max(1, min(workers, len(tasks))))]
 
+        def assign(k: int) -> None:
+            while queue:
+                w = pool[k]
+                w.task = queue.popleft()
+                try:
+                    w.conn.send(tuple(tasks[w.task]))
+                    return
+                except OSError:  # it died while idle: the task goes back, a new worker takes it
+                    queue.appendleft(w.task)
+                    w.task = None
+                    w.conn.close()
+                    pool[k] = _start(ctx, fn, env)
+            pool[k].task = None
 
-def _one_pool_per_task(fn, tasks, workers, ctx, env) -> Iterator[tuple[int, Future]]:
-    """``fresh`` before Python 3.11 (no ``max_tasks_per_child``): a one-worker pool per task, at
-    most ``workers`` at a time."""
-    queue, running = list(enumerate(tasks)), {}
-    try:
-        while queue or running:
-            while queue and len(running) < workers:
-                i, task = queue.pop(0)
-                with environment(env):
-                    pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_init_worker)
-                    running[pool.submit(fn, *task)] = (i, pool)
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            for fut in done:
-                i, pool = running.pop(fut)
-                pool.shutdown(wait=True)
-                if isinstance(fut.exception(), BrokenProcessPool):
-                    raise WorkerDied("a worker process died (killed, out of memory, or a crash in native code)")
+        for k in range(len(pool)):
+            assign(k)
+        while any(w.task is not None for w in pool):
+            handles = {}
+            for k, w in enumerate(pool):
+                if w.task is not None:
+                    handles[w.conn] = handles[w.process.sentinel] = k
+            for k in sorted({handles[h] for h in ready(list(handles))}):
+                w, fut, answered = pool[k], Future(), False
+                if w.conn.poll():  # an answer first: a worker that answered and then died did answer
+                    try:
+                        ok, value = w.conn.recv()
+                        fut.set_result(value) if ok else fut.set_exception(value)
+                        answered = True
+                    except EOFError:
+                        pass
+                    except Exception as exc:  # e.g. a result that did not unpickle
+                        fut.set_exception(exc)
+                        answered = True
+                if not answered:
+                    fut.set_exception(w.died())
+                i, w.task = w.task, None
+                if fresh and w.process.is_alive():
+                    _stop([w])
+                if not w.process.is_alive() and queue:
+                    w.conn.close()
+                    pool[k] = _start(ctx, fn, env)
                 yield i, fut
+                assign(k)
     finally:
-        for _, pool in running.values():
-            _terminate(pool)
-            pool.shutdown(wait=True)
+        _stop(pool)

@@ -21,7 +21,8 @@ __all__ = ["WORKER_ENV", "WorkerDied", "check_executor", "execute", "run_process
 def run_process_pool(jobs: list[EpisodeJob], workers: int, work: Callable[..., dict] = run_episode,
                      failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[EpisodeJob, dict]]:
     """Run ``jobs`` in a spawn-context process pool (:func:`blind_cli.parallel.imap_processes`,
-    single-threaded BLAS); yield (job, result) as each finishes."""
+    single-threaded BLAS); yield (job, result) as each finishes. A job that failed outside ``work``
+    (its worker died, its result did not unpickle) is ``failed(job, exc)``, an error row: the run goes on."""
     for i, fut in imap_processes(work, [job.arguments() for job in jobs], workers, env=WORKER_ENV):
         try:
             row = fut.result()

@@ -17,9 +17,9 @@ class LiveBar:
         self.progress = None
         if console is None:
             return
-        from blind_cli.progress import progress_bar
+        from blind_cli.progress import progress
 
-        self.progress = progress_bar(console)
+        self.progress = progress(console)  # a rich bar in a terminal, plain lines in a log or a pipe
         self.total = self.progress.add_task("this run", total=todo, stats="")
 
     def __enter__(self):

@@ -172,9 +172,6 @@ def run_benchmark(run: BenchmarkRun, jobs: int | None = None, executor: str = "p
                 console.print(f"[yellow]interrupted: {done} episodes finished in this run are stored; "
                               f"run the same command again to resume[/]")
             raise
-        except WorkerDied as exc:
-            raise WorkerDied(f"{exc}: {done} episodes finished in this run are stored in {store.path}; "
-                             f"run the same command again to resume") from None
         return write_report(store, run.directory, seeds=run.seeds, console=console)
 
 
