@@ -62,6 +62,8 @@ def main() -> None:
         sys.exit(exc.exit_code)
     except (typer.Abort, KeyboardInterrupt):
         code = INTERRUPTED
+    except SystemExit as exc:  # a command's own exit status
+        code = exc.code
     if code == INTERRUPTED and _terminated:
         code = 128 + signal.SIGTERM
     sys.exit(code if isinstance(code, int) else 0)

@@ -128,7 +128,7 @@ def test_planners_and_learners_import_nothing_that_holds_the_truth(name):
 
 def test_only_the_commands_import_the_cli():
     for name, imports in GRAPH.items():
-        if not within(name, ("blind_cli.commands", "blind_cli.cli", "blind_cli.app")):
+        if not within(name, ("blind_cli.commands", "blind_cli.cli", "blind_cli.app", "blind_cli.__main__")):
             assert not {m for m in imports if within(m, ("blind_cli.commands", "blind_cli.cli", "blind_cli.app"))}, name
 
 

@@ -42,10 +42,7 @@ def benchmark(
         output_directory(output, "--output")
     run = plan_benchmark(resolve_scenario(scenario), methods, problems, seed, max_queries, critic, roadmap, output,
                          console=console, demos=demos)
-    try:
-        run_benchmark(run, jobs=jobs, executor=executor, address=address, console=console)
-    except KeyboardInterrupt:
-        raise SystemExit(130) from None  # typer (standalone_mode=False) would turn Ctrl-C into a returned 130
+    run_benchmark(run, jobs=jobs, executor=executor, address=address, console=console)  # Ctrl-C: exit 130 (cli.main)
 
 
 @app.command()
