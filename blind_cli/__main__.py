@@ -2,4 +2,5 @@
 
 from blind_cli.cli import main
 
-main()
+if __name__ == "__main__":  # not when imported (the API reference imports every module)
+    main()
