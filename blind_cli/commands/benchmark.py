@@ -39,7 +39,7 @@ def benchmark(
 
     check_executor(executor)
     if output is not None:
-        output_directory(output, "--output")
+        output_directory(output, "--output", create=False)
     run = plan_benchmark(resolve_scenario(scenario), methods, problems, seed, max_queries, critic, roadmap, output,
                          console=console, demos=demos)
     run_benchmark(run, jobs=jobs, executor=executor, address=address, console=console)  # Ctrl-C: exit 130 (cli.main)

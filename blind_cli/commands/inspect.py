@@ -96,7 +96,7 @@ def inspect(
     from blind_cli.world.sensor import sense
 
     sc = load_scenario(resolve_scenario(scenario))
-    output_directory(out)
+    output_directory(out, create=False)
     t0 = time.perf_counter()
     robot = load_robot(sc)
     t_robot = time.perf_counter() - t0

@@ -45,15 +45,18 @@ def demos_option(short: bool = True):
                         help="demonstrations in the task-model roadmap (default: the scenario's roadmap.demos)")
 
 
-def output_directory(path: Path, option: str = "--out") -> Path:
-    """``path`` created as a directory, or one line saying why it cannot be (a file is there, no permission)."""
+def output_directory(path: Path, option: str = "--out", create: bool = True) -> Path:
+    """``path`` created as a directory, or one line saying why it cannot be (a file is there, no
+    permission). ``create=False``: only the check, before any work (nothing is left behind when the
+    command then fails)."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise BlindError(f"{option} {path}: is a file, expected a directory (or a path that does not exist yet)")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise BlindError(f"{option} {path}: cannot create the directory: {exc.strerror or exc}") from None
+    if create:
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BlindError(f"{option} {path}: cannot create the directory: {exc.strerror or exc}") from None
     return path
 
 
@@ -62,5 +65,5 @@ def output_file(path: Path, option: str = "--out") -> Path:
     path = Path(path)
     if path.is_dir():
         raise BlindError(f"{option} {path}: is a directory, expected a file name")
-    output_directory(path.parent, option)
+    output_directory(path.parent, option, create=False)
     return path

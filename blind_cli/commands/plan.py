@@ -62,7 +62,7 @@ def plan(
     from blind_cli.world.problems import load_robot, sample_problem, test_seeds
 
     sc = load_scenario(resolve_scenario(scenario))
-    output_directory(out)
+    output_directory(out, create=False)
     method = method or ("blind" if roadmap is not None else "p-trajopt")
     m = build_method(sc, method)  # an unknown method names the scenario's
     if roadmap is not None and not m.uses_roadmap:
@@ -87,6 +87,7 @@ def plan(
 
     budget = TimeBudget(time_limit) if time_limit is not None else None
     result = the_planner.plan(problem.planning, guidance, streams.planner, budget=budget)
+    output_directory(out)
     (out / "plan.json").write_text(json.dumps(plan_record(problem, result, guidance, seed, name, sc.name), indent=1))
     plot_plan(out / "plan.png", problem, result, guidance, name)
 

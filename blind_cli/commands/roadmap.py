@@ -9,7 +9,7 @@ import typer
 from rich.console import Console
 
 from blind_cli.app import app
-from blind_cli.commands.options import demos_option, output_file, seed_option
+from blind_cli.commands.options import demos_option, output_directory, output_file, seed_option
 
 console = Console()
 
@@ -43,6 +43,7 @@ def build_roadmap_command(
                   f" · seeds from {seed} · {jobs} job{'s' if jobs > 1 else ''}")
     roadmap, summary = build_roadmap(sc, robot, n, seed, jobs=jobs, progress=console)
 
+    output_directory(out.parent)
     roadmap.save(out)
     summary_path = companion(out, ".summary.json")
     summary_path.write_text(json.dumps(summary, indent=1))

@@ -56,7 +56,7 @@ def solve(
 
     path = resolve_scenario(scenario)
     sc = with_demos(load_scenario(path), demos)
-    output_directory(out)
+    output_directory(out, create=False)
     m = build_method(sc, method)
     person = needs_person(critic or sc.critic.name)
     if participant is not None and not person:
@@ -72,6 +72,7 @@ def solve(
         task_model = Roadmap.load(roadmap) if roadmap is not None else cached_roadmap(sc, robot, console)
 
     problem = sample_problem(sc, robot, seed)
+    output_directory(out)
     console.print(f"[bold]{sc.name}[/] · method [bold]{method}[/] · critic {critic or sc.critic.name} · seed {seed}")
 
     answered = []
