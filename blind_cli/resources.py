@@ -3,7 +3,7 @@
 A scenario whose values are within their bounds may still ask for more memory than a machine has
 (a 8000 × 8000 depth image against 50 sensed boxes). Each step that allocates in proportion to a
 setting has an estimate here, an upper bound measured on the real code (see
-``tests/test_resources.py``), and :func:`check` turns an estimate above the limit into one line
+``tests/test_bounds.py``), and :func:`check` turns an estimate above the limit into one line
 that names the setting, the estimate and the limit — before the allocation, not after the machine
 has started to swap.
 
@@ -21,12 +21,12 @@ from blind_cli.errors import BlindError
 ENV = "BLIND_MEMORY_LIMIT"
 DEFAULT_LIMIT = 4 * 2**30
 
-# Measured peaks (tests/test_resources.py keeps them upper bounds): depth_readings holds, per ray,
-# its direction and distance (~55 B) and, per ray and sensed obstacle of one primitive type, the
-# slab or quadratic intermediates (~136 B); OctoMap holds ~220 B per traced cell, its extracted
-# centres and their integer indices included.
-RAY_BYTES = 80
-RAY_OBSTACLE_BYTES = 160
+# Measured peaks with a margin (tests/test_bounds.py keeps them upper bounds): depth_readings holds,
+# per ray, its direction and distance (~55 B) and, per ray and sensed obstacle of one primitive type,
+# the slab or quadratic intermediates (~140-160 B); OctoMap holds ~120-220 B per traced cell, its
+# extracted centres and their integer indices included.
+RAY_BYTES = 100
+RAY_OBSTACLE_BYTES = 200
 CELL_BYTES = 300
 
 
