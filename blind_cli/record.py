@@ -84,8 +84,8 @@ def query_record(q: Query) -> dict[str, Any]:
     }
 
 
-def episode_record(episode: Episode, problem: Problem, scenario_name: str) -> dict[str, Any]:
-    """The ``episode.json`` of ``blind solve``."""
+def episode_record(episode: Episode, problem: Problem, scenario_name: str, timed: dict | None = None) -> dict[str, Any]:
+    """The ``episode.json`` of ``blind solve``; ``timed``: the record of the accepted trajectory, timed."""
     final = episode.final_trajectory
     return {
         "scenario": scenario_name,
@@ -100,4 +100,5 @@ def episode_record(episode: Episode, problem: Problem, scenario_name: str) -> di
         "timings": {k: float(v) for k, v in episode.timings.items()},
         "queries": [query_record(q) for q in episode.queries],
         "final_trajectory": None if final is None else np.asarray(final).tolist(),
+        **(timed or {}),
     }

@@ -99,6 +99,7 @@ class Robot:
         self._rot_u, self._rot_q = np.flatnonzero(self._continuous), q_index[self._continuous]
         self.lower = np.where(self._continuous, -np.pi, self.model.lowerPositionLimit[q_index])
         self.upper = np.where(self._continuous, np.pi, self.model.upperPositionLimit[q_index])
+        self.velocity_limits = self.model.velocityLimit[self._v_index].copy()  # URDF <limit velocity>; 0 if absent
         self._revolute = np.array([j.shortname().startswith("JointModelR") for j in joints])  # any axis, continuous too
         self.wrist_flips = _roll_flex_roll(self.model, [self.model.getJointId(j) for j in self.joint_names])
 

@@ -214,6 +214,31 @@ class RoadmapSpec(Strict):
     check_resolution: float = Field(default=0.02, ge=1e-3, le=1.0, description="joint-space step for segment checks (rad)")
 
 
+class TimingSpec(Strict):
+    """How a plan becomes a timed trajectory (``blind_cli/timing.py``)."""
+
+    path: Literal["stop", "spline"] = Field(
+        default="stop", description="stop: rest to rest along every certified straight segment; spline: TOPP-RA along a "
+                                    "cubic spline near them, checked, else stop")
+    acceleration_limits: float | dict[str, float] = Field(
+        default=1.0, description="rad/s² (m/s² for prismatic joints): one value for every planning joint, or one per joint")
+    velocity_limits: dict[str, float] = Field(default_factory=dict, description="per joint, instead of the URDF's (rad/s, m/s)")
+    velocity_scale: float = Field(default=1.0, gt=0, le=1, description="fraction of the velocity limits used")
+    period: float = Field(default=0.05, gt=0, le=1, description="seconds between samples (every waypoint is also one)")
+    max_deviation: float = Field(default=0.002, gt=0, description="spline: largest sphere-centre distance from the "
+                                                                 "certified segments (m)")
+    knot_spacing: float = Field(default=0.05, gt=0, description="spline: joint-space distance between its knots along "
+                                                               "the segments (halved until max_deviation holds)")
+
+    @field_validator("acceleration_limits", "velocity_limits")
+    @classmethod
+    def _positive(cls, value):
+        values = value.values() if isinstance(value, dict) else [value]
+        if any(not v > 0 for v in values):
+            raise ValueError("limits must be positive")
+        return value
+
+
 class PluginSection(Strict):
     name: str
     options: dict[str, Any] = Field(default_factory=dict)
@@ -291,6 +316,7 @@ class Scenario(Strict):
     critic: CriticSection = CriticSection()
     learner: LearnerSection = LearnerSection()
     benchmark: BenchmarkSpec = BenchmarkSpec()
+    timing: TimingSpec = TimingSpec()
     seeds: SeedSpec = SeedSpec()
     methods: dict[str, MethodSpec] = Field(
         default_factory=_paper_methods, description="named methods; the paper's four unless given"

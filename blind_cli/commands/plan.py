@@ -15,8 +15,8 @@ from blind_cli.commands.options import output_directory, seed_option
 console = Console()
 
 
-def plan_record(problem, result, guidance, seed: int, planner: str, scenario: str) -> dict:
-    """The ``plan.json`` of ``blind plan``."""
+def plan_record(problem, result, guidance, seed: int, planner: str, scenario: str, timed=None) -> dict:
+    """The ``plan.json`` of ``blind plan``; ``timed``: the record of the timed trajectory."""
     from blind_cli.record import guidance_record
 
     return {
@@ -31,6 +31,7 @@ def plan_record(problem, result, guidance, seed: int, planner: str, scenario: st
         "iterations": int(result.iterations),
         "violations": {k: float(v) for k, v in result.violations.items()},
         "timings": {k: float(v) for k, v in result.timings.items()},
+        **(timed or {}),
     }
 
 
@@ -46,6 +47,8 @@ def plan(
              "random streams are its episode's (default: blind with a roadmap, p-trajopt without)"),
     time_limit: float = typer.Option(None, "--time-limit", min=0.0, help="seconds the planner may take (default: no limit)"),
     out: Path = typer.Option(Path("out/plan"), "--out", "-o", help="output directory"),
+    export: Path = typer.Option(None, "--export", "-e", help="also write the timed trajectory: FILE.json "
+                                "(a trajectory_msgs/JointTrajectory) or FILE.csv"),
 ) -> None:
     """Plan one problem on the sensed map and write plan.json and plan.png.
 
@@ -58,9 +61,11 @@ def plan(
     from blind_cli.roadmap import Roadmap, connect, guidance_search
     from blind_cli.scenario import method_sections
     from blind_cli.scenario import load_scenario, resolve_scenario
+    from blind_cli.timing import check_export, time_plan
     from blind_cli.viz.plan import plot_plan
     from blind_cli.world.problems import load_robot, sample_problem, test_seeds
 
+    check_export(export)
     sc = load_scenario(resolve_scenario(scenario))
     output_directory(out, create=False)
     method = method or ("blind" if roadmap is not None else "p-trajopt")
@@ -87,8 +92,12 @@ def plan(
 
     budget = TimeBudget(time_limit) if time_limit is not None else None
     result = the_planner.plan(problem.planning, guidance, streams.planner, budget=budget)
+    timed, limits = time_plan(sc.timing, robot, result.waypoints, problem.planning.sensed)
     output_directory(out)
-    (out / "plan.json").write_text(json.dumps(plan_record(problem, result, guidance, seed, name, sc.name), indent=1))
+    record = plan_record(problem, result, guidance, seed, name, sc.name, timed.record(limits))
+    (out / "plan.json").write_text(json.dumps(record, indent=1))
+    if export is not None:
+        timed.write(export)
     plot_plan(out / "plan.png", problem, result, guidance, name)
 
     how = f"guided by {len(guidance)} poses" if guidance is not None else "unguided"
@@ -102,4 +111,6 @@ def plan(
     worst = {k: v for k, v in result.violations.items() if v > 1e-4}  # above the constraint tolerance
     if worst:
         console.print("largest violations: " + ", ".join(f"{k} {v:.4g}" for k, v in worst.items()))
-    console.print(f"wrote {out / 'plan.json'} and {out / 'plan.png'}")
+    console.print(f"timed ({timed.path}{': ' + timed.fallback if timed.fallback else ''}): {timed.duration:.2f} s,"
+                  f" {len(timed.time)} samples")
+    console.print(f"wrote {out / 'plan.json'} and {out / 'plan.png'}" + (f" and {export}" if export else ""))

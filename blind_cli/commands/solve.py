@@ -40,6 +40,8 @@ def solve(
     max_queries: int = max_queries_option(),
     demos: int = demos_option(),
     participant: str = typer.Option(None, "--participant", help="a person critic: who answers (recorded in episode.json)"),
+    export: Path = typer.Option(None, "--export", "-e", help="also write the accepted trajectory, timed: FILE.json "
+                                "(a trajectory_msgs/JointTrajectory) or FILE.csv"),
 ) -> None:
     """Run BLIND (Algorithm 1) on one problem: guidance, guided TrajOpt, critique, learning.
 
@@ -51,9 +53,11 @@ def solve(
     from blind_cli.record import episode_record
     from blind_cli.roadmap import Roadmap
     from blind_cli.roadmap_cache import cached_roadmap
+    from blind_cli.timing import check_export, time_plan
     from blind_cli.viz.critique import plot_critique
     from blind_cli.world.problems import load_robot, sample_problem, test_seeds
 
+    check_export(export)
     path = resolve_scenario(scenario)
     sc = with_demos(load_scenario(path), demos)
     output_directory(out, create=False)
@@ -77,8 +81,8 @@ def solve(
 
     answered = []
 
-    def write(episode, finished: bool) -> None:
-        record = episode_record(episode, problem, sc.name) | {"finished": finished}
+    def write(episode, finished: bool, timed: dict | None = None) -> None:
+        record = episode_record(episode, problem, sc.name, timed) | {"finished": finished}
         tmp = out / "episode.json.tmp"
         tmp.write_text(json.dumps(record, indent=1))
         tmp.replace(out / "episode.json")  # never half a file
@@ -102,7 +106,17 @@ def solve(
     finally:
         if hasattr(judge, "close"):  # the browser critic: tell the page, stop serving
             judge.close()
-    write(episode, finished=True)
+    timed = None
+    if episode.success:  # only what the critic accepted is ever executed
+        timed, limits = time_plan(sc.timing, robot, episode.final_trajectory, problem.planning.sensed)
+    write(episode, finished=True, timed=timed and timed.record(limits))
+    if timed is not None:
+        console.print(f"timed ({timed.path}{': ' + timed.fallback if timed.fallback else ''}): {timed.duration:.2f} s,"
+                      f" {len(timed.time)} samples" + (f" · wrote {export}" if export else ""))
+        if export is not None:
+            timed.write(export)
+    elif export is not None:
+        console.print(f"[red]nothing accepted: {export} not written[/]")
     outcome = "[green]success[/]" if episode.success else f"[red]no accepted trajectory in {max_q} queries[/]"
     console.print(f"{outcome} after {len(episode.queries)} quer{'y' if len(episode.queries) == 1 else 'ies'}"
                   f" · {episode.timings['total']:.1f} s · wrote {out / 'episode.json'} and {len(episode.queries)} picture(s)")
