@@ -24,7 +24,6 @@ import numpy as np  # noqa: E402
 
 
 def main() -> None:
-    from blind_cli.critics.oracle import Oracle
     from blind_cli.loop import EpisodeStreams, solve
     from blind_cli.methods import build_critic, build_method
     from blind_cli.roadmap_cache import cached_roadmap
@@ -41,7 +40,7 @@ def main() -> None:
     robot = load_robot(sc)
     method, critic = build_method(sc, args.method), build_critic(sc, "oracle")
     roadmap = cached_roadmap(sc, robot) if method.uses_roadmap else None
-    oracle = Oracle(Oracle.Options(), sc)
+    oracle = build_critic(sc, "oracle")
     spec = sc.timing
     limits = joint_limits(robot, spec.acceleration_limits, spec.velocity_limits, spec.velocity_scale)
     rows = {"stop": [], "spline": []}

@@ -322,6 +322,15 @@ class Scenario(Strict):
         default_factory=_paper_methods, description="named methods; the paper's four unless given"
     )
 
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # timing came after existing roadmap cache keys and benchmark resume keys (both hash a
+        # scenario's dump): left out at its default, so a scenario that does not set it hashes as before
+        data = handler(self)
+        if isinstance(data, dict) and self.timing == TimingSpec():
+            data.pop("timing", None)
+        return data
+
     @field_validator("methods")
     @classmethod
     def _keep_paper_methods(cls, methods: dict[str, MethodSpec]) -> dict[str, MethodSpec]:

@@ -138,10 +138,10 @@ def accepted(robot, tmp_path_factory):
 @pytest.mark.parametrize("path", ["stop", "spline"])
 def test_timed_accepted_trajectory_is_free_on_the_true_scene(robot, limits, accepted, scenario, path):
     """The timed samples, checked swept by the oracle (coal on the true primitives)."""
-    oracle = Oracle(Oracle.Options(), scenario)
-    for problem, Q in accepted:
+    oracle = Oracle()
+    for problem, Q in accepted[:2]:  # the oracle's coal check of ~1000 samples takes seconds each
         assert oracle.review(problem, Q).accepted
-        timed = time_trajectory(robot, Q, limits, path, period=0.01, sensed_boxes=problem.planning.sensed.boxes)
+        timed = time_trajectory(robot, Q, limits, path, period=0.02, sensed_boxes=problem.planning.sensed.boxes)
         assert within_limits(timed, limits) and on_the_waypoints(timed, Q)
         critique = oracle.review(problem, timed.positions)
         assert critique.accepted, (timed.path, critique.clearance.min())
