@@ -15,7 +15,6 @@ of spheres.
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from importlib.metadata import PackageNotFoundError, distribution
 from pathlib import Path
 
@@ -23,8 +22,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from blind_cli.description import CameraMount, RobotDescription, mount_placement, resolve
 from blind_cli.errors import BlindError
-from blind_cli.scenario import RobotSpec
 
 FETCH_DIR = Path(__file__).resolve().parent / "robots" / "fetch"
 FETCH_GROUP = ["torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
@@ -40,7 +39,7 @@ PANDA_FIXED = {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}
 # The Panda has no head: a virtual camera 1.2 m above its base, looking forward (+x) and tilted
 # 0.75 rad down like Fetch's head in the box scenario.
 PANDA_CAMERA = "camera_frame"
-PANDA_CAMERA_POSE = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.75, 0.0), np.array([0.0, 0.0, 1.2]))
+PANDA_CAMERA_MOUNT = CameraMount(PANDA_CAMERA, "universe", (0.0, 0.0, 1.2), (0.0, 0.75, 0.0))
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -52,41 +51,43 @@ class Robot:
     pinocchio ``GeometryModel`` holding one ``coal.Sphere`` per sphere, in sphere order.
     """
 
-    def __init__(self, name: str, urdf: Path, spec: RobotSpec, *, group: list[str], fixed: dict[str, float],
-                 ee_frame: str, camera_frame: str, disabled_pairs: set[frozenset[str]],
-                 extra_frames: dict[str, tuple[str, pin.SE3]] | None = None, loader=None):
-        """Load ``urdf``, lock every joint outside ``spec.planning_joints`` (default ``group``) at
-        ``spec.fixed_joints`` (default ``fixed``, else 0), index joints and spheres.
-
-        ``extra_frames`` adds named frames (parent frame, placement) before the reduction;
-        ``loader(spec)`` rebuilds the robot after pickling.
-        """
-        self.name, self.spec, self._loader = name, spec, loader
-        full = pin.buildModelFromUrdf(str(urdf))
-        for frame, (parent, placement) in (extra_frames or {}).items():
-            parent_id = full.getFrameId(parent)
-            full.addFrame(pin.Frame(frame, full.frames[parent_id].parentJoint, parent_id,
-                                    full.frames[parent_id].placement * placement, pin.FrameType.OP_FRAME))
+    def __init__(self, description: RobotDescription):
+        """Load the description's URDF, lock every joint that is not planned at its
+        ``fixed_joints`` value (else 0), index joints and spheres. A robot pickles as its description."""
+        r = resolve(description)
+        name, urdf = r.name, Path(description.urdf)
+        self.name, self.spec = name, description
+        try:
+            full = pin.buildModelFromUrdf(str(urdf))
+        except (ValueError, RuntimeError) as exc:
+            raise BlindError(f"robot {name!r}: robot.urdf {urdf}: pinocchio cannot build a model: "
+                             f"{str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}") from None
+        mount = description.camera_mount
+        if mount is not None:
+            if not full.existFrame(mount.parent):
+                raise BlindError(f"robot {name!r}: robot.camera_mount.parent: {mount.parent!r} is not a frame of the model")
+            parent_id = full.getFrameId(mount.parent)
+            full.addFrame(pin.Frame(mount.name, full.frames[parent_id].parentJoint, parent_id,
+                                    full.frames[parent_id].placement * mount_placement(mount), pin.FrameType.OP_FRAME))
         spheres = _sphere_geometry(full, pin.buildGeomFromUrdf(full, str(urdf), pin.COLLISION), name)
-        self.joint_names = list(spec.planning_joints or group)
-        _check_joints(name, full, self.joint_names, spec.fixed_joints)
+        self.joint_names = list(r.joints)
+        fixed = description.fixed
+        _check_joints(name, full, self.joint_names, fixed)
         q_ref, locked = pin.neutral(full), []
         for jid in range(1, full.njoints):
             if full.names[jid] not in self.joint_names:
-                value = spec.fixed_joints.get(full.names[jid], fixed.get(full.names[jid], 0.0))
-                _set_joint(name, full, q_ref, jid, value)
+                _set_joint(name, full, q_ref, jid, fixed.get(full.names[jid], 0.0))
                 locked.append(jid)
         self.model, self.geometry = pin.buildReducedModel(full, spheres, locked, q_ref)
         self.data = self.model.createData()
 
-        self.ee_frame = spec.end_effector_frame or ee_frame
-        self.camera_frame = spec.camera_frame or camera_frame
+        self.ee_frame, self.camera_frame = r.end_effector, r.camera or r.end_effector
         self._frames: dict[str, int] = {}
         for setting, frame in (("end_effector_frame", self.ee_frame), ("camera_frame", self.camera_frame)):
             if not self.model.existFrame(frame):
                 raise BlindError(f"robot {name!r}: robot.{setting}: {frame!r} is not a frame of the model")
         self._index_joints()
-        self._index_spheres(_adjacent_links(urdf) | disabled_pairs)
+        self._index_spheres(r.disabled)
 
     def _index_joints(self) -> None:
         """Where each planning joint sits in pinocchio's q and v, and its limits."""
@@ -125,10 +126,8 @@ class Robot:
         self._pair_radii = self.sphere_radii[self.self_pairs].sum(axis=1)
 
     def __reduce__(self):
-        # pinocchio and coal objects do not pickle reliably: a robot travels as its loader + spec
-        if self._loader is None:
-            raise TypeError(f"robot {self.name!r} was built without a loader and cannot be pickled")
-        return self._loader, (self.spec,)
+        # pinocchio and coal objects do not pickle reliably: a robot travels as its description
+        return Robot, (self.spec,)
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, dof={self.dof}, spheres={len(self.sphere_radii)}, self_pairs={len(self.self_pairs)})"
@@ -369,7 +368,8 @@ def _set_joint(name: str, model: pin.Model, q: np.ndarray, jid: int, value: floa
 
 
 def _sphere_geometry(model: pin.Model, geom: pin.GeometryModel, name: str) -> pin.GeometryModel:
-    """Spheres only: URDF spheres as they are, cylinders (capsule bodies) as chains of spheres.
+    """Spheres only: URDF spheres as they are, cylinders (capsule bodies) as chains of spheres,
+    boxes as grids of spheres (``_box_spheres``).
 
     A cylinder of radius r and length L is cut into n = ⌈L / r⌉ slices; the sphere around each
     slice has radius √(r² + (L / 2n)²), so the chain encloses the cylinder.
@@ -381,6 +381,8 @@ def _sphere_geometry(model: pin.Model, geom: pin.GeometryModel, name: str) -> pi
         shape = g.geometry
         if isinstance(shape, coal.Sphere):
             centers, radius = [g.placement.translation], shape.radius
+        elif isinstance(shape, coal.Box):
+            centers, radius = _box_spheres(g.placement, 2 * np.asarray(shape.halfSide))
         elif isinstance(shape, coal.Cylinder):
             r, length = shape.radius, 2 * shape.halfLength
             n = max(1, int(np.ceil(length / r - 1e-9)))
@@ -390,7 +392,7 @@ def _sphere_geometry(model: pin.Model, geom: pin.GeometryModel, name: str) -> pi
             radius = float(np.hypot(r, length / (2 * n)))
         else:
             raise BlindError(f"robot {name!r}: link {link!r} has a {type(shape).__name__} collision shape; "
-                             "only spheres and cylinders are supported")
+                             "only spheres, cylinders and boxes are supported")
         for c in centers:
             i = count[link] = count.get(link, -1) + 1
             out.addGeometryObject(pin.GeometryObject(f"{link}_{i}", g.parentJoint, g.parentFrame,
@@ -398,16 +400,14 @@ def _sphere_geometry(model: pin.Model, geom: pin.GeometryModel, name: str) -> pi
     return out
 
 
-def _adjacent_links(urdf: Path) -> set[frozenset[str]]:
-    """Link pairs joined by a joint in the URDF."""
-    root = ET.parse(urdf).getroot()
-    return {frozenset((j.find("parent").get("link"), j.find("child").get("link"))) for j in root.iter("joint")}
-
-
-def read_disabled_pairs(srdf: Path) -> set[frozenset[str]]:
-    """The ``<disable_collisions>`` link pairs of an SRDF (MoveIt's format)."""
-    root = ET.parse(srdf).getroot()
-    return {frozenset((d.get("link1"), d.get("link2"))) for d in root.iter("disable_collisions")}
+def _box_spheres(placement: pin.SE3, size: np.ndarray) -> tuple[list[np.ndarray], float]:
+    """A box (full lengths ``size``) cut into n_x × n_y × n_z cells no longer than its shortest
+    side; the sphere around each cell (radius = half its diagonal) — together they enclose the box."""
+    n = np.maximum(1, np.ceil(size / size.min() - 1e-9)).astype(int)
+    cell = size / n
+    grid = np.stack(np.meshgrid(*[(np.arange(k) + 0.5) / k - 0.5 for k in n], indexing="ij"), axis=-1).reshape(-1, 3)
+    local = grid * size
+    return list(placement.translation + local @ placement.rotation.T), float(np.linalg.norm(cell) / 2)
 
 
 def _self_pairs(links: list[str], joints: np.ndarray, disabled: set[frozenset[str]]) -> np.ndarray:
@@ -420,12 +420,31 @@ def _self_pairs(links: list[str], joints: np.ndarray, disabled: set[frozenset[st
     return np.stack([i[keep], j[keep]], axis=1) if keep else np.zeros((0, 2), dtype=int)
 
 
-def load_fetch(spec: RobotSpec | None = None) -> Robot:
+def _named(spec, urdf: Path, srdf: Path | None, group: list[str], fixed: dict[str, float], ee_frame: str,
+           camera_frame: str | None = None, camera_mount: CameraMount | None = None) -> RobotDescription:
+    """A bundled robot's description with a scenario's ``robot`` overrides (planning joints,
+    frames, fixed joint values) laid over its defaults."""
+    planned = tuple(spec.planning_joints or group) if spec is not None else tuple(group)
+    overrides = dict(spec.fixed_joints) if spec is not None else {}
+    fixed = {**{j: v for j, v in fixed.items() if j not in planned}, **overrides}
+    ee = (spec.end_effector_frame if spec is not None else None) or ee_frame
+    camera = (spec.camera_frame if spec is not None else None) or camera_frame
+    if camera_mount is not None and camera not in (None, camera_mount.name):
+        camera_mount = None  # the scenario names another camera frame
+    return RobotDescription(urdf=str(urdf), name=spec.name if spec is not None and spec.name else "",
+                            srdf=None if srdf is None else str(srdf), planning_joints=planned, end_effector=ee,
+                            camera=camera, camera_mount=camera_mount, fixed_joints=tuple(sorted(fixed.items())))
+
+
+def fetch_description(spec=None, urdf: Path = FETCH_DIR / "fetch.urdf") -> RobotDescription:
     """Fetch from our URDF (spheres fitted to the real meshes), planning torso + 7 arm joints."""
-    spec = spec or RobotSpec(name="fetch")
-    return Robot("fetch", FETCH_DIR / "fetch.urdf", spec, group=FETCH_GROUP, fixed=FETCH_FIXED,
-                 ee_frame="gripper_link", camera_frame="head_camera_depth_frame",
-                 disabled_pairs=read_disabled_pairs(FETCH_DIR / "fetch.srdf"), loader=load_fetch)
+    return _named(spec, urdf, FETCH_DIR / "fetch.srdf", FETCH_GROUP, FETCH_FIXED, "gripper_link",
+                  "head_camera_depth_frame")
+
+
+def load_fetch(spec=None) -> Robot:
+    """The ``fetch`` robot plugin: a :class:`RobotDescription` of our Fetch URDF."""
+    return Robot(fetch_description(spec))
 
 
 def panda_files() -> tuple[Path, Path]:
@@ -440,10 +459,8 @@ def panda_files() -> tuple[Path, Path]:
     return urdf, srdf
 
 
-def load_panda(spec: RobotSpec | None = None) -> Robot:
-    """Panda from example-robot-data (capsules → spheres), fingers locked, a virtual camera frame."""
-    spec = spec or RobotSpec(name="panda")
+def load_panda(spec=None) -> Robot:
+    """The ``panda`` robot plugin: example-robot-data's Panda (capsules → spheres), fingers locked,
+    a virtual camera frame."""
     urdf, srdf = panda_files()
-    return Robot("panda", urdf, spec, group=PANDA_GROUP, fixed=PANDA_FIXED, ee_frame="panda_hand_tcp",
-                 camera_frame=PANDA_CAMERA, disabled_pairs=read_disabled_pairs(srdf),
-                 extra_frames={PANDA_CAMERA: ("universe", PANDA_CAMERA_POSE)}, loader=load_panda)
+    return Robot(_named(spec, urdf, srdf, PANDA_GROUP, PANDA_FIXED, "panda_hand_tcp", PANDA_CAMERA, PANDA_CAMERA_MOUNT))

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer, model_validator
+from pydantic import AliasChoices, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer, model_validator
 
 from blind_cli.errors import BlindError
 
@@ -49,18 +49,56 @@ def _ordered(value: Range) -> Range:
     return value
 
 
-class RobotSpec(Strict):
-    """Which robot, which joints are planned, which frames matter, and the rest held fixed."""
+class CameraMountSpec(Strict):
+    """A camera frame the URDF lacks (a fixed external camera), fixed to ``parent``."""
 
-    name: str = "fetch"
+    name: str = "camera_frame"
+    parent: str = Field(default="universe", description="frame it is fixed to; universe = the world (base) frame")
+    position: Vec3 = (0.0, 0.0, 0.0)
+    rpy: Vec3 = Field(default=(0.0, 0.0, 0.0), description="roll, pitch, yaw (rad); x forward, y left, z up")
+
+
+# robot settings that came after the cache keys of existing roadmaps: left out of a key at their default
+ROBOT_SETTINGS_SINCE_URDF = ("urdf", "srdf", "group", "package_paths", "camera_mount")
+
+
+class RobotSpec(Strict):
+    """Which robot, which joints are planned, which frames matter, and the rest held fixed.
+
+    Either a named robot plugin (``name: fetch``) or any robot's own files: ``urdf`` (and
+    ``srdf``), with ``group`` (an SRDF group) or ``planning_joints``. Paths are relative to the
+    scenario file; ``package://NAME/...`` is looked up in ``package_paths``, ``ROS_PACKAGE_PATH``
+    and the installed cmeel wheels (example-robot-data).
+    """
+
+    name: str | None = Field(default=None, description="a robot plugin (fetch, panda); with urdf: a label "
+                                                      "(default: the URDF's robot name)")
+    urdf: str | None = Field(default=None, description="the robot's URDF (collision geometry: spheres, cylinders, boxes)")
+    srdf: str | None = Field(default=None, description="MoveIt SRDF: groups, end effectors, disabled collision pairs")
+    group: str | None = Field(default=None, description="the SRDF group whose joints are planned")
     planning_joints: list[str] | None = Field(
         default=None, description="joints the planner moves; None = the robot's default group"
     )
-    end_effector_frame: str | None = None
-    camera_frame: str | None = None
+    end_effector_frame: str | None = Field(default=None, validation_alias=AliasChoices("end_effector_frame", "end_effector"))
+    camera_frame: str | None = Field(default=None, validation_alias=AliasChoices("camera_frame", "camera"))
+    camera_mount: CameraMountSpec | None = Field(default=None, description="add a camera frame the URDF lacks")
     fixed_joints: dict[str, Coordinate] = Field(
         default_factory=dict, description="values of joints that are not planned (head, fingers)"
     )
+    package_paths: list[str] = Field(default_factory=list, description="folders searched for package://NAME "
+                                                                      "(relative to the scenario file)")
+
+    @model_validator(mode="after")
+    def _named_or_files(self) -> "RobotSpec":
+        if self.urdf is None:
+            for setting in ("srdf", "group", "camera_mount"):
+                if getattr(self, setting) is not None:
+                    raise ValueError(f"{setting} needs urdf (a named robot brings its own files)")
+            if self.name is None:
+                object.__setattr__(self, "name", "fetch")  # the default robot
+        elif self.group is None and not self.planning_joints:
+            raise ValueError("with urdf, say which joints are planned: group (an SRDF group) or planning_joints")
+        return self
 
 
 class Pose(Strict):
@@ -90,7 +128,8 @@ class Primitive(Strict):
 class SceneSpec(Strict):
     """The TRUE scene (what the person sees), in the robot base frame, before variation."""
 
-    objects: list[Primitive] = Field(min_length=1, max_length=10_000)
+    objects: list[Primitive] = Field(default_factory=list, max_length=10_000, description="at least one with a simulated camera; may be "
+                                                                       "empty with recorded sensor data and a person as critic")
 
 
 class VariationSpec(Strict):
@@ -109,9 +148,11 @@ class VariationSpec(Strict):
 MAX_CELLS_PER_RAY = 1000  # OctoMap traces every reading cell by cell; its keys reach ±32768 cells
 
 
-class SensorSpec(Strict):
-    """A pinhole depth camera at the robot's camera frame, integrated into an OctoMap."""
+class CameraSensor(Strict):
+    """A pinhole depth camera at the robot's camera frame, integrated into an OctoMap (simulated
+    against the scene's ``sensed`` objects from every problem's start configuration)."""
 
+    type: Literal["camera"] = "camera"
     width: int = Field(default=160, gt=0, le=8192, description="image columns (rays)")
     height: int = Field(default=120, gt=0, le=8192, description="image rows (rays)")
     fov_deg: float = Field(default=60.0, gt=0, lt=180, description="horizontal field of view")
@@ -132,7 +173,7 @@ class SensorSpec(Strict):
         return any(a != 0.0 for a in self.scan_pan_deg) or any(a != 0.0 for a in self.scan_tilt_deg)
 
     @model_validator(mode="after")
-    def _ranges(self) -> "SensorSpec":
+    def _ranges(self) -> "CameraSensor":
         if self.min_range >= self.max_range:
             raise ValueError("min_range must be below max_range")
         return self
@@ -145,6 +186,77 @@ class SensorSpec(Strict):
             raise ValueError(f"a reading may cross at most {MAX_CELLS_PER_RAY} cells: max_range / resolution is "
                              f"{max_range:g} / {resolution:g}; coarsen resolution or shorten max_range")
         return resolution
+
+
+SensorSpec = CameraSensor  # the simulated camera; the recorded sensors below read data files
+
+
+def _rigid(value):
+    """A 4x4 list is checked to be a rigid transform (rotation block orthonormal, det +1)."""
+    if isinstance(value, Pose):
+        return value
+    from blind_cli.world.sensor import checked_pose
+
+    try:
+        checked_pose(value, "a 4x4 pose")
+    except BlindError as exc:
+        raise ValueError(str(exc).split(": ", 1)[1]) from None
+    return value
+
+
+PoseOrMatrix = Pose | list[list[float]]
+
+
+class RecordedSensor(Strict):
+    """Data recorded by the user's own sensor, in the robot base frame; ``file`` is relative to
+    the scenario file. The same map is every problem's (the scene variation should then be zero)."""
+
+    file: str = Field(description="the data file, relative to the scenario file")
+    resolution: float = Field(default=0.04, gt=0, description="OctoMap voxel edge (m)")
+
+
+class PointCloudSensor(RecordedSensor):
+    """A point cloud (.ply, .pcd or .npy (N,3)) and where the sensor was: the free space between
+    the origin and each point is ray-traced into the OctoMap."""
+
+    type: Literal["pointcloud"]
+    origin: Vec3 = Field(description="the sensor's position when it measured the cloud (base frame)")
+    frame: PoseOrMatrix = Field(default=Pose(), description="the cloud's frame in the base frame (points and origin move with it)")
+    max_range: float | None = Field(default=None, gt=0, description="points farther from the origin are dropped")
+
+    _frame = field_validator("frame")(_rigid)
+
+
+class DepthSensor(RecordedSensor):
+    """A depth image (.npy in metres, or a 16-bit .png times ``depth_scale``), pinhole intrinsics
+    and the pose of the camera's OPTICAL frame (z forward, x right, y down) in the base frame."""
+
+    type: Literal["depth"]
+    intrinsics: tuple[float, float, float, float] = Field(description="fx, fy, cx, cy in pixels")
+    camera_pose: PoseOrMatrix = Field(description="optical frame in the base frame: {position, rpy} or a 4x4 matrix")
+    depth_scale: float = Field(default=1.0, gt=0, description="metres per stored unit (0.001 for millimetre PNGs)")
+    min_range: float = Field(default=0.0, ge=0)
+    max_range: float = Field(default=10.0, gt=0)
+
+    _pose = field_validator("camera_pose")(_rigid)
+
+    @field_validator("intrinsics")
+    @classmethod
+    def _focal(cls, value):
+        if value[0] <= 0 or value[1] <= 0:
+            raise ValueError("fx and fy must be positive")
+        return value
+
+
+class OctomapSensor(Strict):
+    """An OctoMap file (.bt binary or .ot), relative to the scenario file; its resolution is the tree's."""
+
+    type: Literal["octomap"]
+    file: str = Field(description="the .bt or .ot file, relative to the scenario file")
+
+
+SENSOR_TYPES = ("camera", "pointcloud", "depth", "octomap")
+Sensor = Annotated[CameraSensor | PointCloudSensor | DepthSensor | OctomapSensor, Field(discriminator="type")]
 
 
 class RegionSpec(Strict):
@@ -307,9 +419,9 @@ class Scenario(Strict):
                       description="names the cache and output files: letters, digits, _ . -")
     description: str = ""
     robot: RobotSpec = RobotSpec()
-    scene: SceneSpec
+    scene: SceneSpec = SceneSpec()
     variation: VariationSpec = VariationSpec()
-    sensor: SensorSpec = SensorSpec()
+    sensor: Sensor = CameraSensor()
     problems: ProblemSpec
     roadmap: RoadmapSpec = RoadmapSpec()
     planner: PlannerSection = PlannerSection()
@@ -330,6 +442,18 @@ class Scenario(Strict):
         if isinstance(data, dict) and self.timing == TimingSpec():
             data.pop("timing", None)
         return data
+
+    @model_validator(mode="after")
+    def _camera_needs_a_scene(self) -> "Scenario":
+        if self.sensor.type == "camera" and not self.scene.objects:
+            raise ValueError("scene.objects: the simulated camera needs at least one object (or give recorded "
+                             "sensor data: sensor.type pointcloud, depth or octomap)")
+        return self
+
+    @field_validator("sensor", mode="before")
+    @classmethod
+    def _camera_by_default(cls, value):
+        return {"type": "camera", **value} if isinstance(value, dict) and "type" not in value else value
 
     @field_validator("methods")
     @classmethod
@@ -362,6 +486,9 @@ def format_validation_errors(source: str, err: ValidationError, prefix: str = ""
     for e in err.errors():
         # pydantic adds the tagged-union/validator name to the location; drop non-field parts
         loc = tuple(p for p in e["loc"] if not (isinstance(p, str) and p.startswith("function-")))
+        if loc[:1] == ("sensor",) and len(loc) > 1 and loc[1] in SENSOR_TYPES:  # the tagged union's tag
+            loc = loc[:1] + loc[2:]
+        loc = tuple(p for p in loc if p not in ("Pose", "list[list[float]]"))  # the branches of PoseOrMatrix
         path = _loc(loc)
         if prefix:
             path = prefix + ("" if path.startswith("[") else ".") + path if path != "(top level)" else prefix
@@ -430,11 +557,12 @@ def scenario_errors(path: Path) -> tuple[Scenario | None, list[str]]:
             line = f"{path}: {where if '.' in where else where + '.name'}: {exc}"
             if line not in errors:
                 errors.append(line)
-    try:
-        registry.get("robots", scenario.robot.name)
-    except registry.PluginError as exc:
-        errors.append(f"{path}: robot.name: {exc}")
-    if not errors:
+    if scenario.robot.urdf is None:
+        try:
+            registry.get("robots", scenario.robot.name)
+        except registry.PluginError as exc:
+            errors.append(f"{path}: robot.name: {exc}")
+    if not errors and scenario.sensor.type == "camera":
         from blind_cli.resources import scenario_resource_errors
 
         errors.extend(f"{path}: {line}" for line in scenario_resource_errors(scenario))

@@ -1,7 +1,13 @@
 name: panda_box
 description: A Franka Panda reaches into a smaller box from its left side; a fixed camera above the base sees only the front wall. Needs the example-robot-data wheel (pip install 'blind[panda]').
-robot:
-  name: panda            # camera: the virtual frame 1.2 m above the base, 0.75 rad down (robot.py)
+robot:                   # example-robot-data's Panda, as any URDF/SRDF robot is given (same as `name: panda`)
+  name: panda
+  urdf: package://example-robot-data/robots/panda_description/urdf/panda_collision.urdf  # capsules: chains of spheres
+  srdf: package://example-robot-data/robots/panda_description/srdf/panda.srdf  # disabled collision pairs
+  group: arm
+  end_effector: panda_hand_tcp
+  camera_mount: {name: camera_frame, parent: universe, position: [0.0, 0.0, 1.2], rpy: [0.0, 0.75, 0.0]}  # a fixed camera
+  fixed_joints: {panda_finger_joint1: 0.04, panda_finger_joint2: 0.04}
 scene:                   # the MotionBenchMaker box scaled to the Panda's reach, on a 0.3 m table
   objects:
     - {name: floor,      type: box, size: [0.46, 0.48, 0.04], pose: {position: [0.65, 0.0, 0.28]},  sensed: false}

@@ -360,11 +360,9 @@ def write_srdf(pairs, samples: int, path: Path = SRDF) -> None:
 
 def report(urdf: Path) -> None:
     """How the spheres behave as a robot: clearance at the tuck pose, self-collisions at random."""
-    from blind_cli.robot import FETCH_FIXED, FETCH_GROUP, FETCH_TUCK, Robot, read_disabled_pairs
-    from blind_cli.scenario import RobotSpec
+    from blind_cli.robot import FETCH_TUCK, Robot, fetch_description
 
-    robot = Robot("fetch", urdf, RobotSpec(), group=FETCH_GROUP, fixed=FETCH_FIXED, ee_frame="gripper_link",
-                  camera_frame="head_camera_depth_frame", disabled_pairs=read_disabled_pairs(SRDF))
+    robot = Robot(fetch_description(urdf=urdf))
     d = robot.self_distances(FETCH_TUCK)[0]
     worst = ", ".join(f"{robot.sphere_links[robot.self_pairs[k, 0]]}/{robot.sphere_links[robot.self_pairs[k, 1]]} "
                       f"{100 * d[k]:.1f}" for k in np.argsort(d)[:3])

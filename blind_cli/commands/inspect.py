@@ -52,7 +52,8 @@ def plot_inspect(path: Path, scenario, problem) -> Path:
         draw_robot_spheres(ax, robot, problem.start, color="0.6", alpha=0.12, only=~moving)
         draw_robot_spheres(ax, robot, problem.start, color="#1f77b4", alpha=0.2, only=moving)
         draw_robot_spheres(ax, robot, problem.goal, color="#2ca02c", alpha=0.2, only=moving)
-        draw_frustum(ax, sensed.camera_pose, scenario.sensor, depth=0.9)
+        if scenario.sensor.type == "camera":
+            draw_frustum(ax, sensed.camera_pose, scenario.sensor, depth=0.9)
         for q, c, m in ((problem.start, "#1f77b4", "o"), (problem.goal, "#2ca02c", "*")):
             p = robot.fk(q)[:3, 3]
             ax.scatter(*p, s=80, c=c, marker=m, edgecolors="k", depthshade=False, zorder=10)
@@ -106,7 +107,8 @@ def inspect(
     t_problem = time.perf_counter() - t0
     sensed, scene = problem.planning.sensed, problem.scene
     t0 = time.perf_counter()
-    sense(sc, sensed.camera_pose, scene)  # once more, alone, to time the sensor
+    if sc.sensor.type == "camera":
+        sense(sc, sensed.camera_pose, scene)  # once more, alone, to time the sensor
     t_sense = time.perf_counter() - t0
     per, seen_sensed, seen_all = seen_fractions(problem, np.random.default_rng(seed))
 
@@ -121,7 +123,8 @@ def inspect(
     summary.add_row("scene offset (x, y)", f"{dx:+.3f}, {dy:+.3f} m (variation.x, variation.y)")
     summary.add_row("scene yaw", f"{np.rad2deg(scene.yaw):+.1f}° about the pivot {_xyz(sc.variation.pivot)} (variation.yaw_deg)")
     summary.add_row("camera at", _xyz(sensed.camera_pose[:3, 3]))
-    summary.add_row("depth readings", f"{len(sensed.hits)} of {sc.sensor.width * sc.sensor.height} rays")
+    rays = f" of {sc.sensor.width * sc.sensor.height} rays" if sc.sensor.type == "camera" else f" ({sc.sensor.type} data)"
+    summary.add_row("depth readings", f"{len(sensed.hits)}{rays}")
     summary.add_row("occupied voxels", f"{len(sensed.occupied)} (resolution {sensed.resolution:g} m)")
     summary.add_row("merged boxes", str(len(sensed.boxes)))
     summary.add_row("known cells", f"{sensed.n_known} ({sensed.n_free} free, {sensed.n_occupied} occupied)")

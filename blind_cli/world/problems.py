@@ -12,6 +12,7 @@ scene, the IK samples and their restarts, so the same seed gives the same proble
 from __future__ import annotations
 
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -19,10 +20,12 @@ from scipy.spatial.transform import Rotation
 from blind_cli import registry
 from blind_cli.collision import point_signed_distance, robot_clearance, self_clearance
 from blind_cli.contracts import PlanningProblem, Problem
+from blind_cli.description import RobotDescription, from_spec
 from blind_cli.errors import BlindError
+from blind_cli.robot import Robot
 from blind_cli.scenario import RegionSpec, RobotSpec, Scenario
 from blind_cli.world.scene import Scene, pose_matrix, sample_scene
-from blind_cli.world.sensor import SensedMap, scan_poses, sense
+from blind_cli.world.sensor import SensedMap, problem_map
 
 IK_RESTARTS = 3  # DLS restarts per sampled end-effector pose (robot.ik's own random restarts)
 
@@ -35,9 +38,17 @@ def _load(name: str, spec_json: str):
     return registry.get("robots", name)(RobotSpec.model_validate_json(spec_json))
 
 
+@lru_cache(maxsize=8)
+def _load_description(description: RobotDescription):
+    return Robot(description)
+
+
 def load_robot(scenario: Scenario):
-    """The scenario's robot from the ``blind.robots`` registry, built once per robot spec."""
+    """The scenario's robot, built once per robot spec: from its own URDF (``robot.urdf``, paths
+    relative to the scenario file) or a named robot plugin of the ``blind.robots`` registry."""
     spec = scenario.robot
+    if spec.urdf is not None:
+        return _load_description(from_spec(spec, Path(scenario.source).parent if scenario.source else None))
     return _load(spec.name, spec.model_dump_json())
 
 
@@ -146,7 +157,7 @@ def given_configuration(scenario: Scenario, robot, which: str) -> np.ndarray:
 
 def sample_problem(scenario: Scenario, robot, seed: int) -> Problem:
     """The problem of one seed: a varied scene, a start outside and a goal inside, and the map the
-    camera builds at the start configuration.
+    camera builds at the start configuration (or the scenario's recorded sensor data).
 
     Start and goal keep at least the planner's safe distance from the TRUE obstacles and are
     free of self-collision. The start must also be clear of what the camera then sees from it
@@ -164,7 +175,7 @@ def sample_problem(scenario: Scenario, robot, seed: int) -> Problem:
     sensed_at: dict[str, SensedMap] = {}
 
     def clear_of_what_it_sees(q) -> bool:  # the camera looks from the start configuration
-        sensed = sense(scenario, scan_poses(robot, q, scenario.sensor), scene)
+        sensed = problem_map(scenario, robot, q, scene)
         if robot_clearance(robot, q, sensed.boxes)[0] < d_s:
             return False
         sensed_at["start"] = sensed

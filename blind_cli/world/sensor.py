@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import permutations
+from pathlib import Path
 from typing import Iterable
 
 import numpy as np
@@ -28,6 +29,7 @@ from scipy.spatial.transform import Rotation
 
 from blind_cli import resources
 from blind_cli.collision import Boxes
+from blind_cli.errors import BlindError
 from blind_cli.scenario import Scenario, SensorSpec
 from blind_cli.world.scene import Obstacle, Scene
 
@@ -92,6 +94,66 @@ class SensedMap:
         """Centres of all known cells (n,3)."""
         return (np.argwhere(self.grid != UNKNOWN) + self.grid_origin + 0.5) * self.resolution
 
+    # --- building a map: from OctoMap cells, and from a user's own data -------------------------
+
+    @classmethod
+    def from_cells(cls, occupied: np.ndarray, free: np.ndarray, resolution: float, camera_poses=None, hits=None,
+                   hit_views=None, boxes: Boxes | None = None) -> "SensedMap":
+        """The map of an OctoMap's occupied and free cells (integer indices (n,3)); the planner's
+        boxes are the occupied cells merged (``merge_voxels``) unless ``boxes`` are given."""
+        occupied = np.asarray(occupied, dtype=np.int64).reshape(-1, 3)
+        free = np.asarray(free, dtype=np.int64).reshape(-1, 3)
+        known = np.concatenate([occupied, free])
+        if len(known):
+            lo = known.min(axis=0)
+            grid = np.zeros(tuple(known.max(axis=0) - lo + 1), dtype=np.uint8)
+            grid[tuple((free - lo).T)] = FREE
+            grid[tuple((occupied - lo).T)] = OCCUPIED
+        else:
+            lo, grid = np.zeros(3, dtype=np.int64), np.zeros((0, 0, 0), dtype=np.uint8)
+        poses = np.eye(4)[None] if camera_poses is None else np.asarray(camera_poses, dtype=float).reshape(-1, 4, 4)
+        hits = np.zeros((0, 3)) if hits is None else np.asarray(hits, dtype=float).reshape(-1, 3)
+        return cls(resolution=float(resolution), occupied=(occupied + 0.5) * resolution,
+                   boxes=merge_voxels(occupied, resolution) if boxes is None else boxes,
+                   camera_pose=poses[0], grid_origin=lo, grid=grid, hits=hits, camera_poses=poses,
+                   hit_views=np.zeros(len(hits), dtype=int) if hit_views is None else np.asarray(hit_views))
+
+    @classmethod
+    def from_points(cls, points, origin, resolution: float = 0.04, max_range: float | None = None) -> "SensedMap":
+        """A point cloud (n,3) in the base frame measured from the sensor at ``origin`` (3,): every
+        beam from the origin to a point is ray-traced free, its end cell occupied (OctoMap's
+        ``insertPointCloud``). Several clouds: pass lists of clouds and origins. Points farther
+        than ``max_range`` from their origin are dropped."""
+        clouds = _clouds(points, origin)
+        if max_range is not None:
+            clouds = [(p[np.linalg.norm(p - o, axis=1) <= max_range], o) for p, o in clouds]
+        occ, free = fused_cells(clouds, resolution)
+        poses = np.array([_translation(o) for _, o in clouds])
+        return cls.from_cells(occ, free, resolution, poses, np.concatenate([p for p, _ in clouds]),
+                              np.repeat(np.arange(len(clouds)), [len(p) for p, _ in clouds]))
+
+    @classmethod
+    def from_depth(cls, depth, intrinsics, camera_pose, resolution: float = 0.04, min_range: float = 0.0,
+                   max_range: float = np.inf) -> "SensedMap":
+        """A depth image (H, W) in metres, pinhole ``intrinsics`` (fx, fy, cx, cy) or a 3×3 K, from
+        a camera whose OPTICAL frame (z forward, x right, y down: ROS's ``*_optical_frame``,
+        OpenCV's) is at ``camera_pose`` (4,4) in the base frame. Pixels of depth 0, NaN or inf, or
+        outside [min_range, max_range], give no reading (as ROS depth images mean them)."""
+        pose = checked_pose(camera_pose, "camera_pose")
+        points = depth_points(depth, intrinsics, pose, min_range, max_range)
+        return cls.from_points(points, pose[:3, 3], resolution)._replace_camera(pose)
+
+    @classmethod
+    def from_octree(cls, tree, camera_pose=None) -> "SensedMap":
+        """An OctoMap: an ``octomap.OcTree`` or a ``.bt`` (binary) / ``.ot`` file; its resolution
+        is the tree's, occupied and free leaves as the tree says (unknown: never observed)."""
+        if isinstance(tree, (str, Path)):
+            tree = read_octree(tree)
+        resolution = float(tree.getResolution())
+        occ, free = _tree_cells(tree, resolution)
+        return cls.from_cells(occ, free, resolution, None if camera_pose is None
+                              else checked_pose(camera_pose, "camera_pose")[None])
+
     @classmethod
     def from_boxes(cls, boxes: Boxes, resolution: float = 0.04, bounds=None) -> "SensedMap":
         """A fully known map of exact boxes (the planner told the whole scene): the planner's
@@ -112,6 +174,11 @@ class SensedMap:
         return cls(resolution=float(resolution), occupied=(cells[inside] + 0.5) * resolution, boxes=boxes,
                    camera_pose=np.eye(4), grid_origin=lo, grid=grid, hits=np.zeros((0, 3)),
                    camera_poses=np.eye(4)[None], hit_views=np.zeros(0, dtype=int))
+
+    def _replace_camera(self, pose: np.ndarray) -> "SensedMap":
+        from dataclasses import replace
+
+        return replace(self, camera_pose=pose, camera_poses=pose[None])
 
 
 # --- the camera ------------------------------------------------------------------------------
@@ -321,27 +388,158 @@ def sense(scenario: Scenario, camera_pose: np.ndarray, scene: Scene) -> SensedMa
     readings = [depth_readings(sensor, pose, scene.sensed) for pose in poses]
     check_mapping(scenario, readings, poses)
     occ, free = fused_cells(zip(readings, poses[:, :3, 3]), sensor.resolution)
-    hits = np.concatenate(readings)
     hit_views = np.repeat(np.arange(len(poses)), [len(r) for r in readings])
     known = np.concatenate([occ, free])
     if len(known):
-        lo = known.min(axis=0)
-        shape = tuple(known.max(axis=0) - lo + 1)
+        shape = tuple(known.max(axis=0) - known.min(axis=0) + 1)
         resources.check(3.0 * np.prod(shape, dtype=float),  # the grid and merge_voxels' two boolean copies
                         f"{scenario.source or scenario.name}: sensor.resolution: a {' × '.join(map(str, shape))} known-cell grid")
-        grid = np.zeros(shape, dtype=np.uint8)
-        grid[tuple((free - lo).T)] = FREE
-        grid[tuple((occ - lo).T)] = OCCUPIED
+    return SensedMap.from_cells(occ, free, sensor.resolution, poses, np.concatenate(readings), hit_views)
+
+
+def problem_map(scenario: Scenario, robot, q, scene: Scene) -> SensedMap:
+    """The planner's map for a problem starting at ``q``: the simulated camera's view of ``scene``
+    from ``q`` (``sensor.type: camera``), or the recorded sensor data, the same for every problem."""
+    if scenario.sensor.type == "camera":
+        return sense(scenario, scan_poses(robot, q, scenario.sensor), scene)
+    return recorded_map(scenario)
+
+
+# --- a user's own data -----------------------------------------------------------------------
+
+
+def checked_pose(pose, where: str) -> np.ndarray:
+    """A (4,4) rigid transform: finite, last row (0, 0, 0, 1), a rotation (orthonormal, det +1)."""
+    T = np.asarray(pose, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise BlindError(f"{where}: expected a finite 4x4 homogeneous transform, got shape {T.shape}")
+    if not np.allclose(T[3], [0, 0, 0, 1]):
+        raise BlindError(f"{where}: the last row of a homogeneous transform must be [0, 0, 0, 1], got {T[3].tolist()}")
+    R = T[:3, :3]
+    err = np.abs(R.T @ R - np.eye(3)).max()
+    if err > 1e-6 or np.linalg.det(R) < 0:
+        raise BlindError(f"{where}: the upper-left 3x3 block is not a rotation (|RᵀR − I| = {err:.3g}, "
+                         f"det = {np.linalg.det(R):.3g})")
+    return T
+
+
+def _translation(origin) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = origin
+    return T
+
+
+def _clouds(points, origin) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(points, origin) pairs: one cloud and one origin, or lists of both."""
+    from blind_cli.world.cloud_files import checked_points
+
+    if isinstance(points, (list, tuple)) and len(points) and np.ndim(points[0]) == 2:
+        origins = np.asarray(origin, dtype=float).reshape(-1, 3)
+        if len(origins) != len(points):
+            raise BlindError(f"from_points: {len(points)} clouds but {len(origins)} origins")
+        return [(checked_points(p, f"points[{i}]"), _checked_origin(o)) for i, (p, o) in enumerate(zip(points, origins))]
+    return [(checked_points(points, "points"), _checked_origin(origin))]
+
+
+def _checked_origin(origin) -> np.ndarray:
+    o = np.asarray(origin, dtype=float)
+    if o.shape != (3,) or not np.all(np.isfinite(o)):
+        raise BlindError(f"origin: expected the sensor position (x, y, z), got {o.tolist()}")
+    return o
+
+
+def intrinsic_matrix(intrinsics) -> np.ndarray:
+    """K (3,3) from (fx, fy, cx, cy) or a 3×3 matrix; fx, fy > 0."""
+    K = np.asarray(intrinsics, dtype=float)
+    if K.shape == (4,):
+        K = np.array([[K[0], 0, K[2]], [0, K[1], K[3]], [0, 0, 1]])
+    if K.shape != (3, 3) or not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise BlindError(f"intrinsics: expected fx, fy, cx, cy (fx, fy > 0) or a 3x3 camera matrix, got {np.asarray(intrinsics).tolist()}")
+    return K
+
+
+def depth_points(depth, intrinsics, camera_pose: np.ndarray, min_range: float = 0.0, max_range: float = np.inf) -> np.ndarray:
+    """The 3-D points (n,3, base frame) of a depth image: pixel (u, v) at depth z (along the
+    optical axis) is z · K⁻¹ (u, v, 1) in the optical frame (pixel centres at integer u, v)."""
+    depth = np.asarray(depth, dtype=float)
+    if depth.ndim != 2:
+        raise BlindError(f"depth: expected an image of shape (H, W), got {depth.shape}")
+    K = intrinsic_matrix(intrinsics)
+    v, u = np.nonzero(np.isfinite(depth) & (depth > 0) & (depth >= min_range) & (depth <= max_range))
+    z = depth[v, u]
+    rays = np.linalg.solve(K, np.stack([u, v, np.ones_like(u)]).astype(float))  # (3, n)
+    local = (rays * z).T
+    return local @ camera_pose[:3, :3].T + camera_pose[:3, 3]
+
+
+# the optical frame (z forward, x right, y down) in the camera body frame of camera_rays (x forward, y left, z up)
+BODY_TO_OPTICAL = np.array([[0.0, 0.0, 1.0, 0.0], [-1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def read_octree(path: str | Path):
+    """An ``octomap.OcTree`` from a .bt (binary) or .ot (full) file, its header checked first
+    (OctoMap prints its own errors to stderr; ours is one line)."""
+    path = Path(path)
+    header = {".bt": b"# Octomap OcTree binary file", ".ot": b"# Octomap OcTree file"}.get(path.suffix.lower())
+    if header is None:
+        raise BlindError(f"{path}: expected an OctoMap file (.bt or .ot)")
+    if not path.is_file():
+        raise BlindError(f"{path}: OctoMap file not found")
+    with path.open("rb") as f:
+        first = f.readline()
+    if not first.startswith(header):
+        raise BlindError(f"{path}: not an OctoMap {path.suffix} file (its first line is not {header.decode()!r})")
+    if path.suffix.lower() == ".bt":
+        tree = octomap.OcTree(0.1)
+        ok = tree.readBinary(str(path).encode())
     else:
-        lo, grid = np.zeros(3, dtype=np.int64), np.zeros((0, 0, 0), dtype=np.uint8)
-    return SensedMap(
-        resolution=float(sensor.resolution),
-        occupied=(occ + 0.5) * sensor.resolution,
-        boxes=merge_voxels(occ, sensor.resolution),
-        camera_pose=camera_pose,
-        grid_origin=lo,
-        grid=grid,
-        hits=hits,
-        camera_poses=poses,
-        hit_views=hit_views,
-    )
+        try:
+            tree, ok = octomap.OcTree.read(str(path).encode()), True
+        except OSError:
+            ok = False
+    if not ok:
+        raise BlindError(f"{path}: OctoMap could not read the tree (truncated or not an OcTree)")
+    return tree
+
+
+# --- the scenario's recorded sensor ------------------------------------------------------------
+
+
+def recorded_file(scenario: Scenario) -> Path:
+    """The data file of a recorded sensor, relative to the scenario file (absolute as given)."""
+    path = Path(scenario.sensor.file)
+    return path if path.is_absolute() else Path(scenario.source).parent / path
+
+
+def _matrix(pose) -> np.ndarray:
+    from blind_cli.world.scene import pose_matrix
+
+    return np.asarray(pose, dtype=float) if isinstance(pose, list) else pose_matrix(pose.position, pose.rpy)
+
+
+_RECORDED: dict[tuple, SensedMap] = {}
+
+
+def recorded_map(scenario: Scenario) -> SensedMap:
+    """The map of the scenario's recorded sensor data (``sensor.type`` pointcloud, depth or octomap),
+    read once per file version and sensor setting."""
+    from blind_cli.world.cloud_files import read_depth, read_points
+
+    spec, path = scenario.sensor, recorded_file(scenario)
+    if not path.is_file():
+        raise BlindError(f"{scenario.source}: sensor.file: {path} not found")
+    key = (str(path.resolve()), path.stat().st_mtime_ns, spec.model_dump_json())
+    if key not in _RECORDED:
+        if spec.type == "octomap":
+            sensed = SensedMap.from_octree(path)
+        elif spec.type == "pointcloud":
+            frame = _matrix(spec.frame)
+            points = read_points(path) @ frame[:3, :3].T + frame[:3, 3]
+            origin = frame[:3, :3] @ np.asarray(spec.origin) + frame[:3, 3]
+            sensed = SensedMap.from_points(points, origin, spec.resolution, spec.max_range)
+        else:
+            sensed = SensedMap.from_depth(read_depth(path, spec.depth_scale), spec.intrinsics, _matrix(spec.camera_pose),
+                                          spec.resolution, spec.min_range, spec.max_range)
+        _RECORDED.clear()  # one scenario's data at a time
+        _RECORDED[key] = sensed
+    return _RECORDED[key]
