@@ -7,7 +7,7 @@ import json
 import os
 from pathlib import Path
 
-from blind_cli.scenario import ROBOT_SETTINGS_SINCE_URDF, Scenario
+from blind_cli.scenario import Scenario
 from blind_cli.world.sensor import recorded_file
 
 
@@ -18,12 +18,7 @@ def cache_dir() -> Path:
 def roadmap_key(scenario: Scenario) -> str:
     """Hash of the settings the demos depend on (not the planner's or learner's options)."""
     parts = scenario.model_dump(include={"robot", "scene", "variation", "sensor", "problems", "roadmap", "seeds"})
-    for setting in ROBOT_SETTINGS_SINCE_URDF:
-        if parts["robot"][setting] in (None, []):
-            del parts["robot"][setting]
-    if parts["sensor"].get("type") == "camera":  # the key of every roadmap cached before sensors had a type
-        del parts["sensor"]["type"]
-    else:  # recorded data: what the file holds, not only its name
+    if scenario.sensor.type != "camera":  # recorded data: what the file holds, not only its name
         parts["sensor"]["data"] = hashlib.sha256(recorded_file(scenario).read_bytes()).hexdigest()
     parts["waypoints"] = scenario.planner.waypoints
     parts["safe_distance"] = scenario.planner.safe_distance

@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import AliasChoices, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer, model_validator
+from pydantic import (AliasChoices, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer,
+                      model_validator)
 
 from blind_cli.errors import BlindError
 
@@ -58,8 +59,17 @@ class CameraMountSpec(Strict):
     rpy: Vec3 = Field(default=(0.0, 0.0, 0.0), description="roll, pitch, yaw (rad); x forward, y left, z up")
 
 
-# robot settings that came after the cache keys of existing roadmaps: left out of a key at their default
+# settings that came after existing roadmap cache keys and benchmark resume keys (both hash a
+# scenario's dump): dumped only when set, so a scenario that does not use them hashes as before
 ROBOT_SETTINGS_SINCE_URDF = ("urdf", "srdf", "group", "package_paths", "camera_mount")
+
+
+def _without_defaults(data, model, names):
+    if isinstance(data, dict):
+        for name in names:
+            if name in data and getattr(model, name) == type(model).model_fields[name].get_default(call_default_factory=True):
+                del data[name]
+    return data
 
 
 class RobotSpec(Strict):
@@ -87,6 +97,10 @@ class RobotSpec(Strict):
     )
     package_paths: list[str] = Field(default_factory=list, description="folders searched for package://NAME "
                                                                       "(relative to the scenario file)")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        return _without_defaults(handler(self), self, ROBOT_SETTINGS_SINCE_URDF)
 
     @model_validator(mode="after")
     def _named_or_files(self) -> "RobotSpec":
@@ -171,6 +185,10 @@ class CameraSensor(Strict):
     @property
     def scanning(self) -> bool:
         return any(a != 0.0 for a in self.scan_pan_deg) or any(a != 0.0 for a in self.scan_tilt_deg)
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        return _without_defaults(handler(self), self, ("type",))  # see ROBOT_SETTINGS_SINCE_URDF
 
     @model_validator(mode="after")
     def _ranges(self) -> "CameraSensor":
@@ -436,12 +454,7 @@ class Scenario(Strict):
 
     @model_serializer(mode="wrap")
     def _dump(self, handler):
-        # timing came after existing roadmap cache keys and benchmark resume keys (both hash a
-        # scenario's dump): left out at its default, so a scenario that does not set it hashes as before
-        data = handler(self)
-        if isinstance(data, dict) and self.timing == TimingSpec():
-            data.pop("timing", None)
-        return data
+        return _without_defaults(handler(self), self, ("timing",))  # see ROBOT_SETTINGS_SINCE_URDF
 
     @model_validator(mode="after")
     def _camera_needs_a_scene(self) -> "Scenario":
