@@ -579,6 +579,7 @@ def scenario_errors(path: Path) -> tuple[Scenario | None, list[str]]:
         from blind_cli.resources import scenario_resource_errors
 
         errors.extend(f"{path}: {line}" for line in scenario_resource_errors(scenario))
+    errors.extend(f"{path}: {line}" for line in _missing_files(scenario))
     return scenario, errors
 
 
@@ -592,6 +593,30 @@ def _non_finite(value: Any, path: str) -> str | None:
         if found is not None:
             return found
     return None
+
+
+def _missing_files(scenario: Scenario) -> list[str]:
+    """The robot's and the recorded sensor's files that cannot be found (``field: what``)."""
+    from blind_cli.description import resolve_uri
+
+    base = Path(scenario.source).parent
+    out = []
+    robot = scenario.robot
+    files = [("robot.urdf", robot.urdf), ("robot.srdf", robot.srdf)]
+    if scenario.sensor.type != "camera":
+        files.append(("sensor.file", scenario.sensor.file))
+    dirs = [str(base / d) for d in robot.package_paths]
+    for where, uri in files:
+        if uri is None:
+            continue
+        try:
+            found = resolve_uri(uri, base, dirs)
+        except BlindError as exc:
+            out.append(f"{where}: {exc}")
+            continue
+        if not found.is_file():
+            out.append(f"{where}: {found} not found")
+    return out
 
 
 def validate_plugin_options(scenario: Scenario, kind: str, section: PluginSection, where: str | None = None):

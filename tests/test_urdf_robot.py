@@ -123,7 +123,7 @@ MESH_URDF = ARM_URDF.replace('<geometry><cylinder radius="0.04" length="0.5"/></
      "does not parse as XML"),
     ({"urdf": "arm.urdf", "group": "arm", "srdf": "arm.srdf"}, {"arm.urdf": MESH_URDF, "arm.srdf": ARM_SRDF},
      "link 'upper' has mesh collision geometry"),
-    ({"urdf": "gone.urdf", "planning_joints": ["elbow"]}, {}, "file not found"),
+    ({"urdf": "gone.urdf", "planning_joints": ["elbow"]}, {}, "gone.urdf not found"),
     ({"urdf": "package://nowhere/arm.urdf", "planning_joints": ["elbow"]}, {}, "no package 'nowhere'"),
     ({"urdf": "arm.urdf", "group": "legs", "srdf": "arm.srdf"}, {"arm.urdf": ARM_URDF, "arm.srdf": ARM_SRDF},
      "no group 'legs'"),
