@@ -115,7 +115,7 @@ def parse_xml(path: Path, what: str) -> ET.Element:
 def mesh_links(urdf_root: ET.Element) -> list[tuple[str, str]]:
     """(link, mesh file) of every link with a mesh among its collision geometry."""
     out = []
-    for link in urdf_root.iter("link"):
+    for link in urdf_root.findall("link"):
         for geometry in link.findall("collision/geometry"):
             mesh = geometry.find("mesh")
             if mesh is not None:
@@ -129,9 +129,10 @@ def check_collision_primitives(urdf: Path, urdf_root: ET.Element, name: str) -> 
     meshes = mesh_links(urdf_root)
     if meshes:
         links = ", ".join(repr(link) for link, _ in meshes[:3]) + (f" and {len(meshes) - 3} more" if len(meshes) > 3 else "")
-        raise BlindError(f"robot {name!r}: link {links} has mesh collision geometry ({meshes[0][1]}); blind plans "
+        which = f"link {links} has" if len(meshes) == 1 else f"links {links} have"
+        raise BlindError(f"robot {name!r}: {which} mesh collision geometry ({meshes[0][1]}); blind plans "
                          f"with spheres: fit them with `blind spherize {urdf} -o OUT.urdf` and use OUT.urdf")
-    for link in urdf_root.iter("link"):
+    for link in urdf_root.findall("link"):
         for geometry in link.findall("collision/geometry"):
             kinds = [child.tag for child in geometry]
             if not kinds or kinds[0] not in PRIMITIVES:
@@ -141,7 +142,7 @@ def check_collision_primitives(urdf: Path, urdf_root: ET.Element, name: str) -> 
 
 def adjacent_links(urdf_root: ET.Element) -> set[frozenset[str]]:
     """Link pairs joined by a joint in the URDF."""
-    return {frozenset((j.find("parent").get("link"), j.find("child").get("link"))) for j in urdf_root.iter("joint")}
+    return {frozenset((j.find("parent").get("link"), j.find("child").get("link"))) for j in urdf_root.findall("joint")}
 
 
 def disabled_pairs(srdf_root: ET.Element | None) -> set[frozenset[str]]:
@@ -152,12 +153,12 @@ def disabled_pairs(srdf_root: ET.Element | None) -> set[frozenset[str]]:
 
 
 def _moving_joints(urdf_root: ET.Element) -> list[ET.Element]:
-    return [j for j in urdf_root.iter("joint") if j.get("type") not in ("fixed", "floating", "planar")]
+    return [j for j in urdf_root.findall("joint") if j.get("type") not in ("fixed", "floating", "planar")]
 
 
 def _chain(urdf_root: ET.Element, base: str, tip: str, where: str) -> list[str]:
     """Joint names from ``base`` link to ``tip`` link (URDF tree order)."""
-    parent_joint = {j.find("child").get("link"): j for j in urdf_root.iter("joint")}
+    parent_joint = {j.find("child").get("link"): j for j in urdf_root.findall("joint")}
     out, link = [], tip
     while link != base:
         joint = parent_joint.get(link)
@@ -177,7 +178,7 @@ def group_joints(srdf_root: ET.Element, urdf_root: ET.Element, group: str, where
     if group in _seen:
         raise BlindError(f"{where}: group {group!r} contains itself")
     g, names, tip = groups[group], [], None
-    child_of = {j.find("child").get("link"): j.get("name") for j in urdf_root.iter("joint")}
+    child_of = {j.find("child").get("link"): j.get("name") for j in urdf_root.findall("joint")}
     for item in g:
         if item.tag == "joint":
             names.append(item.get("name"))
@@ -222,6 +223,9 @@ def resolve(d: RobotDescription) -> ResolvedDescription:
     if root.tag != "robot":
         raise BlindError(f"robot.urdf {urdf}: the root element is <{root.tag}>, not <robot>")
     name = d.name or root.get("name") or urdf.stem
+    for joint in root.findall("joint"):
+        if joint.find("parent") is None or joint.find("child") is None:
+            raise BlindError(f"robot.urdf {urdf}: joint {joint.get('name')!r} needs a <parent link=...> and a <child link=...>")
     check_collision_primitives(urdf, root, name)
     srdf = parse_xml(Path(d.srdf), "robot.srdf") if d.srdf else None
     joints, tip = list(d.planning_joints), None
@@ -234,7 +238,7 @@ def resolve(d: RobotDescription) -> ResolvedDescription:
         raise BlindError(f"robot {name!r}: say which joints are planned: robot.planning_joints or robot.group")
     end_effector = d.end_effector or (srdf_end_effector(srdf, d.group) if srdf is not None and d.group else None) or tip
     if end_effector is None:
-        child = {j.get("name"): j.find("child").get("link") for j in root.iter("joint")}
+        child = {j.get("name"): j.find("child").get("link") for j in root.findall("joint")}
         end_effector = child.get(joints[-1])
     camera = d.camera_mount.name if d.camera_mount is not None else d.camera
     return ResolvedDescription(d, name, root, joints, end_effector, camera, adjacent_links(root) | disabled_pairs(srdf))
