@@ -19,7 +19,8 @@ or with your own robot and map::
 A critic is a plugin name (``"oracle"`` needs the true scene), an object with ``review``, or a
 plain function ``fn(trajectory, problem)`` returning True/False (all segments good/bad), a
 sequence of per-segment labels, or a :class:`Critique`. A learner is a plugin name or any object
-with the ``Learner`` protocol's ``reset``/``update``. The library itself is ``blind_cli``.
+with the ``Learner`` protocol's ``reset(g, rng)``/``update(g, guidance, labels)``. The library
+itself is ``blind_cli``.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from blind_cli.loop import Episode, EpisodeStreams
 from blind_cli.robot import Robot
 from blind_cli.scenario import RoadmapSpec, Scenario, load_scenario as _load_scenario, resolve_scenario
 from blind_cli.timing import JointLimits, TimedTrajectory, joint_limits, time_trajectory as _time_trajectory
-from blind_cli.world.cloud_files import read_depth, read_points
+from blind_cli.world.cloud_files import read_points
 from blind_cli.world.scene import Obstacle, Scene
 from blind_cli.world.sensor import SensedMap
 
@@ -96,21 +97,24 @@ def make_problem(robot: Robot, sensed: SensedMap, start, goal, *, waypoints: int
     return Problem(planning=planning, scene=scene or Scene((), np.eye(4)))
 
 
+SECTIONS = {"planners": "planner", "critics": "critic", "learners": "learner"}
+
+
 def _plugin(kind: str, what, options: dict | None, scenario: Scenario | None):
-    """A plugin object: given, or built by name from its own Options (the scenario's section options
-    when the names agree)."""
+    """A plugin object: given, or built by name from its own Options — over the scenario's section
+    options when the names agree (a critic also takes the section's safety margin)."""
     if not isinstance(what, str):
         return what
     from blind_cli import registry
 
-    cls = registry.get(kind, what)
-    section = {"planners": "planner", "critics": "critic", "learners": "learner"}[kind]
-    base = {}
-    if scenario is not None and getattr(scenario, section).name == what:
-        base = dict(getattr(scenario, section).options)
-    model = getattr(cls, "Options", None)
-    opts = model.model_validate({**base, **(options or {})}) if model is not None else None
-    return cls(opts, scenario)
+    if scenario is not None:
+        from blind_cli.methods import build_plugin
+
+        section = getattr(scenario, SECTIONS[kind])
+        base = dict(section.options) if section.name == what else {}
+        return build_plugin(scenario, kind, section.model_copy(update={"name": what, "options": {**base, **(options or {})}}))
+    model = getattr(registry.get(kind, what), "Options", None)
+    return registry.create(kind, what, None if model is None else model.model_validate(options or {}))
 
 
 def build_roadmap(scenario: Scenario, robot: Robot | None = None):
@@ -129,11 +133,15 @@ def guidance(problem: Problem, roadmap, spec: RoadmapSpec | None = None, costs=N
 
 
 def plan(problem: Problem | PlanningProblem, planner: str | Planner = "trajopt", *, options: dict | None = None,
-         guidance: Guidance | None = None, seed: int = 0, scenario: Scenario | None = None) -> PlanResult:
-    """One plan on the sensed map (guided when ``guidance`` is given); the planner sees the
-    planning problem only."""
+         guidance: Guidance | None = None, seed: int = 0, scenario: Scenario | None = None,
+         seconds: float | None = None) -> PlanResult:
+    """One plan on the sensed map (guided when ``guidance`` is given, within ``seconds`` if given);
+    the planner sees the planning problem only."""
+    from blind_cli.contracts import TimeBudget
+
+    budget = TimeBudget(seconds)
     planning = problem.planning if isinstance(problem, Problem) else problem
-    return _plugin("planners", planner, options, scenario).plan(planning, guidance, np.random.default_rng(seed))
+    return _plugin("planners", planner, options, scenario).plan(planning, guidance, np.random.default_rng(seed), budget)
 
 
 class CallableCritic:

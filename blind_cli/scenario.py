@@ -213,7 +213,7 @@ def _rigid(value):
     """A 4x4 list is checked to be a rigid transform (rotation block orthonormal, det +1)."""
     if isinstance(value, Pose):
         return value
-    from blind_cli.world.sensor import checked_pose
+    from blind_cli.world.cloud_files import checked_pose
 
     try:
         checked_pose(value, "a 4x4 pose")

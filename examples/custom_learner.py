@@ -1,7 +1,7 @@
 """A learner of your own in BLIND's loop: any object with ``reset`` and ``update`` (the Learner protocol).
 
 ``reset(g, rng)`` gives the first edge costs of the connected task model g; ``update(g, guidance,
-critique)`` the costs after a critique. This one spreads the blame in space: an edge labelled
+labels)`` the costs after a critique (``labels``: accepted, and good/bad per trajectory segment). This one spreads the blame in space: an edge labelled
 bad gets P-BLIND's large cost, and every edge whose midpoint lies within ``radius`` of a bad
 edge's midpoint gets a share of it, falling off with distance — what went wrong near there
 probably goes wrong for the neighbouring routes too.
@@ -25,8 +25,8 @@ class NearbyPenalty:
         self.extra = np.zeros(g.n_edges)
         return base_costs(g) + self.extra
 
-    def update(self, g, guidance, critique) -> np.ndarray:
-        bad = guidance.edges[~edge_labels(guidance, critique)]
+    def update(self, g, guidance, labels) -> np.ndarray:
+        bad = guidance.edges[~edge_labels(guidance, labels)]
         for e in bad:
             d = np.linalg.norm(self.midpoints - self.midpoints[e], axis=1)
             self.extra += self.penalty * np.clip(1.0 - d / self.radius, 0.0, None)  # 1 at the edge, 0 at radius

@@ -14,15 +14,13 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "blind_cli"
 
-# Modules still reading the schema that are being reworked elsewhere (issue 12): robot.py's loading
-# from RobotSpec and world/sensor.py's sensor sections belong to that work.
-SCHEMA_PENDING = {"blind_cli.robot", "blind_cli.world.sensor"}
 # Below the edge: what runs a planning problem, an episode, a learner, a critic. The schema
 # (blind_cli.scenario) is read by the modules that turn a scenario into these (world.problems,
 # world.scene, methods, demos, benchmark, commands, roadmap_cache).
 CORE = ("blind_cli.contracts", "blind_cli.errors", "blind_cli.loop", "blind_cli.collision", "blind_cli.features",
         "blind_cli.registration", "blind_cli.registry", "blind_cli.record", "blind_cli.roadmap",
-        "blind_cli.planners", "blind_cli.learners", "blind_cli.critics", "blind_cli.viz")
+        "blind_cli.planners", "blind_cli.learners", "blind_cli.critics", "blind_cli.viz",
+        "blind_cli.robot", "blind_cli.description", "blind_cli.timing", "blind_cli.world.cloud_files")
 # What the planners and learners must never import: the true scene, and whoever holds it.
 TRUTH = ("blind_cli.world.scene", "blind_cli.world.problems", "blind_cli.critics", "blind_cli.demos",
          "blind_cli.scenario", "blind_cli.benchmark")
@@ -116,7 +114,7 @@ def test_contracts_are_at_the_bottom():
     assert GRAPH["blind_cli.errors"] == set()
 
 
-@pytest.mark.parametrize("name", sorted(n for n in MODULES if within(n, CORE) and n not in SCHEMA_PENDING))
+@pytest.mark.parametrize("name", sorted(n for n in MODULES if within(n, CORE)))
 def test_the_core_does_not_read_the_scenario_schema(name):
     assert "blind_cli.scenario" not in GRAPH[name]
 

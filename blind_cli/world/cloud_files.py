@@ -1,4 +1,4 @@
-"""Reading recorded sensor data: point clouds (.ply, .pcd, .npy) and depth images (.npy, 16-bit .png).
+"""Reading recorded sensor data: point clouds (.ply, .pcd, .npy), depth images (.npy, 16-bit .png), poses.
 
 Small numpy readers of the formats' geometry only (x, y, z of each point), so no 3-D library
 is needed for them: PLY (ascii, binary little/big endian; the ``vertex`` element's x, y, z
@@ -56,6 +56,21 @@ def checked_points(points, where: str) -> np.ndarray:
         raise BlindError(f"{where}: {int(bad.sum())} of {len(points)} points are NaN or infinite "
                          f"(the first at row {int(np.argmax(bad))}); remove invalid readings before loading")
     return points
+
+
+def checked_pose(pose, where: str) -> np.ndarray:
+    """A (4,4) rigid transform: finite, last row (0, 0, 0, 1), a rotation (orthonormal, det +1)."""
+    T = np.asarray(pose, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise BlindError(f"{where}: expected a finite 4x4 homogeneous transform, got shape {T.shape}")
+    if not np.allclose(T[3], [0, 0, 0, 1]):
+        raise BlindError(f"{where}: the last row of a homogeneous transform must be [0, 0, 0, 1], got {T[3].tolist()}")
+    R = T[:3, :3]
+    err = np.abs(R.T @ R - np.eye(3)).max()
+    if err > 1e-6 or np.linalg.det(R) < 0:
+        raise BlindError(f"{where}: the upper-left 3x3 block is not a rotation (|RᵀR − I| = {err:.3g}, "
+                         f"det = {np.linalg.det(R):.3g})")
+    return T
 
 
 def _read_npy_points(path: Path) -> np.ndarray:

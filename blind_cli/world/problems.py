@@ -182,7 +182,7 @@ def sample_problem(scenario: Scenario, robot, seed: int) -> Problem:
         return True
 
     start, _ = _ik_in_region(scenario, robot, scene, "start", rng, clear_of_truth, clear_of_what_it_sees)
-    sensed = sensed_at["start"] if "start" in sensed_at else sense(scenario, scan_poses(robot, start, scenario.sensor), scene)
+    sensed = sensed_at["start"] if "start" in sensed_at else problem_map(scenario, robot, start, scene)
 
     def goal_ok(q) -> bool:
         return clear_of_truth(q) and robot_clearance(robot, q, sensed.boxes)[0] >= d_s

@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from itertools import permutations
 from pathlib import Path
-from typing import Iterable
+from typing import TYPE_CHECKING, Iterable
 
 import numpy as np
 import octomap
@@ -30,8 +30,11 @@ from scipy.spatial.transform import Rotation
 from blind_cli import resources
 from blind_cli.collision import Boxes
 from blind_cli.errors import BlindError
-from blind_cli.scenario import Scenario, SensorSpec
+from blind_cli.world.cloud_files import checked_pose
 from blind_cli.world.scene import Obstacle, Scene
+
+if TYPE_CHECKING:  # pragma: no cover - the sections are read by attribute; the schema stays at the edge
+    from blind_cli.scenario import Scenario, SensorSpec
 
 UNKNOWN, FREE, OCCUPIED = 0, 1, 2
 
@@ -406,21 +409,6 @@ def problem_map(scenario: Scenario, robot, q, scene: Scene) -> SensedMap:
 
 
 # --- a user's own data -----------------------------------------------------------------------
-
-
-def checked_pose(pose, where: str) -> np.ndarray:
-    """A (4,4) rigid transform: finite, last row (0, 0, 0, 1), a rotation (orthonormal, det +1)."""
-    T = np.asarray(pose, dtype=float)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise BlindError(f"{where}: expected a finite 4x4 homogeneous transform, got shape {T.shape}")
-    if not np.allclose(T[3], [0, 0, 0, 1]):
-        raise BlindError(f"{where}: the last row of a homogeneous transform must be [0, 0, 0, 1], got {T[3].tolist()}")
-    R = T[:3, :3]
-    err = np.abs(R.T @ R - np.eye(3)).max()
-    if err > 1e-6 or np.linalg.det(R) < 0:
-        raise BlindError(f"{where}: the upper-left 3x3 block is not a rotation (|RᵀR − I| = {err:.3g}, "
-                         f"det = {np.linalg.det(R):.3g})")
-    return T
 
 
 def _translation(origin) -> np.ndarray:
