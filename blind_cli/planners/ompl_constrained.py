@@ -86,6 +86,11 @@ SPACES = ("projected", "atlas", "tangent-bundle")
 UNSUPPORTED = {"AORRTC": "returns zero-length paths and overruns its time limit on constrained spaces (OMPL 2.0.1)"}
 #: Planners that never stop on their own before the time limit unless told a first solution is enough.
 _OPTIMISING = {"RRTstar", "InformedRRTstar", "SORRTstar", "BITstar", "PRMstar"}
+#: Planners that grow their roadmap in a second thread, which calls our Python checks while the
+#: solving thread evaluates the termination condition: with a Python condition (CPU time) about a
+#: quarter of PRM and PRMstar test runs hung; with OMPL's own wall-clock condition none of 24 did.
+#: They get ``time_per_leg`` seconds of wall time.
+_THREADED = {"PRM", "PRMstar"}
 #: In the choice of a leg's end configuration, ends whose cost (rad², :meth:`ConstrainedOMPL.step_costs`
 #: plus the cost to go) exceeds the best end's by at most this are tried too.
 END_SLACK = 1.0
@@ -392,7 +397,9 @@ def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray
     for _ in range(attempts):
         ss.clear()
         t = time.perf_counter()
-        ss.solve(cpu_termination(float(timeout), wall - (time.perf_counter() - t0)))
+        left = wall - (time.perf_counter() - t0)
+        ss.solve(ob.timedPlannerTerminationCondition(float(min(timeout, left))) if planner in _THREADED
+                 else cpu_termination(float(timeout), left))
         leg.solve_seconds += time.perf_counter() - t
         if not ss.haveExactSolutionPath():
             leg.status = "timeout"
@@ -451,7 +458,7 @@ class ConstrainedOMPL:
             default=0.3, gt=0, description="largest angle from the slerped guidance orientation (rad), with orientation")
         time_per_leg: float = Field(
             default=0.1, gt=0, description="CPU seconds per OMPL solve of one leg (its own core's time: a loaded "
-                                           "machine searches as long as an idle one)")
+                                           "machine searches as long as an idle one; PRM and PRMstar: wall seconds)")
         fallback: Literal["none", "relax", "unconstrained", "relax-then-unconstrained"] = Field(
             default="unconstrained",
             description="a leg not planned in its tube: given up (none), planned in wider tubes (relax), planned "
