@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from blind_cli.description import CameraMount, RobotDescription, mount_placement, resolve
+from blind_cli.kinematics import Chain
 from blind_cli.errors import BlindError
 
 FETCH_DIR = Path(__file__).resolve().parent / "robots" / "fetch"
@@ -114,6 +115,7 @@ class Robot:
         local = np.array([g.placement.translation for g in objects])
         self._sphere_local_h = np.vstack([local.T, np.ones(len(objects))])  # (4, S) homogeneous
         self._sphere_index = np.arange(len(objects))
+        self.chain = Chain.from_model(self.model, self.joint_names, joint, local)  # compiled FK of the centres
         self._moving = [int(j) for j in np.unique(joint)]  # joints whose placement the spheres need
         self._slot = np.searchsorted(self._moving, joint)
         support = np.zeros((self.model.njoints, self.model.nv), dtype=bool)
@@ -222,9 +224,11 @@ class Robot:
     # ----- collision spheres ---------------------------------------------------------------------
 
     def sphere_centers(self, Q) -> np.ndarray:
-        """(n, S, 3) sphere centres in the base frame; Q is (n, d) (or (d,) for n = 1)."""
-        R, t = self._placements(np.atleast_2d(np.asarray(Q, dtype=float)), jacobians=False)
-        return self._centers(R, t)
+        """(n, S, 3) sphere centres in the base frame; Q is (n, d) (or (d,) for n = 1).
+
+        By the compiled forward pass over this model's joints (:mod:`blind_cli.kinematics`, equal
+        to pinocchio's to 1e-9); the Jacobians below come from pinocchio itself."""
+        return self.chain.centers(Q)
 
     def sphere_centers_and_jacobians(self, Q) -> tuple[np.ndarray, np.ndarray]:
         """Centres (n, S, 3) and their point Jacobians d c / d q (n, S, 3, d).

@@ -38,6 +38,7 @@ from blind_cli import collision
 from blind_cli.contracts import Guidance, PlanningProblem, PlanResult, TimeBudget
 from blind_cli.errors import BlindError
 from blind_cli.substeps import substeps
+from blind_cli.validity import CompiledValidity
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)  # the default prints debug lines on every solve
 
@@ -257,13 +258,14 @@ class SensedValidity:
 
     A segment q0 → q1 is cut into sub-steps δ with |δ|∞ ≤ ``joint_step`` and |δ|₁ ≤ ``bend``,
     and each sub-step is checked as the capsules its spheres sweep along their chords
-    (:func:`blind_cli.collision.swept_sphere_box_sd`). A sphere centre c(q) leaves its chord by at
-    most max|c''|/8 ≤ ρ |δ|₁² / 8 (ρ ≤ :data:`REACH`: its distance from the joint axes), which
-    :data:`BEND` keeps below :data:`ARC_TOLERANCE`: with that extra distance the chord check is a
-    continuous check. Self distances are checked at the sub-steps only (IK puts some goals within
-    2 mm of self contact, so no margin is asked by default).
-    Spheres whose bounding ball cannot come within the margin of a box's circumscribed ball skip
-    the exact distance (broad phase). Time spent here accumulates in ``seconds``.
+    (the swept distance of :func:`blind_cli.collision.swept_sphere_box_sd`). A sphere centre c(q)
+    leaves its chord by at most max|c''|/8 ≤ ρ |δ|₁² / 8 (ρ ≤ :data:`REACH`: its distance from the
+    joint axes), which :data:`BEND` keeps below :data:`ARC_TOLERANCE`: with that extra distance the
+    chord check is a continuous check. Self distances are checked at the sub-steps only (IK puts
+    some goals within 2 mm of self contact, so no margin is asked by default).
+
+    Both checks run compiled, one call each (:class:`blind_cli.validity.CompiledValidity`); time
+    spent in them accumulates in ``seconds``, their number in ``calls``.
     """
 
     robot: object
@@ -276,55 +278,32 @@ class SensedValidity:
     calls: int = 0
 
     def __post_init__(self):
-        self.box_radius = np.linalg.norm(self.boxes.half, axis=1)  # (B,) circumradius of each box
+        self.compiled = CompiledValidity(self.robot, self.boxes, self.margin, self.self_margin, self.joint_step,
+                                         self.bend)
 
     @property
     def margin(self) -> float:
         return self.clearance + ARC_TOLERANCE
 
-    def _configurations_valid(self, Q: np.ndarray, C: np.ndarray) -> bool:
-        """Discrete check of configurations Q (n,d) with sphere centres C (n,S,3)."""
-        if len(self.boxes):
-            c, r = C.reshape(-1, 3), np.tile(self.robot.sphere_radii, len(Q))
-            near = self._near(c, r)
-            if len(near) and collision.sphere_box_sd(c[near], r[near], self.boxes)[0].min() < self.margin:
-                return False
-        return bool(collision.self_clearance(self.robot, Q).min() >= self.self_margin)
-
-    def _near(self, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
-        """Rows of balls (N,3), (N,) that may come within the margin of some box (broad phase)."""
-        b = self.boxes.centers
-        d2 = np.sum(centers**2, axis=1)[:, None] - 2.0 * centers @ b.T + np.sum(b**2, axis=1)[None]
-        reach = radii[:, None] + self.box_radius[None] + self.margin
-        return np.flatnonzero(np.any(d2 < reach * reach, axis=1))
-
     def is_valid(self, q) -> bool:
         t = time.perf_counter()
-        Q = np.asarray(q, dtype=float)[None]
-        ok = self._configurations_valid(Q, self.robot.sphere_centers(Q))
+        ok = self.compiled.is_valid(q)
         self.seconds += time.perf_counter() - t
         self.calls += 1
         return ok
 
-    def substeps(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-        """q0 … q1 with no sub-step moving a joint more than ``joint_step`` or all joints more than ``bend`` (ℓ1)."""
-        delta = np.asarray(q1, float) - np.asarray(q0, float)
-        n = max(int(np.ceil(max(np.abs(delta).max() / self.joint_step, np.abs(delta).sum() / self.bend))), 1)
-        return q0 + np.linspace(0.0, 1.0, n + 1)[:, None] * delta
+    def configurations_valid(self, Q) -> np.ndarray:
+        """(n,) bool: :meth:`is_valid` of each row of Q (n, d), in one call."""
+        t = time.perf_counter()
+        ok = self.compiled.configurations_valid(Q)
+        self.seconds += time.perf_counter() - t
+        self.calls += len(ok)
+        return ok
 
     def segment_valid(self, q0, q1) -> bool:
         """The straight segment q0 → q1 (both ends included) is free, swept, on the sensed map."""
         t = time.perf_counter()
-        Q = self.substeps(np.asarray(q0, float), np.asarray(q1, float))
-        C = self.robot.sphere_centers(Q)  # (n,S,3)
-        ok = self._configurations_valid(Q, C)
-        if ok and len(self.boxes):
-            c0, c1 = C[:-1].reshape(-1, 3), C[1:].reshape(-1, 3)
-            r = np.tile(self.robot.sphere_radii, len(Q) - 1)
-            near = self._near((c0 + c1) / 2, r + np.linalg.norm(c1 - c0, axis=1) / 2)  # ball around each capsule
-            if len(near):
-                sd, _, _ = collision.swept_sphere_box_sd(c0[near], c1[near], r[near], self.boxes)
-                ok = bool(sd.min() >= self.margin)
+        ok = self.compiled.motion_valid(q0, q1)
         self.seconds += time.perf_counter() - t
         self.calls += 1
         return ok

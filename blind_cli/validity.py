@@ -1,0 +1,308 @@
+"""The compiled validity check on a sensed map: configurations, batches and whole motions in one call.
+
+Semantics (the planner's check, :class:`blind_cli.planners.ompl.SensedValidity`): a configuration
+is valid when every robot sphere keeps ``margin`` from every box,
+
+    sd(sphere_i, box_b) = sd_box(R_bᵀ (c_i − o_b)) − r_i ≥ margin,
+
+(``sd_box``: the exact box SDF of :mod:`blind_cli.collision`) and every allowed self pair keeps
+``self_margin`` (|c_i − c_j| − r_i − r_j). A motion q0 → q1 is cut into n equal sub-steps with
+|δ|∞ ≤ ``joint_step`` and |δ|₁ ≤ ``bend``; every sub-step configuration (both ends included) must
+be valid and every sphere's chord between consecutive sub-steps — a capsule — must keep
+``margin`` from every box:
+
+    sd(capsule, box) = min_{s∈[0,1]} sd_box(a + s b) − r       (exact, as collision.segment_box_sd_local).
+
+Everything runs in numba-compiled loops over packed arrays (:class:`CompiledValidity`), with the
+first failing pair ending the check. Broad phase, which never changes a verdict: a body's spheres
+(those on one joint) are skipped against a box when the ball around them cannot come within the
+margin of the box's circumscribed ball, then each sphere by its own ball; a capsule whose ends are
+both farther than margin + half its length from a box cannot come within the margin (the box SDF
+is 1-Lipschitz), so the exact swept distance is computed only for the others.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from blind_cli.kinematics import Chain, sphere_centers_into
+
+_HIT = 1e-12  # as collision.segment_box_sd_local: a segment this close reaches the box
+
+
+# --- distances (scalar, compiled) ---------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def box_sd(px, py, pz, hx, hy, hz):
+    """sd_box of a point in the box frame: |max(q, 0)| + min(max_k q_k, 0), q = |p| − h."""
+    qx, qy, qz = abs(px) - hx, abs(py) - hy, abs(pz) - hz
+    ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+    return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0)
+
+
+@njit(cache=True, inline="always")
+def _half_slope(a, b, h, s):
+    """g'(s)/2 for g(s) = |max(|a + s b| − h, 0)|², the squared outside distance along the segment."""
+    out = 0.0
+    for k in range(3):
+        p = a[k] + s * b[k]
+        out += b[k] * (p - min(max(p, -h[k]), h[k]))
+    return out
+
+
+@njit(cache=True)
+def segment_box_sd(a, b, h):
+    """min over s in [0,1] of sd_box(a + s b) for a segment in the box frame (exact; the scalar form
+    of collision.segment_box_sd_local: the outside distance's convex minimum from the knots of its
+    derivative, and inside the box the crossings of the six face functions)."""
+    if _half_slope(a, b, h, 0.0) >= 0.0:
+        s = 0.0
+    elif _half_slope(a, b, h, 1.0) <= 0.0:
+        s = 1.0
+    else:
+        lo, hi = 0.0, 1.0
+        for k in range(3):
+            for side in (1.0, -1.0):
+                knot = (side * h[k] - a[k]) / b[k] if b[k] != 0.0 else 0.0
+                knot = min(max(knot, 0.0), 1.0) if math.isfinite(knot) else 0.0
+                if _half_slope(a, b, h, knot) <= 0.0:
+                    lo = max(lo, knot)
+                else:
+                    hi = min(hi, knot)
+        g_lo, g_hi = _half_slope(a, b, h, lo), _half_slope(a, b, h, hi)
+        den = g_hi - g_lo
+        root = lo - g_lo * (hi - lo) / den if den != 0.0 else math.nan
+        s = min(max(root if math.isfinite(root) else lo, 0.0), 1.0)
+    sd = box_sd(a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2], h[0], h[1], h[2])
+    if sd <= _HIT:  # the segment reaches the box: the deepest point is at an end or a crossing
+        alpha = np.empty(6)
+        beta = np.empty(6)
+        for k in range(3):
+            alpha[k], alpha[k + 3] = a[k] - h[k], -a[k] - h[k]
+            beta[k], beta[k + 3] = b[k], -b[k]
+        for t in (0.0, 1.0):
+            sd = min(sd, box_sd(a[0] + t * b[0], a[1] + t * b[1], a[2] + t * b[2], h[0], h[1], h[2]))
+        for i in range(6):
+            for j in range(i + 1, 6):
+                den = beta[j] - beta[i]
+                t = (alpha[i] - alpha[j]) / den if den != 0.0 else 0.0
+                t = min(max(t, 0.0), 1.0) if math.isfinite(t) else 0.0
+                sd = min(sd, box_sd(a[0] + t * b[0], a[1] + t * b[1], a[2] + t * b[2], h[0], h[1], h[2]))
+    return sd
+
+
+@njit(cache=True, inline="always")
+def _to_box(c, bc, bR, b, out):
+    """R_bᵀ (c − o_b) into out."""
+    dx, dy, dz = c[0] - bc[b, 0], c[1] - bc[b, 1], c[2] - bc[b, 2]
+    for k in range(3):
+        out[k] = bR[b, 0, k] * dx + bR[b, 1, k] * dy + bR[b, 2, k] * dz
+
+
+@njit(cache=True, inline="always")
+def _dist2(x, y):
+    return (x[0] - y[0]) ** 2 + (x[1] - y[1]) ** 2 + (x[2] - y[2]) ** 2
+
+
+# --- configurations and motions (compiled) ----------------------------------------------------
+
+
+@njit(cache=True)
+def _body_balls(C, order, body_start, body_r, ball):
+    """The ball around each body's spheres at centres C: the mean of its centres, and the body's
+    precomputed radius (every sphere within it; see CompiledValidity)."""
+    for k in range(len(body_start) - 1):
+        n = body_start[k + 1] - body_start[k]
+        for r in range(3):
+            m = 0.0
+            for i in range(body_start[k], body_start[k + 1]):
+                m += C[order[i], r]
+            ball[k, r] = m / n
+        ball[k, 3] = body_r[k]
+
+
+@njit(cache=True)
+def configuration_ok(C, radii, order, body_start, body_r, ball, bc, bR, bh, brad, margin, pairs, pair_r, body_pairs,
+                     pair_start, self_margin, local):
+    """Every sphere keeps ``margin`` from every box and every self pair ``self_margin``; ``ball``
+    gets the body balls at C (for the swept check)."""
+    _body_balls(C, order, body_start, body_r, ball)
+    for g in range(len(body_pairs)):  # self pairs, grouped by the two bodies they join
+        u, v = body_pairs[g, 0], body_pairs[g, 1]
+        if math.sqrt(_dist2(ball[u], ball[v])) - ball[u, 3] - ball[v, 3] >= self_margin:
+            continue  # no sphere pair of these two bodies can be closer than their balls
+        for p in range(pair_start[g], pair_start[g + 1]):
+            i, j = pairs[p, 0], pairs[p, 1]
+            if math.sqrt(_dist2(C[i], C[j])) - pair_r[p] < self_margin:
+                return False
+    for k in range(len(body_start) - 1):
+        for b in range(len(bc)):
+            reach = ball[k, 3] + brad[b] + margin
+            if _dist2(ball[k], bc[b]) >= reach * reach:
+                continue
+            for o in range(body_start[k], body_start[k + 1]):
+                i = order[o]
+                reach = radii[i] + brad[b] + margin
+                if _dist2(C[i], bc[b]) >= reach * reach:
+                    continue
+                _to_box(C[i], bc, bR, b, local)
+                if box_sd(local[0], local[1], local[2], bh[b, 0], bh[b, 1], bh[b, 2]) - radii[i] < margin:
+                    return False
+    return True
+
+
+@njit(cache=True)
+def swept_ok(C0, C1, radii, order, body_start, ball0, ball1, bc, bR, bh, brad, margin, a, e, d):
+    """Every sphere's chord C0 → C1 (a capsule) keeps ``margin`` from every box (ball0/ball1: the
+    body balls at both ends, from configuration_ok)."""
+    for k in range(len(body_start) - 1):
+        half = 0.5 * math.sqrt(_dist2(ball0[k], ball1[k]))
+        for r in range(3):
+            d[r] = 0.5 * (ball0[k, r] + ball1[k, r])
+        for b in range(len(bc)):
+            reach = ball0[k, 3] + half + brad[b] + margin
+            if _dist2(d, bc[b]) >= reach * reach:
+                continue
+            for o in range(body_start[k], body_start[k + 1]):
+                i = order[o]
+                L = math.sqrt(_dist2(C0[i], C1[i]))
+                for r in range(3):
+                    e[r] = 0.5 * (C0[i, r] + C1[i, r])
+                reach = radii[i] + 0.5 * L + brad[b] + margin
+                if _dist2(e, bc[b]) >= reach * reach:
+                    continue
+                _to_box(C0[i], bc, bR, b, a)
+                _to_box(C1[i], bc, bR, b, e)
+                h = bh[b]
+                ends = min(box_sd(a[0], a[1], a[2], h[0], h[1], h[2]), box_sd(e[0], e[1], e[2], h[0], h[1], h[2]))
+                if ends - 0.5 * L - radii[i] >= margin:  # 1-Lipschitz: no point of the chord is closer
+                    continue
+                for r in range(3):
+                    e[r] -= a[r]
+                if segment_box_sd(a, e, h) - radii[i] < margin:
+                    return False
+    return True
+
+
+@njit(cache=True)
+def batch_ok(Q, parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, radii, order, body_start,
+             body_r, bc, bR, bh, brad, margin, pairs, pair_r, body_pairs, pair_start, self_margin, out):
+    """configuration_ok of every row of Q into out (n,) bool."""
+    oR, op = np.empty(PR.shape), np.empty(Pp.shape)
+    C = np.empty((len(radii), 3))
+    ball = np.empty((len(body_start) - 1, 4))
+    local = np.empty(3)
+    for k in range(Q.shape[0]):
+        sphere_centers_into(Q[k], parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, oR, op, C)
+        out[k] = configuration_ok(C, radii, order, body_start, body_r, ball, bc, bR, bh, brad, margin, pairs,
+                                  pair_r, body_pairs, pair_start, self_margin, local)
+
+
+@njit(cache=True)
+def motion_pieces(q0, q1, joint_step, bend):
+    """Sub-steps of q0 → q1: none moves a joint more than joint_step nor all joints more than bend (ℓ1)."""
+    big, total = 0.0, 0.0
+    for k in range(len(q0)):
+        dq = abs(q1[k] - q0[k])
+        big = max(big, dq)
+        total += dq
+    return max(int(math.ceil(max(big / joint_step, total / bend))), 1)
+
+
+@njit(cache=True)
+def motion_ok(q0, q1, joint_step, bend, parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, radii,
+              order, body_start, body_r, bc, bR, bh, brad, margin, pairs, pair_r, body_pairs, pair_start, self_margin):
+    """The straight motion q0 → q1, both ends included: every sub-step valid, every chord between
+    consecutive sub-steps swept clear (module docstring)."""
+    n = motion_pieces(q0, q1, joint_step, bend)
+    oR, op = np.empty(PR.shape), np.empty(Pp.shape)
+    S, nb = len(radii), len(body_start) - 1
+    C0, C1 = np.empty((S, 3)), np.empty((S, 3))
+    ball0, ball1 = np.empty((nb, 4)), np.empty((nb, 4))
+    a, e, d = np.empty(3), np.empty(3), np.empty(3)
+    q = np.empty(len(q0))
+    step = 1.0 / n  # as numpy.linspace(0, 1, n + 1): k · (1/n), the last one exactly 1
+    for k in range(n + 1):
+        f = k * step if k < n else 1.0
+        for j in range(len(q0)):
+            q[j] = q0[j] + f * (q1[j] - q0[j])
+        sphere_centers_into(q, parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, oR, op, C1)
+        if not configuration_ok(C1, radii, order, body_start, body_r, ball1, bc, bR, bh, brad, margin, pairs, pair_r,
+                                body_pairs, pair_start, self_margin, a):
+            return False
+        if k > 0 and len(bc) and not swept_ok(C0, C1, radii, order, body_start, ball0, ball1, bc, bR, bh, brad, margin,
+                                              a, e, d):
+            return False
+        C0, C1 = C1, C0
+        ball0, ball1 = ball1, ball0
+    return True
+
+
+# --- the packed model --------------------------------------------------------------------------
+
+
+class CompiledValidity:
+    """A robot's spheres and self pairs and a set of boxes packed for the compiled checks.
+
+    ``margin``: distance every sphere (and swept chord) keeps from every box; ``self_margin``:
+    distance every allowed self pair keeps; ``joint_step``/``bend``: the motion sub-steps
+    (module docstring). ``checks`` counts configurations and motions checked (the work a plan
+    has done: ``roadmap.demo_checks`` bounds demos by it).
+    """
+
+    def __init__(self, robot, boxes, margin: float, self_margin: float = 0.0, joint_step: float = 0.02,
+                 bend: float = 0.2):
+        chain = robot.chain
+        radii = np.ascontiguousarray(robot.sphere_radii, dtype=float)
+        # bodies: the spheres on one joint move rigidly together; the ball around them is centred at
+        # their mean centre (a rigid function of the joint's placement) and reaches every sphere's surface
+        joints = chain.sphere_joint
+        order = np.argsort(joints, kind="stable").astype(np.int64)
+        bodies, body_of = np.unique(joints, return_inverse=True)
+        body_start = np.append(np.searchsorted(joints[order], bodies), len(order)).astype(np.int64)
+        body_r = np.empty(len(bodies))
+        for k in range(len(bodies)):
+            idx = order[body_start[k]: body_start[k + 1]]
+            local = chain.sphere_local[idx]
+            body_r[k] = (np.linalg.norm(local - local.mean(axis=0), axis=1) + radii[idx]).max() * (1 + 1e-9) + 1e-12
+        # self pairs grouped by the pair of bodies they join (one ball test per group)
+        pairs = np.asarray(robot.self_pairs, dtype=np.int64).reshape(-1, 2)
+        key = np.sort(body_of[pairs], axis=1) if len(pairs) else np.zeros((0, 2), dtype=np.int64)
+        by = np.lexsort((key[:, 1], key[:, 0])) if len(pairs) else np.zeros(0, dtype=np.int64)
+        pairs, key = pairs[by], key[by]
+        body_pairs, pair_start = np.unique(key, axis=0, return_index=True) if len(pairs) else (key, np.zeros(0, int))
+        pair_start = np.append(pair_start, len(pairs)).astype(np.int64)
+        self.margin, self.self_margin = float(margin), float(self_margin)
+        self.joint_step, self.bend = float(joint_step), float(bend)
+        self.checks = 0
+        c = np.ascontiguousarray
+        self._args = (*chain.args(), radii, order, body_start, body_r, c(boxes.centers, dtype=float),
+                      c(boxes.rotations, dtype=float), c(boxes.half, dtype=float),
+                      c(np.linalg.norm(boxes.half, axis=1), dtype=float), self.margin, c(pairs),
+                      c(radii[pairs].sum(axis=1), dtype=float), c(body_pairs, dtype=np.int64), pair_start,
+                      self.self_margin)
+        self._one = np.empty(1, dtype=np.bool_)
+
+    def configurations_valid(self, Q) -> np.ndarray:
+        """(n,) bool: the configuration check of each row of Q (n, d)."""
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
+        out = np.empty(len(Q), dtype=np.bool_)
+        batch_ok(Q, *self._args, out)
+        self.checks += len(Q)
+        return out
+
+    def is_valid(self, q) -> bool:
+        """The configuration check of one configuration (d,)."""
+        batch_ok(np.asarray(q, dtype=float).reshape(1, -1), *self._args, self._one)
+        self.checks += 1
+        return bool(self._one[0])
+
+    def motion_valid(self, q0, q1) -> bool:
+        """The straight motion q0 → q1 (both ends included) is valid, swept (module docstring)."""
+        self.checks += 1
+        return bool(motion_ok(np.asarray(q0, dtype=float), np.asarray(q1, dtype=float), self.joint_step, self.bend,
+                              *self._args))

@@ -1,0 +1,148 @@
+"""The compiled validity check (blind_cli.kinematics, blind_cli.validity) against pinocchio and
+against the numpy formulas of blind_cli.collision, on real sensed maps and random motions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from blind_cli import collision
+from blind_cli.planners.ompl import ARC_TOLERANCE, BEND, SensedValidity
+from blind_cli.validity import CompiledValidity, segment_box_sd
+
+
+def pinocchio_centers(robot, Q) -> np.ndarray:
+    """Sphere centres by pinocchio alone: forward kinematics, then the geometry placements."""
+    gdata = pin.GeometryData(robot.geometry)
+    data = robot.model.createData()
+    out = []
+    for qp in robot._pin_q(np.atleast_2d(Q)):
+        pin.updateGeometryPlacements(robot.model, data, robot.geometry, gdata, qp)
+        out.append([np.array(m.translation, copy=True) for m in gdata.oMg])  # copies: oMg is updated in place
+    return np.array(out)
+
+
+def reference_valid(robot, Q, boxes, margin, self_margin=0.0) -> np.ndarray:
+    """The configuration check from collision.py's numpy formulas and pinocchio's centres."""
+    C = pinocchio_centers(robot, Q)
+    ok = np.ones(len(C), dtype=bool)
+    if len(boxes):
+        sd, _ = collision.sphere_box_sd(C.reshape(-1, 3), np.tile(robot.sphere_radii, len(C)), boxes)
+        ok &= sd.reshape(len(C), -1).min(axis=1) >= margin
+    i, j = robot.self_pairs.T
+    ok &= (np.linalg.norm(C[:, i] - C[:, j], axis=-1) - robot.sphere_radii[i] - robot.sphere_radii[j]).min(axis=1) \
+        >= self_margin
+    return ok
+
+
+def reference_motion_valid(robot, q0, q1, boxes, margin, joint_step=0.02, bend=BEND) -> bool:
+    """SensedValidity's swept motion check before it was compiled: equal sub-steps (|δ|∞ ≤ joint_step,
+    |δ|₁ ≤ bend), each valid, and every sphere's chord between them swept (collision.swept_sphere_box_sd)."""
+    delta = q1 - q0
+    n = max(int(np.ceil(max(np.abs(delta).max() / joint_step, np.abs(delta).sum() / bend))), 1)
+    Q = q0 + np.linspace(0.0, 1.0, n + 1)[:, None] * delta
+    if not reference_valid(robot, Q, boxes, margin).all():
+        return False
+    if not len(boxes):
+        return True
+    C = pinocchio_centers(robot, Q)
+    sd, _, _ = collision.swept_sphere_box_sd(C[:-1].reshape(-1, 3), C[1:].reshape(-1, 3),
+                                             np.tile(robot.sphere_radii, n), boxes)
+    return bool(sd.min() >= margin)
+
+
+@pytest.fixture(scope="module")
+def sensed(scenario, robot):
+    from blind_cli.world.problems import sample_problem, train_seeds
+
+    return sample_problem(scenario, robot, train_seeds(scenario, 1)[0]).planning
+
+
+def rotated_boxes(rng, n=6) -> collision.Boxes:
+    """Oriented boxes around the arm's workspace (the sensed maps' boxes are axis-aligned)."""
+    def rotation(v):
+        return pin.exp3(v)
+
+    centers = rng.uniform([0.2, -0.6, 0.2], [1.0, 0.6, 1.3], size=(n, 3))
+    return collision.Boxes(centers, np.array([rotation(rng.normal(size=3)) for _ in range(n)]),
+                           rng.uniform(0.02, 0.25, size=(n, 3)))
+
+
+def test_compiled_fk_equals_pinocchio(robot):
+    rng = np.random.default_rng(3)
+    Q = np.array([robot.random_configuration(rng) for _ in range(300)])
+    assert np.abs(robot.sphere_centers(Q) - pinocchio_centers(robot, Q)).max() < 1e-9
+
+
+def test_compiled_fk_equals_pinocchio_on_the_panda():
+    from blind_cli.errors import BlindError
+    from blind_cli.robot import load_panda
+
+    try:
+        panda = load_panda()
+    except BlindError as exc:  # without the panda extra
+        pytest.skip(str(exc))
+    rng = np.random.default_rng(4)
+    Q = np.array([panda.random_configuration(rng) for _ in range(100)])
+    assert np.abs(panda.sphere_centers(Q) - pinocchio_centers(panda, Q)).max() < 1e-9
+
+
+@pytest.mark.parametrize("kind", ["sensed", "rotated"])
+def test_configuration_verdicts_equal_the_numpy_check(robot, sensed, kind):
+    rng = np.random.default_rng(5)
+    boxes = sensed.sensed.boxes if kind == "sensed" else rotated_boxes(rng)
+    near = np.clip(sensed.start + rng.normal(scale=0.5, size=(1500, robot.dof)), robot.lower, robot.upper)
+    Q = np.vstack([near, [robot.random_configuration(rng) for _ in range(1500)]])
+    margin = ARC_TOLERANCE
+    expected = reference_valid(robot, Q, boxes, margin)
+    assert 0.2 < expected.mean() < 0.9  # both verdicts are well represented
+    compiled = CompiledValidity(robot, boxes, margin)
+    assert np.array_equal(compiled.configurations_valid(Q), expected)
+    assert [compiled.is_valid(q) for q in Q[:300]] == list(expected[:300])
+    assert compiled.checks == len(Q) + 300
+
+
+@pytest.mark.parametrize("kind", ["sensed", "rotated"])
+def test_motion_verdicts_equal_the_numpy_swept_check(robot, sensed, kind):
+    rng = np.random.default_rng(6)
+    boxes = sensed.sensed.boxes if kind == "sensed" else rotated_boxes(rng)
+    validity = SensedValidity(robot, boxes, 0.0, 0.02)
+    starts = np.clip(sensed.start + rng.normal(scale=0.4, size=(2000, robot.dof)), robot.lower, robot.upper)
+    starts = starts[validity.configurations_valid(starts)][:150]
+    ends = np.clip(starts + rng.normal(scale=0.3, size=starts.shape), robot.lower, robot.upper)
+    got = [validity.segment_valid(a, b) for a, b in zip(starts, ends)]
+    expected = [reference_motion_valid(robot, a, b, boxes, validity.margin) for a, b in zip(starts, ends)]
+    assert got == expected
+    assert 0.2 < np.mean(expected) < 0.95
+
+
+def test_a_thin_wall_between_two_sub_steps_is_caught(robot):
+    """Both ends clear, the chord through a 1 mm wall is not: the swept check (one sub-step)."""
+    q0 = np.array([0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    q1 = q0.copy()
+    q1[1] = 0.3  # shoulder pan: the gripper sweeps ~25 cm sideways
+    c0, c1 = robot.sphere_centers(np.array([q0, q1]))
+    tip = np.argmax(np.linalg.norm(c1 - c0, axis=1))
+    x = (c1[tip] - c0[tip]) / np.linalg.norm(c1[tip] - c0[tip])
+    y = np.cross(x, [0.0, 0.0, 1.0])
+    y /= np.linalg.norm(y)
+    wall = collision.Boxes(((c0[tip] + c1[tip]) / 2)[None], np.stack([x, y, np.cross(x, y)], axis=1)[None],
+                           np.array([[5e-4, 0.03, 0.03]]))
+    assert reference_valid(robot, np.array([q0, q1]), wall, 0.0).all()
+    assert not reference_motion_valid(robot, q0, q1, wall, 0.0, joint_step=1.0, bend=10.0)
+    compiled = CompiledValidity(robot, wall, 0.0, joint_step=1.0, bend=10.0)
+    assert compiled.is_valid(q0) and compiled.is_valid(q1)
+    assert not compiled.motion_valid(q0, q1)
+
+
+def test_segment_distance_is_the_minimum_along_the_segment():
+    rng = np.random.default_rng(7)
+    s = np.linspace(0.0, 1.0, 4001)
+    for _ in range(300):
+        a, b, h = rng.normal(scale=0.3, size=3), rng.normal(scale=0.4, size=3), rng.uniform(0.01, 0.2, size=3)
+        if rng.random() < 0.2:
+            b[rng.integers(3)] = 0.0  # parallel to a face
+        dense = collision._box_sd_value(a + s[:, None] * b, h).min()
+        exact = segment_box_sd(a, b, h)
+        assert exact <= dense + 1e-12 and exact >= dense - np.linalg.norm(b) / 4000
