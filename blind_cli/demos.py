@@ -36,7 +36,7 @@ import numpy as np
 from blind_cli.errors import BlindError
 from blind_cli.scenario import Scenario
 
-DEMO_PRELOAD = ("blind_cli.demos", "blind_cli.planners.ompl", "blind_cli.world.problems")
+DEMO_PRELOAD = ("blind_cli.demos", "blind_cli.validity", "blind_cli.planners.ompl", "blind_cli.world.problems")
 TRUTH_JOINT_STEP = 0.01  # rad; the truth check is finer than the planner's 0.02
 TRUTH_POINT_STEP = 0.01  # m
 

@@ -64,8 +64,8 @@ class Chain:
             a = linear if prismatic[j] else angular
             axis[j] = a / np.linalg.norm(a)
             q_index[j] = joint_names.index(model.names[j])
-        return cls(parents, R, p, axis, prismatic, q_index, np.asarray(sphere_joint, dtype=np.int64),
-                   np.ascontiguousarray(sphere_local, dtype=float).reshape(-1, 3))
+        return cls(parents, R, p, axis, prismatic, q_index, np.array(sphere_joint, dtype=np.int64),
+                   np.array(sphere_local, dtype=float).reshape(-1, 3))
 
     def args(self) -> tuple:
         """The arrays :func:`sphere_centers_into` takes after ``q``, in order."""

@@ -279,12 +279,9 @@ class CompiledValidity:
         self.margin, self.self_margin = float(margin), float(self_margin)
         self.joint_step, self.bend = float(joint_step), float(bend)
         self.checks = 0
-        c = np.ascontiguousarray
-        self._args = (*chain.args(), radii, order, body_start, body_r, c(boxes.centers, dtype=float),
-                      c(boxes.rotations, dtype=float), c(boxes.half, dtype=float),
-                      c(np.linalg.norm(boxes.half, axis=1), dtype=float), self.margin, c(pairs),
-                      c(radii[pairs].sum(axis=1), dtype=float), c(body_pairs, dtype=np.int64), pair_start,
-                      self.self_margin)
+        self._args = (*chain.args(), *_packed(radii, order, body_start, body_r, boxes.centers, boxes.rotations,
+                                              boxes.half, np.linalg.norm(boxes.half, axis=1)), self.margin,
+                      *_packed(pairs, radii[pairs].sum(axis=1), body_pairs, pair_start), self.self_margin)
         self._one = np.empty(1, dtype=np.bool_)
 
     def configurations_valid(self, Q) -> np.ndarray:
@@ -297,12 +294,39 @@ class CompiledValidity:
 
     def is_valid(self, q) -> bool:
         """The configuration check of one configuration (d,)."""
-        batch_ok(np.asarray(q, dtype=float).reshape(1, -1), *self._args, self._one)
+        batch_ok(np.ascontiguousarray(q, dtype=float).reshape(1, -1), *self._args, self._one)
         self.checks += 1
         return bool(self._one[0])
 
     def motion_valid(self, q0, q1) -> bool:
         """The straight motion q0 → q1 (both ends included) is valid, swept (module docstring)."""
         self.checks += 1
-        return bool(motion_ok(np.asarray(q0, dtype=float), np.asarray(q1, dtype=float), self.joint_step, self.bend,
-                              *self._args))
+        return bool(motion_ok(np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(q1, dtype=float),
+                              self.joint_step, self.bend, *self._args))
+
+
+def _packed(*arrays) -> tuple:
+    """Writable C-contiguous copies (float64 or int64): the argument types the kernels are compiled
+    for (a read-only or strided array would compile them again)."""
+    return tuple(np.array(a, dtype=np.int64 if np.asarray(a).dtype.kind in "iu" else float, order="C") for a in arrays)
+
+
+def _load_compiled() -> None:
+    """Compile the kernels (first process after an install or edit) or load them from numba's
+    cache, at import: a worker forked after this (the demos' forkserver preloads this module) starts
+    with machine code, instead of loading it again per demo."""
+    from types import SimpleNamespace
+
+    from blind_cli.collision import Boxes
+
+    chain = Chain(np.array([0, 0]), np.stack([np.eye(3)] * 2), np.zeros((2, 3)), np.array([[0.0, 0, 0], [0, 0, 1.0]]),
+                  np.array([False, False]), np.array([-1, 0]), np.array([0, 1]), np.array([[0.0, 0, 0], [1.0, 0, 0]]))
+    robot = SimpleNamespace(chain=chain, sphere_radii=np.array([0.1, 0.1]), self_pairs=np.array([[0, 1]]))
+    check = CompiledValidity(robot, Boxes.aabb([[0.5, 0.5, 0.5]], [[0.6, 0.6, 0.6]]), 0.005)
+    check.is_valid(np.zeros(1))
+    check.configurations_valid(np.zeros((2, 1)))
+    check.motion_valid(np.zeros(1), np.ones(1))
+    chain.centers(np.zeros((1, 1)))
+
+
+_load_compiled()
