@@ -17,12 +17,18 @@ verdict only, never the training scene's geometry. Slots are then planned in bat
 until enough were accepted or ``vet_slots`` were tried; which demos are kept depends on the slot
 order alone, not on the number of workers.
 
+Work, not time. Each OMPL solve of a demo stops after ``roadmap.demo_checks`` validity checks (counted
+as OMPL makes them), not after a number of seconds, so which demos succeed, and the paths they take,
+do not depend on the machine's speed or load; ``roadmap.demo_timeout`` is a wall-clock backstop only
+(and the bound for PRM and PRMstar, see :mod:`blind_cli.planners.ompl`). :data:`DEMOS_VERSION` names
+this procedure in the roadmap cache key: a change that plans other demos from the same settings bumps it.
+
 Seeds. Demo i first tries the i-th training seed; when its plan fails (timeout, a start or goal invalid
 on the sensed map, no problem sampled) it retries with the (i + N)-th, then the (i + 2N)-th: which seeds a
 demo uses never depends on the other demos or on the number of workers. Every demo runs in a
 fresh worker process forked from a clean server, so OMPL's process-wide generator is seeded by the
 demo's own problem seed (see :mod:`blind_cli.planners.ompl`) and the roadmap is the same for any
-``jobs`` — unless a plan only just finishes within its timeout, where the wall clock decides.
+``jobs`` and any load — unless the wall-clock backstop stops a solve.
 """
 
 from __future__ import annotations
@@ -37,6 +43,8 @@ from blind_cli.errors import BlindError
 from blind_cli.scenario import Scenario
 
 DEMO_PRELOAD = ("blind_cli.demos", "blind_cli.validity", "blind_cli.planners.ompl", "blind_cli.world.problems")
+#: The demo procedure's version, part of the roadmap cache key (2: solves bounded by validity checks).
+DEMOS_VERSION = 2
 TRUTH_JOINT_STEP = 0.01  # rad; the truth check is finer than the planner's 0.02
 TRUTH_POINT_STEP = 0.01  # m
 
@@ -125,7 +133,7 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
         planning = problem.planning  # the planner sees the sensed map, nothing of the true scene
         validity = SensedValidity(robot, planning.sensed.boxes, 0.0, spec.check_resolution)
         plan = plan_on_sensed_map(planning, planning.start, planning.goal, scenario.planner.waypoints, validity,
-                                  spec.demo_planner, spec.demo_timeout, seed)
+                                  spec.demo_planner, spec.demo_timeout, seed, max_checks=spec.demo_checks)
         demo.solve_seconds += plan.solve_seconds
         demo.plan_seconds += plan.seconds
         demo.check_seconds += validity.seconds
@@ -213,7 +221,7 @@ def short_roadmap(metadata: dict) -> str | None:
                f"({metadata.get('demos_rejected')} rejected) in roadmap.vet_slots = {metadata.get('vet_slots')} slots; "
                f"raise roadmap.vet_slots")
     else:
-        why = f"{metadata.get('demos_failed')} failed every attempt; raise roadmap.demo_retries or roadmap.demo_timeout"
+        why = f"{metadata.get('demos_failed')} failed every attempt; raise roadmap.demo_retries or roadmap.demo_checks"
     return f"the task model holds {kept} demonstrations, not the {asked} asked for (roadmap.demos): {why}"
 
 
@@ -239,7 +247,7 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
         statuses = sorted({a.status for d in demos for a in d.attempts})
         raise BlindError(f"{scenario.source or scenario.name}: no demonstration could be planned in "
                          f"{scenario.roadmap.demo_retries + 1} attempts each (statuses: {', '.join(statuses)}); "
-                         f"try a larger roadmap.demo_timeout or roadmap.demo_retries")
+                         f"try a larger roadmap.demo_checks or roadmap.demo_retries")
     planned = len(good)
     if scenario.roadmap.vet:
         good = [d for d in good if d.accepted][:n_demos]

@@ -7,6 +7,7 @@ import json
 import os
 from pathlib import Path
 
+from blind_cli.demos import DEMOS_VERSION
 from blind_cli.scenario import Scenario
 from blind_cli.world.sensor import recorded_file
 
@@ -15,11 +16,24 @@ def cache_dir() -> Path:
     return Path(os.environ.get("BLIND_CACHE", Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "blind"))
 
 
+def robot_files_hash(scenario: Scenario) -> str:
+    """sha256 of the robot's URDF and SRDF bytes (a refitted sphere model is another roadmap)."""
+    from blind_cli.world.problems import load_robot
+
+    spec = load_robot(scenario).spec
+    digest = hashlib.sha256()
+    for path in (spec.urdf, spec.srdf):
+        digest.update(Path(path).read_bytes() if path else b"-")
+    return digest.hexdigest()
+
+
 def roadmap_key(scenario: Scenario) -> str:
     """Hash of the settings the demos depend on (not the planner's or learner's options)."""
     parts = scenario.model_dump(include={"robot", "scene", "variation", "sensor", "problems", "roadmap", "seeds"})
     if scenario.sensor.type != "camera":  # recorded data: what the file holds, not only its name
         parts["sensor"]["data"] = hashlib.sha256(recorded_file(scenario).read_bytes()).hexdigest()
+    parts["robot_files"] = robot_files_hash(scenario)  # the robot model itself: its spheres, limits, pairs
+    parts["demos_version"] = DEMOS_VERSION
     parts["waypoints"] = scenario.planner.waypoints
     parts["safe_distance"] = scenario.planner.safe_distance
     if scenario.roadmap.vet:  # the critic decides which demos are kept (never a person: the oracle then)

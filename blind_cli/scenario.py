@@ -326,7 +326,12 @@ class RoadmapSpec(Strict):
 
     demos: int = Field(default=10, gt=0, le=10_000, description="training scenes, one demonstration each")
     demo_planner: str = Field(default="RRTConnect", description="OMPL geometric planner for demos")
-    demo_timeout: float = Field(default=2.0, gt=0, le=3600, description="seconds per OMPL solve")
+    demo_checks: int = Field(default=2000, gt=0, le=10_000_000,
+                             description="validity checks (configurations and motions) per OMPL solve of a demo: the "
+                                         "solve stops when they are spent, so a roadmap is the same at any machine load "
+                                         "(PRM and PRMstar: demo_timeout alone)")
+    demo_timeout: float = Field(default=60.0, gt=0, le=3600, description="wall-clock backstop per OMPL solve (s); a demo it "
+                                                                       "stops depends on the machine's load")
     demo_retries: int = Field(default=5, ge=0, le=100, description="new problems tried when a demo plan fails")
     vet: bool = Field(default=False, description="show every demonstration to the critic in its own training scene and build G "
                                                "from the accepted ones only; false: the paper's G, colliding demos kept")

@@ -87,6 +87,40 @@ def test_same_seed_same_roadmap_and_jobs_do_not_matter(built, scenario):
     assert [d["seed"] for d in summary["demos"]] == first.metadata["demo_seeds"]
 
 
+def test_the_same_roadmap_file_at_any_jobs_and_load(built, paper_scenario_file, tmp_path):
+    """Demo solves are bounded by validity checks, not seconds: a build with two workers while two
+    busy processes hold both cores writes the same bytes as the one-worker build on a quiet machine."""
+    import subprocess
+    import sys
+
+    hog = "import time\nend = time.time() + 600\nwhile time.time() < end: pass"
+    hogs = [subprocess.Popen([sys.executable, "-c", hog]) for _ in range(2)]
+    try:
+        out = tmp_path / "loaded.roadmap.npz"
+        result = CliRunner().invoke(app, ["build-roadmap", str(paper_scenario_file), "-o", str(out), "--demos",
+                                          str(N_DEMOS), "--jobs", "2"])
+        assert result.exit_code == 0, result.output + repr(result.exception)
+    finally:
+        for p in hogs:
+            p.kill()
+            p.wait()
+    assert out.read_bytes() == built[0].read_bytes()
+
+
+def test_a_threaded_planner_is_never_given_a_python_termination_condition():
+    """PRM's roadmap thread calls the checks: a work bound from Python would deadlock it, so it keeps
+    OMPL's wall clock (and plans)."""
+    from blind_cli.planners.ompl import THREADED_PLANNERS, solve_joint_path, work_bounded
+
+    assert THREADED_PLANNERS == {"PRM", "PRMstar"}
+    assert not any(work_bounded(p, 10) for p in THREADED_PLANNERS) and work_bounded("RRTConnect", 10)
+    assert not work_bounded("RRTConnect", None)
+
+    plan = solve_joint_path([-1] * 2, [1] * 2, [-0.9, 0], [0.9, 0], lambda q: True, planner="PRM", timeout=0.2,
+                            max_checks=5)
+    assert plan.status == "exact"
+
+
 def test_another_seed_gives_another_roadmap(built, scenario):
     from blind_cli.demos import build_roadmap
     from blind_cli.world.problems import load_robot
@@ -99,7 +133,7 @@ def test_failed_demos_are_retried_with_new_problems_and_reported(scenario):
     from blind_cli.demos import run_demo
     from blind_cli.errors import BlindError
 
-    hopeless = scenario.model_copy(update={"roadmap": scenario.roadmap.model_copy(update={"demo_timeout": 1e-6})})
+    hopeless = scenario.model_copy(update={"roadmap": scenario.roadmap.model_copy(update={"demo_checks": 1})})
     demo = run_demo(hopeless, 0, [scenario.seeds.train, scenario.seeds.train + 1])
     assert demo.path is None
     assert [a.seed for a in demo.attempts] == [scenario.seeds.train, scenario.seeds.train + 1]

@@ -19,7 +19,13 @@ not expose a planner's or a state sampler's own generator. What is guaranteed:
 * :func:`blind_cli.demos.build_roadmap` plans each demonstration in a fresh worker process, so
   each demo depends only on its own seed, whatever the number of workers;
 * a plan that reaches its timeout is not reproducible (the wall clock decides where it stops),
-  and neither are the optimising planners that use their whole time budget (RRTstar, BITstar...).
+  and neither are the optimising planners that use their whole time budget (RRTstar, BITstar...);
+* a plan bounded by work instead (``max_checks``: validity checks, configurations and motions,
+  counted as OMPL makes them; the solve stops when they are spent) is the same on any machine at
+  any load: the demonstrations are planned so (``roadmap.demo_checks``). Not for
+  :data:`THREADED_PLANNERS`: their roadmap thread calls the checks while OMPL evaluates the
+  termination condition, and a condition that calls back into Python deadlocks them (a quarter of
+  PRM runs hung); they keep OMPL's own wall-clock condition.
 """
 
 from __future__ import annotations
@@ -56,6 +62,10 @@ REACH = 1.5
 #: ℓ1 joint step (rad) of a sub-step at which an arc stays within ARC_TOLERANCE of its chord:
 #: |c''| ≤ ρ |δ|₁² for a point at distance ≤ ρ from revolute axes, sagitta ≤ |c''| / 8.
 BEND = float(np.sqrt(8 * ARC_TOLERANCE / REACH))
+
+#: Planners that check validity from a thread of their own (PRM's roadmap thread): never bounded by
+#: a Python termination condition (module docstring).
+THREADED_PLANNERS = frozenset({"PRM", "PRMstar"})
 
 _process_seed: int | None = None
 
@@ -139,14 +149,16 @@ def simplify(simplifier, path) -> None:
 
 
 class _SegmentValidator(ob.MotionValidator):
-    """OMPL's motion check delegated to a (vectorised) segment test."""
+    """OMPL's motion check delegated to one (compiled) segment test per motion; counts them."""
 
-    def __init__(self, si, dim: int, segment_valid: Callable):
+    def __init__(self, si, dim: int, segment_valid: Callable, counter: list[int]):
         super().__init__(si)
         self.dim = dim
         self.segment_valid = segment_valid
+        self.counter = counter
 
     def checkMotion(self, s1, s2) -> bool:
+        self.counter[0] += 1
         return bool(self.segment_valid(np.array(s1[0 : self.dim]), np.array(s2[0 : self.dim])))
 
 
@@ -161,18 +173,21 @@ class JointPlan:
     simplify_seconds: float = 0.0
     seconds: float = 0.0  # the whole call
     vertices: int = 0  # of the simplified OMPL path
+    checks: int = 0  # validity checks (configurations and motions) inside OMPL's solves
 
 
 def solve_joint_path(lower, upper, start, goal, is_valid: Callable, planner: str = "RRTConnect",
                      timeout: float = 2.0, n_waypoints: int = 21, seed: int = 0,
                      check_resolution: float = 0.02, segment_valid: Callable | None = None,
-                     attempts: int = 3) -> JointPlan:
+                     attempts: int = 3, max_checks: int | None = None) -> JointPlan:
     """Plan start → goal in the box [lower, upper] with an OMPL geometric planner.
 
     ``is_valid(q) -> bool`` tests one configuration; ``segment_valid(q0, q1) -> bool``, if given,
     tests the straight segment between two (q0 assumed valid) and replaces OMPL's discrete
-    motion check. Each attempt: solve within ``timeout`` s, simplify, resample to
-    ``n_waypoints``, re-check; a re-check failure starts a new attempt, a timeout ends the call.
+    motion check. Each attempt: solve within ``timeout`` s — and, with ``max_checks``, within that
+    many validity checks (configurations and motions; not for :data:`THREADED_PLANNERS`, which
+    keep the wall clock alone) — simplify, resample to ``n_waypoints``, re-check; a re-check
+    failure starts a new attempt, a solve that stops without a path ends the call (``timeout``).
     """
     t_call = time.perf_counter()
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
@@ -196,10 +211,16 @@ def solve_joint_path(lower, upper, start, goal, is_valid: Callable, planner: str
         bounds.setHigh(j, float(upper[j]))
     space.setBounds(bounds)
     ss = og.SimpleSetup(space)
-    ss.setStateValidityChecker(lambda s: bool(is_valid(np.array(s[0:d]))))
+    counter = [0]  # validity checks OMPL made in the current solve
+
+    def state_valid(s) -> bool:
+        counter[0] += 1
+        return bool(is_valid(np.array(s[0:d])))
+
+    ss.setStateValidityChecker(state_valid)
     si = ss.getSpaceInformation()
     if segment_valid is not None:
-        si.setMotionValidator(_SegmentValidator(si, d, segment_valid))
+        si.setMotionValidator(_SegmentValidator(si, d, segment_valid, counter))
     else:  # OMPL's step is a fraction of the space's diagonal, an L2 length ≥ any one joint's move
         si.setStateValidityCheckingResolution(check_resolution / space.getMaximumExtent())
     s0, s1 = space.allocState(), space.allocState()
@@ -213,8 +234,10 @@ def solve_joint_path(lower, upper, start, goal, is_valid: Callable, planner: str
         result.attempts = attempt
         ss.clear()  # a fresh search each attempt: a re-check failure asks for a different path
         t = time.perf_counter()
-        ss.solve(ob.timedPlannerTerminationCondition(float(timeout)))
+        counter[0] = 0
+        ss.solve(_termination(planner, timeout, max_checks, counter))
         result.solve_seconds += time.perf_counter() - t
+        result.checks += counter[0]
         if not ss.haveExactSolutionPath():
             result.status = "timeout"
             break
@@ -232,6 +255,21 @@ def solve_joint_path(lower, upper, start, goal, is_valid: Callable, planner: str
         result.status = "recheck_failed"
     result.seconds = time.perf_counter() - t_call
     return result
+
+
+def work_bounded(planner: str, max_checks: int | None) -> bool:
+    """Is a solve of ``planner`` stopped by ``max_checks``? Not for :data:`THREADED_PLANNERS` (module docstring)."""
+    return max_checks is not None and planner not in THREADED_PLANNERS
+
+
+def _termination(planner: str, timeout: float, max_checks: int | None, counter: list[int]):
+    """OMPL's wall-clock condition, or'ed with the work bound ``counter[0] >= max_checks`` when
+    :func:`work_bounded`."""
+    wall = ob.timedPlannerTerminationCondition(float(timeout))
+    if not work_bounded(planner, max_checks):
+        return wall
+    work = ob.PlannerTerminationCondition(lambda: counter[0] >= max_checks)
+    return ob.plannerOrTerminationCondition(work, wall)
 
 
 def plan_joint_path(lower, upper, start, goal, is_valid: Callable, planner: str = "RRTConnect",
@@ -318,11 +356,12 @@ class SensedValidity:
 
 
 def plan_on_sensed_map(problem: PlanningProblem, start, goal, n_waypoints: int, validity: SensedValidity,
-                       planner: str = "RRTConnect", timeout: float = 2.0, seed: int = 0) -> JointPlan:
+                       planner: str = "RRTConnect", timeout: float = 2.0, seed: int = 0,
+                       max_checks: int | None = None) -> JointPlan:
     """:func:`solve_joint_path` for a planning problem: its robot's limits, the sensed map's validity."""
     robot = problem.robot
     return solve_joint_path(robot.lower, robot.upper, start, goal, validity.is_valid, planner, timeout,
-                            n_waypoints, seed, validity.joint_step, validity.segment_valid)
+                            n_waypoints, seed, validity.joint_step, validity.segment_valid, max_checks=max_checks)
 
 
 # --- the guided planner ------------------------------------------------------------------------

@@ -2,12 +2,16 @@
 ``quaternions (V,4)`` (xyzw), ``t (V,)``, ``demo (V,)``, ``index (V,)``, ``configurations (V,d)``,
 ``edges (E,2)`` and ``header``: UTF-8 JSON bytes (uint8) holding ``format``, ``version``,
 ``joint_names``, ``metadata`` (any JSON) and ``arrays`` (name → shape, dtype). No pickles.
+
+The same roadmap is the same bytes: the zip members carry a fixed time stamp (``np.savez`` would
+stamp the time of writing), so two builds can be compared file to file.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -48,8 +52,11 @@ def write(path: str | Path, arrays: dict[str, np.ndarray], joint_names, metadata
         raise RoadmapError(f"{path}: roadmap metadata is not JSON ({_first_line(exc)})") from None
     tmp = path.with_name(path.name + ".part")
     try:
-        with open(tmp, "wb") as f:
-            np.savez(f, header=np.frombuffer(text.encode("utf-8"), dtype=np.uint8), **arrays)
+        members = {"header": np.frombuffer(text.encode("utf-8"), dtype=np.uint8), **arrays}
+        with open(tmp, "wb") as f, zipfile.ZipFile(f, "w", zipfile.ZIP_STORED) as z:  # what np.savez writes
+            for name, a in members.items():
+                with z.open(zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0)), "w", force_zip64=True) as out:
+                    np.lib.format.write_array(out, np.asanyarray(a), allow_pickle=False)
         os.replace(tmp, path)
     except OSError as exc:
         raise RoadmapError(f"{path}: cannot write roadmap ({_first_line(exc)})") from None
