@@ -7,12 +7,13 @@ of spheres, so the swept volume of one sphere is a capsule and
 
     sd(capsule, box) = min_{s in [0,1]} sd_box(c0 + s (c1 - c0)) - r,
 
-which this module computes exactly (no line search): the box SDF restricted to a segment is a
-convex piecewise quadratic outside the box and a max of linear functions inside it, so its
-minimum is at one of a handful of candidate parameters s.
+which this module computes exactly (no line search; the formulas, compiled, are in
+:mod:`blind_cli.box_distance`): the box SDF restricted to a segment is a convex piecewise quadratic
+outside the box and a max of linear functions inside it, so its minimum is at one of a handful of
+candidate parameters s.
 
-Everything is plain numpy broadcasting over (N spheres, B boxes); no Python loop runs per sphere
-or per box. The true-geometry oracle checks with coal independently of this code.
+Everything is numpy broadcasting over (N spheres, B boxes) of those compiled ufuncs; no Python
+loop runs per sphere or per box. The true-geometry oracle checks with coal independently of this code.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from typing import TYPE_CHECKING, Iterable
 
 import numpy as np
 
+from blind_cli.box_distance import box_sd_values, segment_box_sd_values
 from blind_cli.substeps import substeps
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -101,17 +103,6 @@ def _dot3(x, y):
     return np.einsum("...i,...i->...", x, y)
 
 
-def _max3(x):
-    return np.maximum(np.maximum(x[..., 0], x[..., 1]), x[..., 2])
-
-
-def _box_sd_value(p, half):
-    """The exact box SDF, sd = |max(q, 0)| + min(max_k q_k, 0) with q = |p| - half (box frame)."""
-    q = np.abs(p) - half
-    qpos = np.maximum(q, 0.0)
-    return np.sqrt(_dot3(qpos, qpos)) + np.minimum(_max3(q), 0.0)
-
-
 def box_sd_local(p: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The box SDF (:func:`_box_sd_value`) of points p in the box frame, and its gradient: the
     unit vector from the closest surface point toward p; inside the box, the outward normal of
@@ -124,7 +115,7 @@ def box_sd_local(p: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarra
     f1 = ~f0 & (q[..., 1] >= q[..., 2])
     face = np.stack([f0, f1, ~f0 & ~f1], axis=-1)
     grad = np.where((outside > 0)[..., None], qpos / np.maximum(outside, _TINY)[..., None], face) * sign
-    return _box_sd_value(p, half), grad
+    return box_sd_values(p, half), grad
 
 
 def sphere_box_sd(centers, radii, boxes: Boxes) -> tuple[np.ndarray, np.ndarray]:
@@ -137,74 +128,10 @@ def sphere_box_sd(centers, radii, boxes: Boxes) -> tuple[np.ndarray, np.ndarray]
     return sd - radii[:, None], boxes.rotate_to_world(grad)
 
 
-def _half_slope(a, b, h, s):
-    """g'(s)/2 for g(s) = |max(|a + s b| - h, 0)|^2, the squared outside distance along a segment."""
-    p = a + s[..., None] * b
-    return _dot3(b, p - np.clip(p, -h, h))
-
-
-def _outside_argmin(a, b, h):
-    """argmin over s in [0,1] of the squared outside distance g along p(s) = a + s b (exact).
-
-    g(s) = sum_k max(|a_k + s b_k| - h_k, 0)^2 is a convex piecewise quadratic whose pieces
-    change where |a_k + s b_k| = h_k. So g' is nondecreasing and linear between those knots:
-    its root lies between the last knot with g' <= 0 and the first with g' > 0. Most segments
-    (short, as between sub-steps) have their minimum at an end, found from g' at 0 and 1.
-    """
-    zero = np.zeros(a.shape[:-1])
-    s = np.where(_half_slope(a, b, h, zero) >= 0, 0.0, np.where(_half_slope(a, b, h, zero + 1) <= 0, 1.0, np.nan))
-    inner = np.isnan(s)
-    if not np.any(inner):
-        return s
-    a, b, h = a[inner], b[inner], h[inner]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        knots = np.concatenate([(h - a) / b, (-h - a) / b], axis=-1)  # (M,6)
-    knots = np.where(np.isfinite(knots), np.clip(knots, 0.0, 1.0), 0.0)
-    dg = _half_slope(a[:, None, :], b[:, None, :], h[:, None, :], knots)  # (M,6)
-    down = dg <= 0
-    lo = np.where(down, knots, 0.0).max(axis=1)  # g'(0) < 0 < g'(1): the root is inside (0, 1)
-    hi = np.where(down, 1.0, knots).min(axis=1)
-    g_lo = _half_slope(a, b, h, lo)
-    g_hi = _half_slope(a, b, h, hi)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        root = lo - g_lo * (hi - lo) / (g_hi - g_lo)
-    s[inner] = np.clip(np.where(np.isfinite(root), root, lo), 0.0, 1.0)
-    return s
-
-
-def _inside_candidates(a, b, h):
-    """Parameters s where max_k (|a_k + s b_k| - h_k), a max of six linear functions, can be smallest.
-
-    The minimum of a max of linear functions on [0,1] is at an end or where two of them cross.
-    """
-    sig = np.array([1.0, -1.0])
-    alpha = (sig[:, None] * a[..., None, :] - h[..., None, :]).reshape(*a.shape[:-1], 6)
-    beta = (sig[:, None] * b[..., None, :]).reshape(*a.shape[:-1], 6)
-    i, j = np.triu_indices(6, k=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cross = (alpha[..., i] - alpha[..., j]) / (beta[..., j] - beta[..., i])
-    cross = np.where(np.isfinite(cross), np.clip(cross, 0.0, 1.0), 0.0)
-    ends = np.broadcast_to(np.array([0.0, 1.0]), (*a.shape[:-1], 2))
-    return np.concatenate([ends, cross], axis=-1)  # (...,17)
-
-
 def segment_box_sd_local(a, b, h) -> tuple[np.ndarray, np.ndarray]:
-    """min over s in [0,1] of sd_box(a + s b), for segments given in box frames (exact): value, argmin s."""
-    a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
-    h = np.broadcast_to(h, a.shape)
-    s = _outside_argmin(a, b, h)
-    sd = _box_sd_value(a + s[..., None] * b, h)
-    hit = sd <= 1e-12  # the segment reaches the box: the minimum is the deepest penetration
-    if np.any(hit):
-        ah, bh, hh = a[hit], b[hit], h[hit]
-        cand = _inside_candidates(ah, bh, hh)
-        val = _box_sd_value(ah[:, None, :] + cand[..., None] * bh[:, None, :], hh[:, None, :])
-        k = np.argmin(val, axis=1)
-        rows = np.arange(len(k))
-        better = val[rows, k] < sd[hit]
-        sd[hit] = np.where(better, val[rows, k], sd[hit])
-        s[hit] = np.where(better, cand[rows, k], s[hit])
-    return sd, s
+    """min over s in [0,1] of sd_box(a + s b), for segments given in box frames (exact): value, argmin s
+    (:func:`blind_cli.box_distance.segment_box_sd_values`)."""
+    return segment_box_sd_values(a, b, h)
 
 
 def swept_sphere_box_sd(c0, c1, radii, boxes: Boxes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -335,7 +262,7 @@ def path_clearance(robot: "Robot", Q, boxes: Boxes, max_joint_step: float = 0.02
     M, S = Cd.shape[:2]
     obstacle = np.full(T, np.inf)
     if len(boxes) and T:
-        D = _box_sd_value(boxes.to_local(Cd.reshape(-1, 3)), boxes.half).reshape(M, S, -1) \
+        D = box_sd_values(boxes.to_local(Cd.reshape(-1, 3)), boxes.half).reshape(M, S, -1) \
             - robot.sphere_radii[None, :, None]
         ends = np.minimum(D[:-1], D[1:])  # (M-1,S,B)
         np.minimum.at(obstacle, seg, ends.reshape(M - 1, -1).min(axis=1))

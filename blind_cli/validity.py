@@ -5,13 +5,13 @@ is valid when every robot sphere keeps ``margin`` from every box,
 
     sd(sphere_i, box_b) = sd_box(R_bᵀ (c_i − o_b)) − r_i ≥ margin,
 
-(``sd_box``: the exact box SDF of :mod:`blind_cli.collision`) and every allowed self pair keeps
+(``sd_box``: the exact box SDF of :mod:`blind_cli.box_distance`) and every allowed self pair keeps
 ``self_margin`` (|c_i − c_j| − r_i − r_j). A motion q0 → q1 is cut into n equal sub-steps with
 |δ|∞ ≤ ``joint_step`` and |δ|₁ ≤ ``bend``; every sub-step configuration (both ends included) must
 be valid and every sphere's chord between consecutive sub-steps — a capsule — must keep
 ``margin`` from every box:
 
-    sd(capsule, box) = min_{s∈[0,1]} sd_box(a + s b) − r       (exact, as collision.segment_box_sd_local).
+    sd(capsule, box) = min_{s∈[0,1]} sd_box(a + s b) − r       (exact: box_distance.segment_box_sd).
 
 Everything runs in numba-compiled loops over packed arrays (:class:`CompiledValidity`), with the
 first failing pair ending the check. Broad phase, which never changes a verdict: a body's spheres
@@ -28,71 +28,10 @@ import math
 import numpy as np
 from numba import njit
 
+from blind_cli.box_distance import box_sd, segment_box_sd
 from blind_cli.kinematics import Chain, sphere_centers_into
 
-_HIT = 1e-12  # as collision.segment_box_sd_local: a segment this close reaches the box
-
-
-# --- distances (scalar, compiled) ---------------------------------------------------------------
-
-
-@njit(cache=True, inline="always")
-def box_sd(px, py, pz, hx, hy, hz):
-    """sd_box of a point in the box frame: |max(q, 0)| + min(max_k q_k, 0), q = |p| − h."""
-    qx, qy, qz = abs(px) - hx, abs(py) - hy, abs(pz) - hz
-    ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
-    return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0)
-
-
-@njit(cache=True, inline="always")
-def _half_slope(a, b, h, s):
-    """g'(s)/2 for g(s) = |max(|a + s b| − h, 0)|², the squared outside distance along the segment."""
-    out = 0.0
-    for k in range(3):
-        p = a[k] + s * b[k]
-        out += b[k] * (p - min(max(p, -h[k]), h[k]))
-    return out
-
-
-@njit(cache=True)
-def segment_box_sd(a, b, h):
-    """min over s in [0,1] of sd_box(a + s b) for a segment in the box frame (exact; the scalar form
-    of collision.segment_box_sd_local: the outside distance's convex minimum from the knots of its
-    derivative, and inside the box the crossings of the six face functions)."""
-    if _half_slope(a, b, h, 0.0) >= 0.0:
-        s = 0.0
-    elif _half_slope(a, b, h, 1.0) <= 0.0:
-        s = 1.0
-    else:
-        lo, hi = 0.0, 1.0
-        for k in range(3):
-            for side in (1.0, -1.0):
-                knot = (side * h[k] - a[k]) / b[k] if b[k] != 0.0 else 0.0
-                knot = min(max(knot, 0.0), 1.0) if math.isfinite(knot) else 0.0
-                if _half_slope(a, b, h, knot) <= 0.0:
-                    lo = max(lo, knot)
-                else:
-                    hi = min(hi, knot)
-        g_lo, g_hi = _half_slope(a, b, h, lo), _half_slope(a, b, h, hi)
-        den = g_hi - g_lo
-        root = lo - g_lo * (hi - lo) / den if den != 0.0 else math.nan
-        s = min(max(root if math.isfinite(root) else lo, 0.0), 1.0)
-    sd = box_sd(a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2], h[0], h[1], h[2])
-    if sd <= _HIT:  # the segment reaches the box: the deepest point is at an end or a crossing
-        alpha = np.empty(6)
-        beta = np.empty(6)
-        for k in range(3):
-            alpha[k], alpha[k + 3] = a[k] - h[k], -a[k] - h[k]
-            beta[k], beta[k + 3] = b[k], -b[k]
-        for t in (0.0, 1.0):
-            sd = min(sd, box_sd(a[0] + t * b[0], a[1] + t * b[1], a[2] + t * b[2], h[0], h[1], h[2]))
-        for i in range(6):
-            for j in range(i + 1, 6):
-                den = beta[j] - beta[i]
-                t = (alpha[i] - alpha[j]) / den if den != 0.0 else 0.0
-                t = min(max(t, 0.0), 1.0) if math.isfinite(t) else 0.0
-                sd = min(sd, box_sd(a[0] + t * b[0], a[1] + t * b[1], a[2] + t * b[2], h[0], h[1], h[2]))
-    return sd
+# --- helpers (compiled) -------------------------------------------------------------------------
 
 
 @njit(cache=True, inline="always")
@@ -183,7 +122,7 @@ def swept_ok(C0, C1, radii, order, body_start, ball0, ball1, bc, bR, bh, brad, m
                     continue
                 for r in range(3):
                     e[r] -= a[r]
-                if segment_box_sd(a, e, h) - radii[i] < margin:
+                if segment_box_sd(a, e, h)[0] - radii[i] < margin:
                     return False
     return True
 

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1] / "blind_cli"
 CORE = ("blind_cli.contracts", "blind_cli.errors", "blind_cli.loop", "blind_cli.collision", "blind_cli.features",
         "blind_cli.registration", "blind_cli.registry", "blind_cli.record", "blind_cli.roadmap",
         "blind_cli.planners", "blind_cli.learners", "blind_cli.critics", "blind_cli.viz",
-        "blind_cli.robot", "blind_cli.kinematics", "blind_cli.validity", "blind_cli.description", "blind_cli.timing", "blind_cli.world.cloud_files")
+        "blind_cli.robot", "blind_cli.kinematics", "blind_cli.validity", "blind_cli.box_distance", "blind_cli.description", "blind_cli.timing", "blind_cli.world.cloud_files")
 # What the planners and learners must never import: the true scene, and whoever holds it.
 TRUTH = ("blind_cli.world.scene", "blind_cli.world.problems", "blind_cli.critics", "blind_cli.demos",
          "blind_cli.scenario", "blind_cli.benchmark")

@@ -9,7 +9,8 @@ import pytest
 
 from blind_cli import collision
 from blind_cli.planners.ompl import ARC_TOLERANCE, BEND, SensedValidity
-from blind_cli.validity import CompiledValidity, segment_box_sd
+from blind_cli.box_distance import box_sd_values, segment_box_sd
+from blind_cli.validity import CompiledValidity
 
 
 def pinocchio_centers(robot, Q) -> np.ndarray:
@@ -143,6 +144,7 @@ def test_segment_distance_is_the_minimum_along_the_segment():
         a, b, h = rng.normal(scale=0.3, size=3), rng.normal(scale=0.4, size=3), rng.uniform(0.01, 0.2, size=3)
         if rng.random() < 0.2:
             b[rng.integers(3)] = 0.0  # parallel to a face
-        dense = collision._box_sd_value(a + s[:, None] * b, h).min()
-        exact = segment_box_sd(a, b, h)
-        assert exact <= dense + 1e-12 and exact >= dense - np.linalg.norm(b) / 4000
+        values = box_sd_values(a + s[:, None] * b, h)
+        exact, at = segment_box_sd(a, b, h)
+        assert exact <= values.min() + 1e-12 and exact >= values.min() - np.linalg.norm(b) / 4000
+        assert abs(box_sd_values(a + at * b, h) - exact) < 1e-12  # the argmin is where the minimum is
