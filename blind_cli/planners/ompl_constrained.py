@@ -43,10 +43,17 @@ OMPL plans it in the tube toward the best candidates at once.
 A leg that cannot be planned in its tube falls back as ``fallback`` says: the tube ``relax_factor``
 times wider (``relax_steps`` times), and/or an unconstrained OMPL leg; ``PlanResult.details["legs"]``
 records each leg's mode, the plans it tried and whether it is a switch. A leg that no mode plans
-drops its end pose, as the plain guided OMPL planner does. Each tube solve is limited in CPU time
-(``time_per_leg``, :func:`cpu_termination`) and by what is left of the plan's time budget.
-Determinism is that of :mod:`blind_cli.planners.ompl` (the first plan of a process is seeded,
-later ones depend on the sequence before them; a solve cut off by its limit is not reproducible).
+drops its end pose, as the plain guided OMPL planner does.
+
+Determinism: the same seed gives the same plan on any machine at any load. Each OMPL solve is
+bounded by WORK, not time (:func:`work_termination`: ``work_per_leg`` validity checks and
+constraint evaluations, ``unconstrained_work`` validity checks of a fallback leg), so a solve cut
+off by its limit stops at the same state of its search whatever the clock says; and OMPL's
+process-wide generator is re-seeded before every solve (:func:`reseed_ompl`) from the plan's own
+generator, so a leg depends on its seed alone, not on the plans the process made before. Two
+exceptions, both documented in the options: PRM and PRMstar (:data:`THREADED`) are bounded by wall
+time (``time_per_leg``) and are not reproducible, and a plan given a ``TimeBudget`` (``blind plan
+--time-limit``) may be cut off by it.
 """
 
 from __future__ import annotations
@@ -72,7 +79,6 @@ from blind_cli.planners.ompl import (
     plan_on_sensed_map,
     planner_class,
     recheck,
-    seed_ompl,
     simplify,
     subdivide,
 )
@@ -86,11 +92,12 @@ SPACES = ("projected", "atlas", "tangent-bundle")
 UNSUPPORTED = {"AORRTC": "returns zero-length paths and overruns its time limit on constrained spaces (OMPL 2.0.1)"}
 #: Planners that never stop on their own before the time limit unless told a first solution is enough.
 _OPTIMISING = {"RRTstar", "InformedRRTstar", "SORRTstar", "BITstar", "PRMstar"}
-#: Planners that grow their roadmap in a second thread, which calls our Python checks while the
-#: solving thread evaluates the termination condition: with a Python condition (CPU time) about a
-#: quarter of PRM and PRMstar test runs hung; with OMPL's own wall-clock condition none of 24 did.
-#: They get ``time_per_leg`` seconds of wall time.
-_THREADED = {"PRM", "PRMstar"}
+#: Planners that grow their roadmap in one thread while a second thread checks it for a solution
+#: (OMPL's PRM::solve): with a Python termination condition (CPU time, or a count of checks) about a
+#: quarter of PRM and PRMstar test runs hung (both threads call into Python); with OMPL's own
+#: wall-clock condition none of 24 did. They get ``time_per_leg`` seconds of wall time, and are not
+#: reproducible whatever the condition: the solution thread reads the roadmap when the clock says.
+THREADED = frozenset({"PRM", "PRMstar"})
 #: In the choice of a leg's end configuration, ends whose cost (rad², :meth:`ConstrainedOMPL.step_costs`
 #: plus the cost to go) exceeds the best end's by at most this are tried too.
 END_SLACK = 1.0
@@ -188,6 +195,7 @@ class TubeConstraint(ob.Constraint):
         co_dim = len(self.normal) + (3 if self.orientation else 0)
         super().__init__(robot.dof, co_dim, float(radius))
         self._key: bytes | None = None
+        self.evaluations = 0  # configurations evaluated (work_termination counts them)
         self._f = np.zeros(co_dim)
         self._J = np.zeros((co_dim, robot.dof))
 
@@ -208,6 +216,7 @@ class TubeConstraint(ob.Constraint):
         q = np.asarray(q, dtype=float)
         key = q.tobytes()
         if key != self._key:
+            self.evaluations += 1
             F, J = self.kinematics(q)
             p, R = F[:3, 3], F[:3, :3]
             n = len(self.normal)
@@ -269,12 +278,13 @@ class Leg:
     seconds: float = 0.0
     solve_seconds: float = 0.0
     charts: int = 0
+    work: int = 0  # validity checks and constraint evaluations of its OMPL solves
     tries: list = field(default_factory=list)  # (radius or None, status, seconds) of every plan tried
     tube: "TubeConstraint | None" = None  # the tube it was planned in
 
     def record(self, start: int, end: int) -> dict:
         return {"from": start, "to": end, "mode": self.mode, "radius": self.radius, "status": self.status,
-                "seconds": round(self.seconds, 6), "tries": self.tries}
+                "seconds": round(self.seconds, 6), "work": self.work, "tries": self.tries}
 
 
 def _resample(states: np.ndarray, n: int) -> np.ndarray:
@@ -328,18 +338,29 @@ class _Space:
         return int(self.css.getChartCount()) if self.kind != "projected" else 0
 
 
-def cpu_termination(seconds: float, wall: float = math.inf):
-    """OMPL's termination after ``seconds`` of this process's CPU time, or ``wall`` seconds of wall
-    time, whichever comes first. A CPU-time limit gives a loaded machine the same search as an idle
-    one (a 0.1 s wall limit at a load of 16 on 2 cores leaves the planner about 12 ms)."""
-    deadline = time.process_time() + seconds
-    cpu = ob.PlannerTerminationCondition(lambda: time.process_time() >= deadline)
-    return cpu if math.isinf(wall) else ob.plannerOrTerminationCondition(cpu, ob.timedPlannerTerminationCondition(wall))
+def reseed_ompl(seed: int) -> None:
+    """Re-seed OMPL's process-wide seed generator: every generator OMPL makes after this (each new
+    planner's, sampler's and simplifier's) draws its seed from it in order, so a solve set up
+    afresh after the call depends on ``seed`` alone, not on what the process planned before. OMPL
+    logs an error when seeds were drawn before (its own generators made earlier are not re-seeded;
+    ours are never reused), silenced here."""
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    ou.RNG.setSeed(int(seed) % (2**31 - 2) + 1)  # OMPL rejects 0
+    ou.setLogLevel(ou.LogLevel.LOG_WARN)
+
+
+def work_termination(done, limit: int, wall: float = math.inf):
+    """OMPL's termination once ``done()`` (a count of work: checks, evaluations) reaches ``limit``,
+    or after ``wall`` seconds of wall time (a plan's time budget), whichever comes first. Work,
+    not time: a loaded machine runs the same search as an idle one, to the same state."""
+    work = ob.PlannerTerminationCondition(lambda: done() >= limit)
+    return work if math.isinf(wall) else ob.plannerOrTerminationCondition(work, ob.timedPlannerTerminationCondition(wall))
 
 
 def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray, n: int, validity: SensedValidity,
                   *, radius: float, orientation_tolerance: float | None, space: str = "atlas",
-                  planner: str = "RRTConnect", timeout: float = 0.5, wall: float = math.inf, delta: float = 0.05,
+                  planner: str = "RRTConnect", work: int = 1000, timeout: float = 0.1, wall: float = math.inf,
+                  delta: float = 0.05,
                   first_solution: bool = True,
                   direct_first: bool = True, attempts: int = 2, margin: float = np.inf, samples: int = 50,
                   resolution: float = 0.02, seed: int = 0, kinematics: EndEffector | None = None) -> Leg:
@@ -348,10 +369,12 @@ def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray
 
     First the straight joint segment to each goal in turn (nearest first), if ``direct_first``,
     taken when it is valid and in the tube every ``resolution`` rad of joint motion; else OMPL on the
-    constrained space, toward every goal at once (``ob.GoalStates``): solve within ``timeout``
-    CPU seconds (and ``wall`` seconds, :func:`cpu_termination`),
+    constrained space, toward every goal at once (``ob.GoalStates``): solve within ``work``
+    validity checks and constraint evaluations (and ``wall`` seconds, :func:`work_termination`;
+    :data:`THREADED` planners: ``timeout`` wall seconds), OMPL seeded with ``seed``,
     simplify, interpolate along the geodesics, resample, re-check (validity and tube); a re-check
-    failure starts a new attempt (``attempts``), a timeout ends the leg.
+    failure starts a new attempt (``attempts``), a timeout ends the leg. ``Leg.work`` counts
+    the checks and evaluations of every attempt.
     """
     t0 = time.perf_counter()
     qa = np.asarray(qa, float)
@@ -362,15 +385,19 @@ def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray
         for qb in goals:  # the tube first: a few FK calls, where the swept check costs a sphere pass per sub-step
             if constraint.in_tube(subdivide(qa, qb, resolution)) and validity.segment_valid(qa, qb):
                 path = qa + np.linspace(0.0, 1.0, n)[:, None] * (qb - qa)
+                path[-1] = qb  # exactly: qa + (qb − qa) may round past a joint limit qb is at
                 return Leg(path, "direct", radius, "exact", time.perf_counter() - t0, tube=constraint)
-    seed_ompl(seed)
+    reseed_ompl(seed)
     span = np.vstack([qa[None], goals])
     lower = np.minimum(span.min(axis=0), np.maximum(robot.lower, span.min(axis=0) - margin))
     upper = np.maximum(span.max(axis=0), np.minimum(robot.upper, span.max(axis=0) + margin))
     sp = _Space(space, lower, upper, constraint, delta)
     d = sp.d
 
+    checks = [0]
+
     def valid(s) -> bool:  # projections onto the manifold may leave the ambient box: limits are checked here
+        checks[0] += 1
         q = np.array([s[j] for j in range(d)])
         return (bool(np.all(q >= lower) and np.all(q <= upper))
                 and bool(constraint.segment_distance(ee(q)[0][:3, 3]) <= radius) and validity.is_valid(q))
@@ -394,12 +421,15 @@ def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray
         ss.setOptimizationObjective(objective)
     ss.setup()
     leg = Leg(None, "failed", radius, "timeout", tube=constraint)
+    done = lambda: checks[0] + constraint.evaluations  # noqa: E731
     for _ in range(attempts):
         ss.clear()
         t = time.perf_counter()
         left = wall - (time.perf_counter() - t0)
-        ss.solve(ob.timedPlannerTerminationCondition(float(min(timeout, left))) if planner in _THREADED
-                 else cpu_termination(float(timeout), left))
+        if planner in THREADED:
+            ss.solve(ob.timedPlannerTerminationCondition(float(min(timeout, left))))
+        else:
+            ss.solve(work_termination(done, done() + int(work), left))
         leg.solve_seconds += time.perf_counter() - t
         if not ss.haveExactSolutionPath():
             leg.status = "timeout"
@@ -423,6 +453,7 @@ def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray
             break
         leg.status = "recheck_failed"
     leg.charts = sp.charts
+    leg.work = done()
     leg.seconds = time.perf_counter() - t0
     return leg
 
@@ -456,9 +487,12 @@ class ConstrainedOMPL:
                                       "(slerped along the leg)")
         orientation_tolerance: float = Field(
             default=0.3, gt=0, description="largest angle from the slerped guidance orientation (rad), with orientation")
+        work_per_leg: int = Field(
+            default=1000, ge=1, description="work of one OMPL solve of one leg: validity checks plus constraint "
+                                            "evaluations (work, not time: the same seed gives the same leg at any load)")
         time_per_leg: float = Field(
-            default=0.1, gt=0, description="CPU seconds per OMPL solve of one leg (its own core's time: a loaded "
-                                           "machine searches as long as an idle one; PRM and PRMstar: wall seconds)")
+            default=0.1, gt=0, description="PRM and PRMstar only: wall seconds per OMPL solve of one leg (their "
+                                           "solution thread makes them time-bounded and not reproducible)")
         fallback: Literal["none", "relax", "unconstrained", "relax-then-unconstrained"] = Field(
             default="unconstrained",
             description="a leg not planned in its tube: given up (none), planned in wider tubes (relax), planned "
@@ -488,8 +522,11 @@ class ConstrainedOMPL:
         goal_candidates: int = Field(
             default=6, ge=1, description="configurations at a leg's end pose it may end in (IK solutions and their "
                                          "twins, nearest first): OMPL plans toward all of them at once")
+        unconstrained_work: int = Field(
+            default=150, ge=1, description="validity checks (states and swept segments) of an unconstrained "
+                                            "fallback leg's solve, and of the unguided plan's")
         unconstrained_timeout: float = Field(
-            default=0.5, gt=0, description="seconds of an unconstrained fallback leg (and of the unguided plan)")
+            default=0.5, gt=0, description="PRM and PRMstar only: wall seconds of an unconstrained solve")
         ik_attempts: int = Field(default=3, gt=0, description="IK random restarts for a guidance pose no seeded IK reaches")
         reach_tolerance: float = Field(
             default=0.03, ge=0, description="a guidance pose no IK reaches is approached when the closest "
@@ -623,7 +660,7 @@ class ConstrainedOMPL:
         radii = [o.tube_radius]
         if o.fallback in ("relax", "relax-then-unconstrained"):
             radii += [o.tube_radius * o.relax_factor ** (i + 1) for i in range(o.relax_steps)]
-        spent, tries = 0.0, []
+        spent, work, tries = 0.0, 0, []
         leg = Leg(None, "failed", None, "timeout")
         for i, radius in enumerate(radii):
             if budget.expired():
@@ -631,30 +668,46 @@ class ConstrainedOMPL:
             leg = plan_tube_leg(problem.robot, qa, goals, end_pose, n, validity, radius=radius,
                                 orientation_tolerance=(o.orientation_tolerance * radius / o.tube_radius
                                                        if o.orientation else None),
-                                space=o.space, planner=o.planner, timeout=o.time_per_leg, wall=budget.remaining(),
+                                space=o.space, planner=o.planner, work=o.work_per_leg, timeout=o.time_per_leg,
+                                wall=budget.remaining(),
                                 delta=o.delta,
                                 first_solution=o.first_solution, direct_first=o.direct_first, attempts=o.attempts,
                                 margin=o.leg_margin, samples=o.samples, resolution=o.check_resolution,
                                 seed=int(rng.integers(2**31 - 1)),
                                 kinematics=self.ee)
-            spent += leg.seconds
+            spent, work = spent + leg.seconds, work + leg.work
             tries.append((radius, leg.mode if leg.path is not None else leg.status, round(leg.seconds, 4)))
             if leg.path is not None:
                 if i > 0:
                     leg.mode = "relaxed"
-                leg.seconds, leg.tries = spent, tries
+                leg.seconds, leg.work, leg.tries = spent, work, tries
                 return leg
         if o.fallback in ("unconstrained", "relax-then-unconstrained") and not budget.expired():
-            t = time.perf_counter()
-            jp = plan_on_sensed_map(problem, qa, goals[0], n, validity, o.planner,
-                                    min(o.unconstrained_timeout, budget.remaining()), int(rng.integers(2**31 - 1)))
-            spent += time.perf_counter() - t
+            t, calls = time.perf_counter(), validity.calls
+            jp = self.unconstrained(problem, qa, goals[0], n, validity, int(rng.integers(2**31 - 1)), budget)
+            spent, work = spent + time.perf_counter() - t, work + validity.calls - calls
             tries.append((None, jp.status, round(time.perf_counter() - t, 4)))
             if jp.path is not None:
-                return Leg(jp.path, "unconstrained", None, jp.status, spent, jp.solve_seconds, tries=tries)
+                return Leg(jp.path, "unconstrained", None, jp.status, spent, jp.solve_seconds, work=work, tries=tries)
             leg = Leg(None, "failed", None, jp.status)
-        leg.seconds, leg.tries = spent, tries
+        leg.seconds, leg.work, leg.tries = spent, work, tries
         return leg
+
+    def unconstrained(self, problem: PlanningProblem, qa, qb, n: int, validity: SensedValidity, seed: int,
+                      budget: TimeBudget | None = None):
+        """OMPL without the tube qa → qb (a fallback leg, or the unguided plan), in ``unconstrained_work``
+        validity checks (:data:`THREADED` planners: ``unconstrained_timeout`` wall seconds), within
+        what is left of ``budget``; OMPL re-seeded with ``seed``."""
+        o = self.options
+        left = budget.remaining() if budget is not None else math.inf
+        qa, qb = (np.clip(q, problem.robot.lower, problem.robot.upper) for q in (qa, qb))  # OMPL refuses ends 1 ulp out
+        reseed_ompl(seed)
+        if o.planner in THREADED:
+            return plan_on_sensed_map(problem, qa, qb, n, validity, o.planner,
+                                      max(min(o.unconstrained_timeout, left), 1e-3), seed)
+        return plan_on_sensed_map(
+            problem, qa, qb, n, validity, o.planner, seed=seed,
+            termination=lambda: work_termination(lambda: validity.calls, validity.calls + o.unconstrained_work, left))
 
     def walk(self, problem: PlanningProblem, guidance: Guidance, validity: SensedValidity,
              rng: np.random.Generator, budget: TimeBudget | None = None) -> tuple[list[Leg], list[dict], list[int]]:
@@ -732,9 +785,8 @@ class ConstrainedOMPL:
         validity = SensedValidity(robot, problem.sensed.boxes, o.clearance, o.check_resolution)
         self.ee = EndEffector(robot)
         if guidance is None:
-            timeout = o.unconstrained_timeout if budget is None else min(o.unconstrained_timeout, budget.remaining())
-            jp = plan_on_sensed_map(problem, problem.start, problem.goal, T + 1, validity, o.planner,
-                                    max(timeout, 1e-3), int(rng.integers(2**31 - 1)))
+            jp = self.unconstrained(problem, problem.start, problem.goal, T + 1, validity,
+                                    int(rng.integers(2**31 - 1)), budget)
             legs = [Leg(jp.path, "unconstrained" if jp.path is not None else "failed", None, jp.status,
                         jp.seconds, jp.solve_seconds)]
             records, skipped, approached = [legs[0].record(0, T)], [], {}
