@@ -114,7 +114,7 @@ def test_every_state_of_a_leg_is_in_its_tube(robot, free_leg, space):
     qa, qb, Fa, Fb = free_leg
     radius, angle = 0.02, 0.2
     leg = plan_tube_leg(robot, qa, qb[None], Fb, 9, free_validity(robot), radius=radius,
-                        orientation_tolerance=angle, space=space, timeout=5.0, direct_first=False,
+                        orientation_tolerance=angle, space=space, work=20000, direct_first=False,
                         margin=0.5, seed=3)
     assert leg.mode == "constrained" and leg.status == "exact", leg
     W = leg.path
@@ -136,7 +136,7 @@ def test_a_straight_tube_in_free_space_gives_a_straight_end_effector_path(robot,
     qa, qb, Fa, Fb = free_leg
     validity = free_validity(robot)
     leg = plan_tube_leg(robot, qa, qb[None], Fb, 11, validity, radius=0.01, orientation_tolerance=None,
-                        timeout=5.0, direct_first=False, margin=0.5, seed=5)
+                        work=20000, direct_first=False, margin=0.5, seed=5)
     assert leg.mode == "constrained", leg
     a, b = Fa[:3, 3], Fb[:3, 3]
     dense = np.vstack([subdivide(x, y, 0.005) for x, y in zip(leg.path[:-1], leg.path[1:])])
@@ -148,13 +148,21 @@ def test_a_straight_tube_in_free_space_gives_a_straight_end_effector_path(robot,
     assert np.all(np.diff(progress) > -0.1)  # no turning back along the tube
 
 
-@pytest.mark.parametrize("planner", [p for p in GEOMETRIC_PLANNERS if p not in UNSUPPORTED])
-def test_every_supported_planner_plans_a_leg(robot, free_leg, planner):
+#: One planner of each kind (an optimising one stopped at its first solution, a projection-grid one,
+#: a batch sampler, the threaded roadmap); every supported planner in every space:
+#: benchmarks/bench_constrained_planners.py.
+KINDS = ["RRTstar", "KPIECE1", "FMT", "PRM"]
+
+
+@pytest.mark.parametrize("planner", KINDS)
+def test_planners_of_every_kind_plan_a_leg(robot, free_leg, planner):
+    assert planner in GEOMETRIC_PLANNERS and planner not in UNSUPPORTED
     qa, qb, Fa, Fb = free_leg
     leg = plan_tube_leg(robot, qa, qb[None], Fb, 5, free_validity(robot), radius=0.03, orientation_tolerance=0.3,
-                        planner=planner, timeout=3.0, direct_first=False, margin=0.5, seed=7)
+                        planner=planner, work=20000, timeout=3.0, direct_first=False, margin=0.5, seed=7)
     assert leg.mode == "constrained", (planner, leg)
     assert tube_distance(robot, leg.path, Fa[:3, 3], Fb[:3, 3]).max() <= 0.03 + 1e-9
+    assert leg.work > 0  # counted for PRM too, though its solve is bounded by wall time (THREADED)
 
 
 def test_options_name_the_planners_and_refuse_the_unsupported_one():
@@ -168,32 +176,46 @@ def test_options_name_the_planners_and_refuse_the_unsupported_one():
         assert field.description, f"option {name} is not described"
 
 
-def test_same_seed_same_leg_in_fresh_processes():
-    """OMPL's process-wide seed (seed_ompl) makes a process's first plan depend on its seed alone."""
-    script = (
-        "import json, numpy as np\n"
-        "from blind_cli.scenario import load_scenario, resolve_scenario\n"
-        "from blind_cli.world.problems import load_robot\n"
-        "from blind_cli.planners.ompl import SensedValidity\n"
-        "from blind_cli.collision import Boxes\n"
-        "from blind_cli.planners.ompl_constrained import plan_tube_leg\n"
-        "robot = load_robot(load_scenario(resolve_scenario('fetch_box')))\n"
-        "v = SensedValidity(robot, Boxes.aabb(np.zeros((0, 3)), np.zeros((0, 3))))\n"
-        "rng = np.random.default_rng(11)\n"
-        "while True:\n"
-        "    qa = robot.random_configuration(rng)\n"
-        "    Fb = robot.fk(qa); Fb[:3, 3] += [0.0, 0.0, 0.1]\n"
-        "    qb = robot.ik(Fb, rng, seed_q=qa, attempts=1)\n"
-        "    if v.is_valid(qa) and qb is not None and v.is_valid(qb): break\n"
-        "leg = plan_tube_leg(robot, qa, qb[None], Fb, 7, v, radius=0.02, orientation_tolerance=0.2,"
-        " timeout=5.0, direct_first=False, margin=0.5, seed=42)\n"
-        "print(json.dumps(None if leg.path is None else leg.path.tolist()))\n"
-    )
-    runs = [subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
-            for _ in range(2)]
-    assert all(r.returncode == 0 for r in runs), runs[0].stderr[-2000:]
-    paths = [json.loads(r.stdout.strip().splitlines()[-1]) for r in runs]
-    assert paths[0] is not None and paths[0] == paths[1]
+LEG_SCRIPT = """
+import json, sys, numpy as np
+from blind_cli.scenario import load_scenario, resolve_scenario
+from blind_cli.world.problems import load_robot
+from blind_cli.planners.ompl import SensedValidity
+from blind_cli.collision import Boxes
+from blind_cli.planners.ompl_constrained import plan_tube_leg
+robot = load_robot(load_scenario(resolve_scenario('fetch_box')))
+v = SensedValidity(robot, Boxes.aabb(np.zeros((0, 3)), np.zeros((0, 3))))
+rng = np.random.default_rng(11)
+while True:
+    qa = robot.random_configuration(rng)
+    Fb = robot.fk(qa); Fb[:3, 3] += [0.0, 0.0, 0.1]
+    qb = robot.ik(Fb, rng, seed_q=qa, attempts=1)
+    if v.is_valid(qa) and qb is not None and v.is_valid(qb): break
+common = dict(radius=0.02, orientation_tolerance=0.2, direct_first=False, margin=0.5)
+plan_tube_leg(robot, qb, qa[None], robot.fk(qa), 5, v, work=300, seed=int(sys.argv[1]), **common)  # the process's past
+leg = plan_tube_leg(robot, qa, qb[None], Fb, 7, v, planner='RRTstar', first_solution=False, work=1500, seed=42,
+                    **common)
+print(json.dumps([leg.status, leg.work, None if leg.path is None else leg.path.tolist()]))
+"""
+
+
+def test_same_seed_same_leg_at_any_load_whatever_the_process_planned_before():
+    """RRTstar searching to the end of its work (not stopped at a first solution) returns where its
+    search stood then: bounded by work, that is the same path on an idle machine and under a CPU
+    hog; OMPL re-seeded before the solve, whatever the process planned before (another seed)."""
+    runs = [subprocess.run([sys.executable, "-c", LEG_SCRIPT, "1"], capture_output=True, text=True, timeout=300)]
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        runs.append(subprocess.run([sys.executable, "-c", LEG_SCRIPT, "2"], capture_output=True, text=True,
+                                   timeout=300))
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+    assert all(r.returncode == 0 for r in runs), runs[0].stderr[-2000:] + runs[1].stderr[-2000:]
+    (status, work, path), again = (json.loads(r.stdout.strip().splitlines()[-1]) for r in runs)
+    assert status == "exact" and path is not None and work >= 1500  # the whole work was spent
+    assert [status, work, path] == again
 
 
 # --- fallbacks ---------------------------------------------------------------------------------
@@ -215,7 +237,7 @@ def test_a_leg_its_tube_cannot_hold_falls_back_as_the_options_say(scenario, robo
     end_pose = robot.fk(twin)
     for fallback, mode in (("none", "failed"), ("relax", "failed"), ("unconstrained", "unconstrained")):
         planner = ConstrainedOMPL(ConstrainedOMPL.Options(tube_radius=0.01, fallback=fallback, relax_factor=1.5,
-                                                          time_per_leg=0.2))
+                                                          work_per_leg=2000))
         planner.ee = EndEffector(robot)
         leg = planner.leg(planning, planning.start, twin[None], end_pose, 5, validity, np.random.default_rng(0))
         assert leg.mode == mode, (fallback, leg.tries)
@@ -238,7 +260,7 @@ def guided(scenario, robot, world):
             break
     validity = SensedValidity(robot, planning.sensed.boxes)
     demo = plan_on_sensed_map(planning, planning.start, planning.goal, planning.waypoints, validity,
-                              timeout=5.0, seed=planning.seed).path
+                              timeout=5.0, seed=planning.seed).path  # found long before: the same at any load
     T = planning.waypoints - 1
     tau = np.array([0, T // 4, T // 2, (3 * T) // 4, T])
     guidance = Guidance(vertices=np.arange(len(tau)), edges=np.arange(len(tau) - 1), timesteps=tau,
@@ -246,9 +268,9 @@ def guided(scenario, robot, world):
     return planning, guidance
 
 
-def test_guided_plan_follows_the_guidance_in_tubes_on_the_sensed_map(scenario, robot, guided):
+def test_guided_plan_follows_the_guidance_in_tubes_on_the_sensed_map(scenario, robot, guided, free_leg):
     planning, guidance = guided
-    planner = ConstrainedOMPL(ConstrainedOMPL.Options(time_per_leg=1.0))
+    planner = ConstrainedOMPL(ConstrainedOMPL.Options(work_per_leg=2000))
     result = planner.plan(planning, guidance, np.random.default_rng(0))
     assert isinstance(result, PlanResult)
     assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map, result.violations
@@ -272,6 +294,13 @@ def test_guided_plan_follows_the_guidance_in_tubes_on_the_sensed_map(scenario, r
             Q = W[leg["from"]: leg["to"] + 1]
             assert tube_distance(robot, Q, robot.fk(a)[:3, 3], robot.fk(b)[:3, 3]).max() <= leg["radius"] + 2e-3
     assert result.timings["total"] > 0 and "tube" in result.violations
+    # the same seed, the same plan, after another plan in this process (OMPL is re-seeded per solve)
+    qa, qb, _, Fb = free_leg
+    plan_tube_leg(robot, qa, qb[None], Fb, 5, free_validity(robot), radius=0.03, orientation_tolerance=None,
+                  direct_first=False, seed=99)
+    again = ConstrainedOMPL(planner.options).plan(planning, guidance, np.random.default_rng(0))
+    untimed = lambda legs: [{k: v for k, v in leg.items() if k not in ("seconds", "tries")} for leg in legs]  # noqa: E731
+    assert np.array_equal(again.waypoints, W) and untimed(again.details["legs"]) == untimed(legs)
 
 
 def test_unguided_plan_is_one_unconstrained_leg(scenario, robot, guided):
@@ -297,3 +326,6 @@ def test_a_spent_time_budget_is_a_timeout_not_a_plan(robot, guided):
     planning, guidance = guided
     result = ConstrainedOMPL().plan(planning, guidance, np.random.default_rng(2), budget=TimeBudget(0.0))
     assert result.status == PlanResult.TIMEOUT and not result.valid_on_sensed_map
+    # the straight line it returns, for the record, went through the dense swept check: blocked
+    assert result.violations["collision"] > 0
+    assert not collision.path_is_free(robot, result.waypoints, planning.sensed.boxes, 0.0, FINE, FINE)[0]

@@ -279,6 +279,7 @@ class Leg:
     solve_seconds: float = 0.0
     charts: int = 0
     work: int = 0  # validity checks and constraint evaluations of its OMPL solves
+    checks: int = 0  # of which validity checks (of the last tube tried)
     tries: list = field(default_factory=list)  # (radius or None, status, seconds) of every plan tried
     tube: "TubeConstraint | None" = None  # the tube it was planned in
 
@@ -453,7 +454,7 @@ def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray
             break
         leg.status = "recheck_failed"
     leg.charts = sp.charts
-    leg.work = done()
+    leg.work, leg.checks = done(), checks[0]
     leg.seconds = time.perf_counter() - t0
     return leg
 
