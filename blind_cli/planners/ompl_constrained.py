@@ -74,6 +74,7 @@ from blind_cli.contracts import Guidance, PlanningProblem, PlanResult, TimeBudge
 from blind_cli.errors import BlindError
 from blind_cli.planners.ompl import (
     GEOMETRIC_PLANNERS,
+    THREADED_PLANNERS,
     SensedValidity,
     _rotation_angle,
     plan_on_sensed_map,
@@ -92,12 +93,14 @@ SPACES = ("projected", "atlas", "tangent-bundle")
 UNSUPPORTED = {"AORRTC": "returns zero-length paths and overruns its time limit on constrained spaces (OMPL 2.0.1)"}
 #: Planners that never stop on their own before the time limit unless told a first solution is enough.
 _OPTIMISING = {"RRTstar", "InformedRRTstar", "SORRTstar", "BITstar", "PRMstar"}
-#: Planners that grow their roadmap in one thread while a second thread checks it for a solution
-#: (OMPL's PRM::solve): with a Python termination condition (CPU time, or a count of checks) about a
-#: quarter of PRM and PRMstar test runs hung (both threads call into Python); with OMPL's own
-#: wall-clock condition none of 24 did. They get ``time_per_leg`` seconds of wall time, and are not
-#: reproducible whatever the condition: the solution thread reads the roadmap when the clock says.
-THREADED = frozenset({"PRM", "PRMstar"})
+#: PRM and PRMstar grow their roadmap in one thread while a second thread checks it for a solution
+#: (OMPL's PRM::solve): a Python termination condition deadlocks them (:mod:`blind_cli.planners.ompl`),
+#: so they get ``time_per_leg`` seconds of wall time; and they are not reproducible whatever the
+#: condition: the solution thread reads the roadmap when the clock says.
+THREADED = THREADED_PLANNERS
+#: Wall seconds after which a work-bounded solve stops even with work left: a backstop against a
+#: search that hangs, never the bound that decides (a plan's ``TimeBudget`` is the one to set).
+BACKSTOP = 60.0
 #: In the choice of a leg's end configuration, ends whose cost (rad², :meth:`ConstrainedOMPL.step_costs`
 #: plus the cost to go) exceeds the best end's by at most this are tried too.
 END_SLACK = 1.0
@@ -430,7 +433,7 @@ def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray
         if planner in THREADED:
             ss.solve(ob.timedPlannerTerminationCondition(float(min(timeout, left))))
         else:
-            ss.solve(work_termination(done, done() + int(work), left))
+            ss.solve(work_termination(done, done() + int(work), min(left, BACKSTOP)))
         leg.solve_seconds += time.perf_counter() - t
         if not ss.haveExactSolutionPath():
             leg.status = "timeout"
@@ -703,12 +706,9 @@ class ConstrainedOMPL:
         left = budget.remaining() if budget is not None else math.inf
         qa, qb = (np.clip(q, problem.robot.lower, problem.robot.upper) for q in (qa, qb))  # OMPL refuses ends 1 ulp out
         reseed_ompl(seed)
-        if o.planner in THREADED:
-            return plan_on_sensed_map(problem, qa, qb, n, validity, o.planner,
-                                      max(min(o.unconstrained_timeout, left), 1e-3), seed)
-        return plan_on_sensed_map(
-            problem, qa, qb, n, validity, o.planner, seed=seed,
-            termination=lambda: work_termination(lambda: validity.calls, validity.calls + o.unconstrained_work, left))
+        timeout = o.unconstrained_timeout if o.planner in THREADED else BACKSTOP
+        return plan_on_sensed_map(problem, qa, qb, n, validity, o.planner, max(min(timeout, left), 1e-3), seed,
+                                  max_checks=o.unconstrained_work)
 
     def walk(self, problem: PlanningProblem, guidance: Guidance, validity: SensedValidity,
              rng: np.random.Generator, budget: TimeBudget | None = None) -> tuple[list[Leg], list[dict], list[int]]:
