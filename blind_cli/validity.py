@@ -195,32 +195,13 @@ class CompiledValidity:
 
     def __init__(self, robot, boxes, margin: float, self_margin: float = 0.0, joint_step: float = 0.02,
                  bend: float = 0.2):
-        chain = robot.chain
-        radii = np.ascontiguousarray(robot.sphere_radii, dtype=float)
-        # bodies: the spheres on one joint move rigidly together; the ball around them is centred at
-        # their mean centre (a rigid function of the joint's placement) and reaches every sphere's surface
-        joints = chain.sphere_joint
-        order = np.argsort(joints, kind="stable").astype(np.int64)
-        bodies, body_of = np.unique(joints, return_inverse=True)
-        body_start = np.append(np.searchsorted(joints[order], bodies), len(order)).astype(np.int64)
-        body_r = np.empty(len(bodies))
-        for k in range(len(bodies)):
-            idx = order[body_start[k]: body_start[k + 1]]
-            local = chain.sphere_local[idx]
-            body_r[k] = (np.linalg.norm(local - local.mean(axis=0), axis=1) + radii[idx]).max() * (1 + 1e-9) + 1e-12
-        # self pairs grouped by the pair of bodies they join (one ball test per group)
-        pairs = np.asarray(robot.self_pairs, dtype=np.int64).reshape(-1, 2)
-        key = np.sort(body_of[pairs], axis=1) if len(pairs) else np.zeros((0, 2), dtype=np.int64)
-        by = np.lexsort((key[:, 1], key[:, 0])) if len(pairs) else np.zeros(0, dtype=np.int64)
-        pairs, key = pairs[by], key[by]
-        body_pairs, pair_start = np.unique(key, axis=0, return_index=True) if len(pairs) else (key, np.zeros(0, int))
-        pair_start = np.append(pair_start, len(pairs)).astype(np.int64)
         self.margin, self.self_margin = float(margin), float(self_margin)
         self.joint_step, self.bend = float(joint_step), float(bend)
         self.checks = 0
-        self._args = (*chain.args(), *_packed(radii, order, body_start, body_r, boxes.centers, boxes.rotations,
-                                              boxes.half, np.linalg.norm(boxes.half, axis=1)), self.margin,
-                      *_packed(pairs, radii[pairs].sum(axis=1), body_pairs, pair_start), self.self_margin)
+        p = robot_pack(robot)
+        self._args = (*robot.chain.args(), p.radii, p.order, p.body_start, p.body_r,
+                      *_packed(boxes.centers, boxes.rotations, boxes.half, np.linalg.norm(boxes.half, axis=1)),
+                      self.margin, p.pairs, p.pair_r, p.body_pairs, p.pair_start, self.self_margin)
         self._one = np.empty(1, dtype=np.bool_)
 
     def configurations_valid(self, Q) -> np.ndarray:
@@ -242,6 +223,90 @@ class CompiledValidity:
         self.checks += 1
         return bool(motion_ok(np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(q1, dtype=float),
                               self.joint_step, self.bend, *self._args))
+
+
+class RobotPack:
+    """A robot's spheres grouped into bodies (the spheres on one joint move rigidly together) and
+    its self pairs grouped by the two bodies they join, for the broad phases.
+
+    A body's ball is centred at the mean of its sphere centres (a rigid function of the joint's
+    placement; linear in τ along a chord) and reaches every sphere's surface; a group of pairs is
+    skipped when the two bodies' balls are far enough apart.
+    """
+
+    def __init__(self, robot):
+        chain = robot.chain
+        radii = np.asarray(robot.sphere_radii, dtype=float)
+        joints = chain.sphere_joint
+        order = np.argsort(joints, kind="stable")
+        bodies, body_of = np.unique(joints, return_inverse=True)
+        body_start = np.append(np.searchsorted(joints[order], bodies), len(order))
+        body_r = np.empty(len(bodies))
+        for k in range(len(bodies)):
+            idx = order[body_start[k]: body_start[k + 1]]
+            local = chain.sphere_local[idx]
+            body_r[k] = (np.linalg.norm(local - local.mean(axis=0), axis=1) + radii[idx]).max() * (1 + 1e-9) + 1e-12
+        pairs = np.asarray(robot.self_pairs, dtype=np.int64).reshape(-1, 2)
+        key = np.sort(body_of[pairs], axis=1)
+        by = np.lexsort((key[:, 1], key[:, 0]))
+        pairs, key = pairs[by], key[by]
+        body_pairs, pair_start = np.unique(key, axis=0, return_index=True) if len(pairs) else (key, np.zeros(0, int))
+        (self.radii, self.order, self.body_start, self.body_r, self.pairs, self.pair_r, self.body_pairs,
+         self.pair_start) = _packed(radii, order, body_start, body_r, pairs, radii[pairs].sum(axis=1),
+                                    body_pairs.reshape(-1, 2), np.append(pair_start, len(pairs)))
+
+
+def robot_pack(robot) -> RobotPack:
+    """The robot's :class:`RobotPack`, built once per robot."""
+    pack = getattr(robot, "_pack", None)
+    if pack is None:
+        pack = robot._pack = RobotPack(robot)
+    return pack
+
+
+@njit(cache=True)
+def _swept_self_into(C, first, seg, order, body_start, body_r, pairs, pair_r, body_pairs, pair_start, out):
+    """out[seg[m]] = min(out, min over pairs and τ of |e0 + τ Δ| − r_i − r_j) for every interval m
+    (C[first[m]] → C[first[m] + 1]); groups whose body balls stay farther apart than ``out`` are skipped."""
+    nb = len(body_start) - 1
+    ball0, ball1 = np.empty((nb, 4)), np.empty((nb, 4))
+    for m in range(len(first)):
+        k, t = first[m], seg[m]
+        _body_balls(C[k], order, body_start, body_r, ball0)
+        _body_balls(C[k + 1], order, body_start, body_r, ball1)
+        for g in range(len(body_pairs)):
+            u, v = body_pairs[g, 0], body_pairs[g, 1]
+            bound = _closest_approach(ball0[u], ball0[v], ball1[u], ball1[v]) - ball0[u, 3] - ball0[v, 3]
+            if bound >= out[t]:
+                continue
+            for p in range(pair_start[g], pair_start[g + 1]):
+                gap = _closest_approach(C[k, pairs[p, 0]], C[k, pairs[p, 1]], C[k + 1, pairs[p, 0]],
+                                        C[k + 1, pairs[p, 1]]) - pair_r[p]
+                if gap < out[t]:
+                    out[t] = gap
+
+
+@njit(cache=True, inline="always")
+def _closest_approach(a0, b0, a1, b1):
+    """min over τ ∈ [0,1] of |e0 + τ Δ|, e0 = a0 − b0, Δ = (a1 − b1) − e0 (closed form:
+    τ* = clip(−e0·Δ / |Δ|², 0, 1))."""
+    e0x, e0y, e0z = a0[0] - b0[0], a0[1] - b0[1], a0[2] - b0[2]
+    dx, dy, dz = a1[0] - b1[0] - e0x, a1[1] - b1[1] - e0y, a1[2] - b1[2] - e0z
+    tau = min(max(-(e0x * dx + e0y * dy + e0z * dz) / max(dx * dx + dy * dy + dz * dz, 1e-18), 0.0), 1.0)
+    x, y, z = e0x + tau * dx, e0y + tau * dy, e0z + tau * dz
+    return math.sqrt(x * x + y * y + z * z)
+
+
+def swept_self_clearance(robot, centers, first, segment, T: int) -> np.ndarray:
+    """Per segment t < T, the smallest self distance over the sweeps of the intervals m that belong
+    to it (segment[m]); both centres of a pair move linearly along an interval (C[first[m]] →
+    C[first[m] + 1]), so their distance's minimum is closed-form."""
+    out = np.full(T, np.inf)
+    p = robot_pack(robot)
+    if len(p.pairs):
+        _swept_self_into(np.ascontiguousarray(centers, dtype=float), *_packed(first, segment), p.order, p.body_start,
+                         p.body_r, p.pairs, p.pair_r, p.body_pairs, p.pair_start, out)
+    return out
 
 
 def _packed(*arrays) -> tuple:
@@ -266,6 +331,7 @@ def _load_compiled() -> None:
     check.configurations_valid(np.zeros((2, 1)))
     check.motion_valid(np.zeros(1), np.ones(1))
     chain.centers(np.zeros((1, 1)))
+    swept_self_clearance(robot, np.zeros((2, 2, 3)), np.array([0]), np.array([0]), 1)
 
 
 _load_compiled()

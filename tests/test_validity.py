@@ -148,3 +148,24 @@ def test_segment_distance_is_the_minimum_along_the_segment():
         exact, at = segment_box_sd(a, b, h)
         assert exact <= values.min() + 1e-12 and exact >= values.min() - np.linalg.norm(b) / 4000
         assert abs(box_sd_values(a + at * b, h) - exact) < 1e-12  # the argmin is where the minimum is
+
+
+def test_the_oracles_swept_self_clearance_equals_the_numpy_formula(robot):
+    """The compiled swept self distance (with its body broad phase) against the closed form over
+    every pair, on random paths cut into sub-steps as the oracle cuts them."""
+    from blind_cli.critics.oracle import subdivide, swept_self_clearance
+
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        Q = np.array([robot.random_configuration(rng) for _ in range(4)])
+        sub = subdivide(robot, Q, 0.05, 0.05)
+        i, j = robot.self_pairs.T
+        C0, C1 = sub.centers[sub.first], sub.centers[sub.first + 1]
+        e0, e1 = C0[:, i] - C0[:, j], C1[:, i] - C1[:, j]
+        delta = e1 - e0
+        tau = np.clip(-np.einsum("mpk,mpk->mp", e0, delta) / np.maximum(np.einsum("mpk,mpk->mp", delta, delta), 1e-18),
+                      0, 1)
+        gap = np.linalg.norm(e0 + tau[..., None] * delta, axis=2) - robot.sphere_radii[i] - robot.sphere_radii[j]
+        expected = np.full(len(sub.counts), np.inf)
+        np.minimum.at(expected, sub.segment[sub.first], gap.min(axis=1))
+        assert np.allclose(swept_self_clearance(sub, robot), expected, rtol=0, atol=1e-12)

@@ -25,6 +25,7 @@ import coal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from blind_cli import validity
 from blind_cli.collision import point_signed_distance
 from blind_cli.contracts import Critique, Guidance, Problem
 from blind_cli.errors import BlindError
@@ -147,25 +148,14 @@ def swept_scene_clearance(sub: Subdivision, radii: np.ndarray, obstacles) -> np.
     return clearance
 
 
-def swept_self_clearance(sub: Subdivision, radii: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+def swept_self_clearance(sub: Subdivision, robot) -> np.ndarray:
     """Per segment, min over the sweep of |c_i − c_j| − r_i − r_j for the robot's self pairs.
 
     Between sub-steps both centres move linearly, so their difference e(τ) = e0 + τ(e1 − e0) does
-    too and its smallest norm over τ ∈ [0, 1] is closed-form (τ* = clip(−e0·Δ/|Δ|², 0, 1)).
+    too and its smallest norm over τ ∈ [0, 1] is closed-form (τ* = clip(−e0·Δ/|Δ|², 0, 1));
+    compiled, with a broad phase over the robot's bodies (:func:`blind_cli.validity.swept_self_clearance`).
     """
-    T = len(sub.counts)
-    pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
-    if len(pairs) == 0:
-        return np.full(T, np.inf)
-    C = sub.centers
-    e0 = C[sub.first][:, pairs[:, 0]] - C[sub.first][:, pairs[:, 1]]  # (M, P, 3)
-    e1 = C[sub.first + 1][:, pairs[:, 0]] - C[sub.first + 1][:, pairs[:, 1]]
-    delta = e1 - e0
-    tau = np.clip(-np.einsum("mpk,mpk->mp", e0, delta) / np.maximum(np.einsum("mpk,mpk->mp", delta, delta), 1e-18), 0, 1)
-    gap = np.linalg.norm(e0 + tau[..., None] * delta, axis=2) - radii[pairs[:, 0]] - radii[pairs[:, 1]]
-    clearance = np.full(T, np.inf)
-    np.minimum.at(clearance, sub.segment[sub.first], gap.min(axis=1))
-    return clearance
+    return validity.swept_self_clearance(robot, sub.centers, sub.first, sub.segment[sub.first], len(sub.counts))
 
 
 class Oracle:
@@ -199,7 +189,7 @@ class Oracle:
         sub = subdivide(robot, Q, self.options.max_joint_step, self.options.max_point_step)
         radii = np.asarray(robot.sphere_radii, dtype=float)
         scene = swept_scene_clearance(sub, radii, tuple(problem.scene.obstacles))
-        own = (swept_self_clearance(sub, radii, robot.self_pairs) if self.options.self_collision
+        own = (swept_self_clearance(sub, robot) if self.options.self_collision
                else np.full(len(scene), np.inf))
         return Clearances(scene, own, sub.counts)
 
