@@ -18,15 +18,15 @@ import argparse
 import time
 
 import numpy as np
+import vamp
 from scipy.spatial.transform import Rotation
 
-import vamp
 from blind_cli.benchmark.planning import find_problems
 from blind_cli.world.imported import planner_boxes
 from blind_cli.world.moveit import read_motion_plan_request, read_planning_scene
 
 
-def environment(obstacles) -> "vamp.Environment":
+def environment(obstacles) -> vamp.Environment:
     boxes = planner_boxes(obstacles)
     env = vamp.Environment()
     for c, R, h in zip(boxes.centers, boxes.rotations, boxes.half):

@@ -10,7 +10,6 @@ Prints one table; the figures go to docs/critique.md with the machine load (upti
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import sys

@@ -25,8 +25,8 @@ itself is ``blind_cli``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 

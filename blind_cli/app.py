@@ -12,8 +12,7 @@ app = typer.Typer(
 
 def version() -> str:
     """The installed distribution's version (the package's own when run from a source tree)."""
-    from importlib.metadata import PackageNotFoundError
-    from importlib.metadata import version as installed
+    from importlib.metadata import PackageNotFoundError, version as installed
 
     try:
         return installed("blind")

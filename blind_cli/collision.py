@@ -18,8 +18,9 @@ loop runs per sphere or per box. The true-geometry oracle checks with coal indep
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Iterable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -53,18 +54,18 @@ class Boxes:
         return len(self.centers)
 
     @classmethod
-    def aabb(cls, lo, hi) -> "Boxes":
+    def aabb(cls, lo, hi) -> Boxes:
         """Axis-aligned boxes from their lower and upper corners, (B,3) each."""
         lo = np.asarray(lo, dtype=float).reshape(-1, 3)
         hi = np.asarray(hi, dtype=float).reshape(-1, 3)
         return cls((lo + hi) / 2, np.broadcast_to(np.eye(3), (len(lo), 3, 3)).copy(), (hi - lo) / 2)
 
     @classmethod
-    def empty(cls) -> "Boxes":
+    def empty(cls) -> Boxes:
         return cls(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)))
 
     @classmethod
-    def from_obstacles(cls, obstacles: Iterable["Obstacle"]) -> "Boxes":
+    def from_obstacles(cls, obstacles: Iterable[Obstacle]) -> Boxes:
         """The box obstacles of a scene; other primitives must be checked with coal."""
         obstacles = list(obstacles)
         other = [o.name for o in obstacles if o.type != "box"]
@@ -157,7 +158,7 @@ def swept_sphere_box_sd(c0, c1, radii, boxes: Boxes) -> tuple[np.ndarray, np.nda
 # --- validation of whole configurations and paths --------------------------------------------
 
 
-def robot_clearance(robot: "Robot", Q, boxes: Boxes) -> np.ndarray:
+def robot_clearance(robot: Robot, Q, boxes: Boxes) -> np.ndarray:
     """Smallest sphere–box signed distance of each configuration: (n,) (inf without boxes)."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     C = robot.sphere_centers(Q)  # (n,S,3)
@@ -167,14 +168,14 @@ def robot_clearance(robot: "Robot", Q, boxes: Boxes) -> np.ndarray:
     return sd.reshape(len(Q), -1).min(axis=1)
 
 
-def self_clearance(robot: "Robot", Q) -> np.ndarray:
+def self_clearance(robot: Robot, Q) -> np.ndarray:
     """Smallest self distance over the robot's allowed pairs for each configuration: (n,)."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     d = robot.self_distances(Q)
     return d.min(axis=1) if d.shape[1] else np.full(len(Q), np.inf)
 
 
-def densify(robot: "Robot", Q, max_joint_step: float, max_point_step: float, refine: int = 4):
+def densify(robot: Robot, Q, max_joint_step: float, max_point_step: float, refine: int = 4):
     """Sub-steps of a joint path so no joint moves more than ``max_joint_step`` and no sphere
     centre more than ``max_point_step`` between consecutive sub-steps.
 
@@ -244,7 +245,7 @@ def point_signed_distance(points: np.ndarray, obstacles) -> np.ndarray:
     return out
 
 
-def path_clearance(robot: "Robot", Q, boxes: Boxes, max_joint_step: float = 0.02,
+def path_clearance(robot: Robot, Q, boxes: Boxes, max_joint_step: float = 0.02,
                    max_point_step: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
     """Per path segment: the smallest SWEPT sphere–box signed distance and the smallest self
     distance over the segment's dense sub-steps, (T,) each.
@@ -281,7 +282,7 @@ def path_clearance(robot: "Robot", Q, boxes: Boxes, max_joint_step: float = 0.02
     return obstacle, self_d
 
 
-def path_is_free(robot: "Robot", Q, boxes: Boxes, margin: float = 0.0, max_joint_step: float = 0.02,
+def path_is_free(robot: Robot, Q, boxes: Boxes, margin: float = 0.0, max_joint_step: float = 0.02,
                  max_point_step: float = 0.01) -> tuple[bool, np.ndarray]:
     """Dense path validation: (ok, per-segment smallest obstacle signed distance (T,)).
 

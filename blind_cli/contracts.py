@@ -19,8 +19,8 @@ import numpy as np
 from blind_cli.errors import BlindError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from blind_cli.robot import Robot
     from blind_cli.roadmap import ConnectedRoadmap
+    from blind_cli.robot import Robot
     from blind_cli.world.scene import Scene
     from blind_cli.world.sensor import SensedMap
 
@@ -29,10 +29,10 @@ if TYPE_CHECKING:  # pragma: no cover
 class PlanningProblem:
     """What a planner may know: robot, start, goal, the sensed map. No true scene, by construction."""
 
-    robot: "Robot"
+    robot: Robot
     start: np.ndarray  # (d,) planning-joint configuration
     goal: np.ndarray  # (d,)
-    sensed: "SensedMap"
+    sensed: SensedMap
     waypoints: int  # T + 1
     safe_distance: float  # d_s of eq. (1d)
     seed: int = 0
@@ -43,10 +43,10 @@ class Problem:
     """A problem as the critic and the bookkeeping see it: the planner's view plus the true scene."""
 
     planning: PlanningProblem
-    scene: "Scene"  # the TRUE scene; never handed to a planner
+    scene: Scene  # the TRUE scene; never handed to a planner
 
     @property
-    def robot(self) -> "Robot":
+    def robot(self) -> Robot:
         return self.planning.robot
 
     @property
@@ -145,9 +145,9 @@ class Critique:
     accepted: bool
     segment_labels: np.ndarray  # (T,) bool
     clearance: np.ndarray | None = None  # (T,) smallest true clearance per segment, if the critic knows it
-    response: "Response | None" = None  # how a person gave it (a person critic only)
+    response: Response | None = None  # how a person gave it (a person critic only)
 
-    def labels(self) -> "Labels":
+    def labels(self) -> Labels:
         """What a learner may see of this critique: the answer and the labels, not the clearance."""
         return Labels(bool(self.accepted), np.asarray(self.segment_labels, dtype=bool).copy())
 
@@ -198,9 +198,9 @@ class Critic(Protocol):
 class Learner(Protocol):
     """BIRL / UpdateRoadmap of Alg. 1 lines 9–10: edge costs of the connected roadmap."""
 
-    def reset(self, roadmap: "ConnectedRoadmap", rng: np.random.Generator) -> np.ndarray: ...
+    def reset(self, roadmap: ConnectedRoadmap, rng: np.random.Generator) -> np.ndarray: ...
 
-    def update(self, roadmap: "ConnectedRoadmap", guidance: Guidance, labels: Labels) -> np.ndarray: ...
+    def update(self, roadmap: ConnectedRoadmap, guidance: Guidance, labels: Labels) -> np.ndarray: ...
 
 
 def edge_labels(guidance: Guidance, critique: Critique | Labels) -> np.ndarray:
@@ -223,7 +223,7 @@ class LabelUnits:
     kind: str  # "guidance edge" | "trajectory segment"
 
     @classmethod
-    def of(cls, n_segments: int, guidance: Guidance | None) -> "LabelUnits":
+    def of(cls, n_segments: int, guidance: Guidance | None) -> LabelUnits:
         if guidance is None:
             return cls(np.arange(n_segments), "trajectory segment")
         return cls(guidance.edge_of_segment(n_segments), "guidance edge")

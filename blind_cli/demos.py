@@ -232,9 +232,8 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
     from the scenario. A demo whose every attempt failed is left out and reported; if none
     succeeded a :class:`BlindError` says why.
     """
-    from blind_cli.roadmap import Roadmap
-
     from blind_cli.preflight import PROBES, require_a_problem
+    from blind_cli.roadmap import Roadmap
 
     if n_demos < 1:
         raise BlindError(f"--demos must be at least 1, got {n_demos}")

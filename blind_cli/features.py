@@ -12,7 +12,7 @@ falls in an OctoMap cell that was observed, free or occupied.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

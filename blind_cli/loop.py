@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import hashlib
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -46,7 +47,7 @@ class EpisodeStreams:
     learner: np.random.Generator
 
     @classmethod
-    def of(cls, seed: int, method: str) -> "EpisodeStreams":
+    def of(cls, seed: int, method: str) -> EpisodeStreams:
         """Episode (problem seed, method), from those two ONLY: ``blind solve`` and every benchmark
         worker, whatever the executor and order, draw the same streams. The planner's stream
         depends on the problem alone (common random numbers): on the same problem every method's
@@ -56,7 +57,7 @@ class EpisodeStreams:
                    np.random.default_rng([int(seed), stable_hash(method)]))
 
     @classmethod
-    def split(cls, rng: np.random.Generator) -> "EpisodeStreams":
+    def split(cls, rng: np.random.Generator) -> EpisodeStreams:
         """Two independent streams spawned from one generator."""
         return cls(*rng.spawn(2))
 
@@ -115,7 +116,7 @@ def solve(
     streams: EpisodeStreams,
     roadmap: Roadmap | None = None,
     learner: Learner | None = None,
-    roadmap_spec: "RoadmapSpec | None" = None,
+    roadmap_spec: RoadmapSpec | None = None,
     method: str = "blind",
     on_query: Callable[[Query], None] | None = None,
     plan_seconds: float | None = None,

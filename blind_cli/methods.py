@@ -6,8 +6,14 @@ from dataclasses import dataclass
 
 from blind_cli import registry
 from blind_cli.errors import BlindError
-from blind_cli.scenario import (MethodSpec, PluginSection, Scenario, critic_section, method_sections,
-                                validate_plugin_options)
+from blind_cli.scenario import (
+    MethodSpec,
+    PluginSection,
+    Scenario,
+    critic_section,
+    method_sections,
+    validate_plugin_options,
+)
 
 
 @dataclass

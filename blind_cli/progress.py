@@ -22,8 +22,14 @@ INTERVAL = 15.0  # seconds between plain progress lines
 
 def progress_bar(console=None):
     """A rich ``Progress`` with the standard columns; each task carries a ``stats`` field (text)."""
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                               TimeRemainingColumn)
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     return Progress(TextColumn("{task.description:>14}"), BarColumn(bar_width=30), MofNCompleteColumn(),
                     TextColumn("{task.fields[stats]}"), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
@@ -131,7 +137,7 @@ class PlainProgress:
             self._thread = None
             self._print(final=True)
 
-    def __enter__(self) -> "PlainProgress":
+    def __enter__(self) -> PlainProgress:
         self.start()
         return self
 

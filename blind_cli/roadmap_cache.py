@@ -45,10 +45,8 @@ def roadmap_key(scenario: Scenario) -> str:
 
 def cached_roadmap(scenario: Scenario, robot, console=None, jobs: int | None = None):
     """The scenario's roadmap from the cache, built (and cached) when missing."""
-    from blind_cli.demos import build_roadmap
+    from blind_cli.demos import build_roadmap, short_roadmap
     from blind_cli.roadmap import Roadmap
-
-    from blind_cli.demos import short_roadmap
 
     path = cache_dir() / f"{scenario.name}-{roadmap_key(scenario)}.roadmap.npz"
     if path.exists():

@@ -16,8 +16,16 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import (AliasChoices, BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer,
-                      model_validator)
+from pydantic import (
+    AliasChoices,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 
 from blind_cli.errors import BlindError
 
@@ -103,7 +111,7 @@ class RobotSpec(Strict):
         return _without_defaults(handler(self), self, ROBOT_SETTINGS_SINCE_URDF)
 
     @model_validator(mode="after")
-    def _named_or_files(self) -> "RobotSpec":
+    def _named_or_files(self) -> RobotSpec:
         if self.urdf is None:
             for setting in ("srdf", "group", "camera_mount"):
                 if getattr(self, setting) is not None:
@@ -130,7 +138,7 @@ class Primitive(Strict):
     sensed: bool = Field(default=True, description="false: the sensor cannot detect it (e.g. glass)")
 
     @model_validator(mode="after")
-    def _size_fits_type(self) -> "Primitive":
+    def _size_fits_type(self) -> Primitive:
         expected = {"box": 3, "cylinder": 2, "sphere": 1}[self.type]
         if len(self.size) != expected:
             raise ValueError(f"a {self.type} needs {expected} size value(s), got {len(self.size)}")
@@ -191,7 +199,7 @@ class CameraSensor(Strict):
         return _without_defaults(handler(self), self, ("type",))  # see ROBOT_SETTINGS_SINCE_URDF
 
     @model_validator(mode="after")
-    def _ranges(self) -> "CameraSensor":
+    def _ranges(self) -> CameraSensor:
         if self.min_range >= self.max_range:
             raise ValueError("min_range must be below max_range")
         return self
@@ -295,7 +303,7 @@ class RegionSpec(Strict):
     )
 
     @model_validator(mode="after")
-    def _center_or_configuration(self) -> "RegionSpec":
+    def _center_or_configuration(self) -> RegionSpec:
         if (self.center is None) == (self.configuration is None):
             raise ValueError("give either center (an end-effector region) or configuration (joint values)")
         return self
@@ -408,7 +416,7 @@ class MethodSpec(Strict):
     learner_options: dict[str, Any] = Field(default_factory=dict)
 
     @model_validator(mode="after")
-    def _learner_needs_roadmap(self) -> "MethodSpec":
+    def _learner_needs_roadmap(self) -> MethodSpec:
         if self.learner is not None and not self.roadmap:
             raise ValueError("a learner sets roadmap edge costs: it needs roadmap: true")
         return self
@@ -462,7 +470,7 @@ class Scenario(Strict):
         return _without_defaults(handler(self), self, ("timing",))  # see ROBOT_SETTINGS_SINCE_URDF
 
     @model_validator(mode="after")
-    def _camera_needs_a_scene(self) -> "Scenario":
+    def _camera_needs_a_scene(self) -> Scenario:
         if self.sensor.type == "camera" and not self.scene.objects:
             raise ValueError("scene.objects: the simulated camera needs at least one object (or give recorded "
                              "sensor data: sensor.type pointcloud, depth or octomap)")

@@ -17,10 +17,9 @@ if USER_CACHE and os.path.isdir(USER_CACHE) and os.path.realpath(USER_CACHE) != 
         if name.endswith(".roadmap.npz") and not os.path.exists(os.path.join(TEST_CACHE, name)):
             shutil.copyfile(os.path.join(USER_CACHE, name), os.path.join(TEST_CACHE, name))
 
-import blind_cli.cli  # noqa: E402,F401  attaches every command to the app
-
-
 import pytest  # noqa: E402
+
+import blind_cli.cli  # noqa: E402,F401  attaches every command to the app
 
 
 @pytest.fixture(scope="session")

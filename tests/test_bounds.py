@@ -12,7 +12,7 @@ import yaml
 
 from blind_cli import resources
 from blind_cli.errors import BlindError
-from blind_cli.scenario import load_scenario, resolve_scenario, scenario_errors
+from blind_cli.scenario import resolve_scenario, scenario_errors
 
 BASE = yaml.safe_load(resolve_scenario("fetch_box").read_text())
 

@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+import blind_cli.commands.roadmap  # noqa: F401  (attaches build-roadmap to the app)
 from blind_cli.app import app
 from blind_cli.roadmap import Roadmap
-
-import blind_cli.commands.roadmap  # noqa: F401  (attaches build-roadmap to the app)
 
 N_DEMOS = 2
 SUMMARY_KEYS = {"n_demos", "n_vertices", "n_edges", "demos_colliding_with_truth", "seconds", "demos",

@@ -133,7 +133,6 @@ def test_plugins_reports_a_missing_extra_instead_of_ok():
 
 def test_the_suite_uses_its_own_cache_never_the_users():
     import conftest
-
     from blind_cli.roadmap_cache import cache_dir
 
     assert str(cache_dir()) == conftest.TEST_CACHE

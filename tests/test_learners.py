@@ -8,8 +8,15 @@ from pydantic import ValidationError
 
 from blind_cli import registry
 from blind_cli.contracts import Critique, Guidance, edge_labels
-from blind_cli.learners.birl import (BIRL, Evidence, contradicted_labels, edge_costs, log_likelihood, policy_walk,
-                                    raise_contradicted)
+from blind_cli.learners.birl import (
+    BIRL,
+    Evidence,
+    contradicted_labels,
+    edge_costs,
+    log_likelihood,
+    policy_walk,
+    raise_contradicted,
+)
 from blind_cli.learners.penalty import Penalty
 from blind_cli.learners.random import RandomCosts
 from blind_cli.roadmap import Roadmap, base_costs, connect_poses, cost_to_go, guidance_search

@@ -189,8 +189,8 @@ def test_full_map_holds_the_true_boxes_and_encloses_the_cylinders():
 @pytest.fixture(scope="module")
 def problems(tmp_path_factory):
     """The two fixtures and a third box problem whose goal is inside an added box."""
-    from blind_cli.world.problems import load_robot
     from blind_cli.scenario import RobotSpec  # noqa: F401
+    from blind_cli.world.problems import load_robot
 
     root = tmp_path_factory.mktemp("mbm")
     shutil.copytree(MBM / "box_fetch", root / "box_fetch")

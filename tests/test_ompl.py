@@ -16,9 +16,9 @@ from blind_cli.planners.ompl import (
     plan_joint_path,
     plan_on_sensed_map,
     recheck,
-    waypoints_along,
     solve_joint_path,
     subdivide,
+    waypoints_along,
 )
 from blind_cli.scenario import load_scenario, resolve_scenario
 

@@ -7,8 +7,7 @@ from itertools import product
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from blind_cli.collision import Boxes
 from blind_cli.errors import BlindError
@@ -388,7 +387,7 @@ def test_plot_roadmap_writes_png(tmp_path):
     gd = guidance_search(g, base_costs(g), 21)
     labels = edge_labels(gd, Critique(False, np.arange(20) % 3 > 0))
     wall = Obstacle("wall", "box", (0.04, 0.7, 0.6), pose([0.45, 0, 0.7]), sensed=True)
-    for name, kwargs in (("plain", {}), ("full", dict(guidance=gd, edge_labels=labels, obstacles=[wall]))):
+    for name, kwargs in (("plain", {}), ("full", {"guidance": gd, "edge_labels": labels, "obstacles": [wall]})):
         out = plot_roadmap(tmp_path / f"{name}.png", g if kwargs else rm, **kwargs)
         assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
     with pytest.raises(ValueError, match="edge_labels"):

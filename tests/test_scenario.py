@@ -7,7 +7,14 @@ import yaml
 from typer.testing import CliRunner
 
 from blind_cli.app import app
-from blind_cli.scenario import Scenario, ScenarioError, bundled_scenarios, load_scenario, resolve_scenario, scenario_errors
+from blind_cli.scenario import (
+    Scenario,
+    ScenarioError,
+    bundled_scenarios,
+    load_scenario,
+    resolve_scenario,
+    scenario_errors,
+)
 
 runner = CliRunner()
 FETCH = resolve_scenario("fetch_box")

@@ -14,8 +14,7 @@ from blind_cli.scenario import load_scenario, resolve_scenario
 from blind_cli.world.cloud_files import read_points
 from blind_cli.world.problems import sample_problem
 from blind_cli.world.scene import sample_scene
-from blind_cli.world.sensor import (BODY_TO_OPTICAL, SensedMap, camera_rays, depth_readings, ray_cast, scan_poses,
-                                    sense)
+from blind_cli.world.sensor import BODY_TO_OPTICAL, SensedMap, camera_rays, depth_readings, ray_cast, scan_poses, sense
 
 
 def same_map(a: SensedMap, b: SensedMap) -> bool:

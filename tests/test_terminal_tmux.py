@@ -2,14 +2,14 @@
 keys typed into a real terminal (send-keys), the screen read back (capture-pane)."""
 
 import json
+import os
 import re
 import shlex
 import shutil
+import subprocess
 import sys
 import time
 from pathlib import Path
-import os
-import subprocess
 
 import pytest
 import yaml

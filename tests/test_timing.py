@@ -46,7 +46,7 @@ def limits(robot):
 
 
 def test_limits_come_from_the_urdf_and_the_scenario(robot):
-    lim = joint_limits(robot, {j: 2.0 for j in robot.joint_names}, {"torso_lift_joint": 0.05}, 0.5)
+    lim = joint_limits(robot, dict.fromkeys(robot.joint_names, 2.0), {"torso_lift_joint": 0.05}, 0.5)
     assert lim.velocity[0] == pytest.approx(0.025)  # the override, scaled
     assert lim.velocity[1] == pytest.approx(robot.velocity_limits[1] * 0.5) and robot.velocity_limits[1] > 0
     assert np.all(lim.acceleration == 2.0)

@@ -12,16 +12,25 @@ finished (common random numbers make those comparable) and paired tests. The for
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from itertools import combinations
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
 from blind_cli.benchmark.report import select
-from blind_cli.benchmark.statistics import (Estimate, PairedQueries, PairedSuccess, capped_queries, mean_se,
-                                            paired_queries, paired_success, proportion_se)
+from blind_cli.benchmark.statistics import (
+    Estimate,
+    PairedQueries,
+    PairedSuccess,
+    capped_queries,
+    mean_se,
+    paired_queries,
+    paired_success,
+    proportion_se,
+)
 from blind_cli.benchmark.store import ResultsStore
 from blind_cli.errors import BlindError
 

@@ -8,12 +8,12 @@ many threads ran it."""
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, Iterator
+from collections.abc import Callable, Iterator
+from typing import Any
 
 from blind_cli.benchmark.worker import EpisodeJob, error_row, run_episode
 from blind_cli.errors import BlindError
-from blind_cli.parallel import SINGLE_THREADED as WORKER_ENV
-from blind_cli.parallel import WorkerDied, imap_processes
+from blind_cli.parallel import SINGLE_THREADED as WORKER_ENV, WorkerDied, imap_processes
 
 __all__ = ["WORKER_ENV", "WorkerDied", "check_executor", "execute", "run_process_pool", "run_ray"]
 

@@ -119,9 +119,10 @@ def planner_margin(planner, problem) -> float:
 def problem_scenario(files: ProblemFiles, planner: str, options: dict, waypoints: int, safe_distance: float,
                      mesh_boxes: bool = False):
     """The blind scenario of one MoveIt problem, with the planner section of the benchmark."""
+    from pydantic import ValidationError
+
     from blind_cli.scenario import Scenario, ScenarioError, format_validation_errors
     from blind_cli.world.imported import scenario_data
-    from pydantic import ValidationError
 
     data, _notes = scenario_data(files.scene, files.request, mesh_boxes=mesh_boxes)
     data["planner"] = {"name": planner, "options": dict(options), "waypoints": int(waypoints),
@@ -396,7 +397,7 @@ class _Progress(LiveBar):
 
     def __init__(self, bench: PlanBenchmark, todo: int, console):
         super().__init__(todo, console)
-        self.solved, self.ran = {n: 0 for n in bench.planners}, {n: 0 for n in bench.planners}
+        self.solved, self.ran = dict.fromkeys(bench.planners, 0), dict.fromkeys(bench.planners, 0)
         if self.progress is not None:
             per = todo // max(1, len(bench.planners))
             self.tasks = {n: self.progress.add_task(n, total=per, stats="") for n in bench.planners}

@@ -17,10 +17,11 @@ from __future__ import annotations
 import json
 import platform
 import sqlite3
+from collections.abc import Iterable
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from blind_cli.errors import BlindError
 
@@ -157,7 +158,7 @@ class ResultsStore:
 
     # ---- opening -------------------------------------------------------------------------
     @classmethod
-    def create(cls, directory: Path, scenario: str, statuses: dict[int, str] = STATUS) -> "ResultsStore":
+    def create(cls, directory: Path, scenario: str, statuses: dict[int, str] = STATUS) -> ResultsStore:
         """Open ``directory/results.sqlite`` for a run of ``scenario``, creating it when missing.
         ``statuses``: the descriptions of ``runs.status`` (Planner Arena's enum)."""
         directory.mkdir(parents=True, exist_ok=True)
@@ -184,7 +185,7 @@ class ResultsStore:
         return cls(path, conn)
 
     @classmethod
-    def open(cls, directory: Path) -> "ResultsStore":
+    def open(cls, directory: Path) -> ResultsStore:
         """Open an existing store for reading; anything else there is a one-line :class:`BlindError`."""
         path = Path(directory)
         if not path.exists():
@@ -202,7 +203,7 @@ class ResultsStore:
     def close(self) -> None:
         self.conn.close()
 
-    def __enter__(self) -> "ResultsStore":
+    def __enter__(self) -> ResultsStore:
         return self
 
     def __exit__(self, *exc) -> None:

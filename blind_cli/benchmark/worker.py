@@ -98,7 +98,7 @@ def run_episode(scenario: Scenario, roadmap_path: str | None, method: str, seed:
     return row
 
 
-def error_row(job: "EpisodeJob", exc: BaseException) -> dict:
+def error_row(job: EpisodeJob, exc: BaseException) -> dict:
     """The row of an episode that failed outside ``run_episode``: recorded, retried on a re-run."""
     return {"seed": job.seed, "method": job.method, "max_queries": job.max_queries, "success": False,
             "queries": 0, "error": error_message(exc), "query_rows": []}

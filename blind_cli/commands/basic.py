@@ -15,7 +15,6 @@ from blind_cli.preflight import PROBES
 from blind_cli.scenario import bundled_scenarios, read_yaml, resolve_scenario, scenario_errors
 
 
-
 def _console() -> Console:
     # piped output (a file, a test runner) gets wide tables rather than truncated module paths
     import sys

@@ -19,8 +19,7 @@ def compare(
     as_json: bool = typer.Option(False, "--json", help="print the comparison as JSON instead of tables"),
 ) -> None:
     """Pooled success and queries per method (± standard error) and paired differences with tests."""
-    from blind_cli.benchmark.compare import compare as compare_methods
-    from blind_cli.benchmark.compare import comparison_json, pool, tables
+    from blind_cli.benchmark.compare import compare as compare_methods, comparison_json, pool, tables
 
     wanted = [m.strip() for m in methods.split(",") if m.strip()] if methods else None
     result = compare_methods(pool(directories), wanted)

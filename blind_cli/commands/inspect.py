@@ -34,8 +34,16 @@ def plot_inspect(path: Path, scenario, problem) -> Path:
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
 
-    from blind_cli.viz.scene import (SENSED, UNSEEN, VOXEL, draw_boxes_wireframe, draw_frustum, draw_robot_spheres,
-                                     draw_voxels, set_equal_axes)
+    from blind_cli.viz.scene import (
+        SENSED,
+        UNSEEN,
+        VOXEL,
+        draw_boxes_wireframe,
+        draw_frustum,
+        draw_robot_spheres,
+        draw_voxels,
+        set_equal_axes,
+    )
 
     robot, sensed, scene = problem.robot, problem.planning.sensed, problem.scene
     fig = plt.figure(figsize=(13, 6.2), dpi=110)

@@ -10,7 +10,6 @@ from rich.console import Console
 from blind_cli.app import app
 
 
-
 def _console() -> Console:
     import sys
 

@@ -59,8 +59,7 @@ def plan(
     from blind_cli.loop import EpisodeStreams
     from blind_cli.methods import build_method, build_plugin
     from blind_cli.roadmap import Roadmap, connect, guidance_search
-    from blind_cli.scenario import method_sections
-    from blind_cli.scenario import load_scenario, resolve_scenario
+    from blind_cli.scenario import load_scenario, method_sections, resolve_scenario
     from blind_cli.timing import check_export, time_plan
     from blind_cli.viz.plan import plot_plan
     from blind_cli.world.problems import load_robot, sample_problem, test_seeds

@@ -47,8 +47,7 @@ def solve(
 
     Exit status: 0 if the critic accepted a trajectory, 1 if it accepted none in --max-queries, 2 on bad input.
     """
-    from blind_cli.loop import Episode, EpisodeStreams
-    from blind_cli.loop import solve as run_algorithm_1
+    from blind_cli.loop import Episode, EpisodeStreams, solve as run_algorithm_1
     from blind_cli.methods import build_critic, build_method, needs_person
     from blind_cli.record import episode_record
     from blind_cli.roadmap import Roadmap

@@ -53,7 +53,7 @@ def repeated_bad_edges(guidance: Guidance | None, units: LabelUnits,
     return out
 
 
-def why_kept(g: "ConnectedRoadmap", costs: np.ndarray, edge: int) -> str:
+def why_kept(g: ConnectedRoadmap, costs: np.ndarray, edge: int) -> str:
     """Why the least-cost route still takes ``edge``: its learned cost against the other ways on."""
     from blind_cli.roadmap import base_costs, cost_to_go
 
@@ -72,7 +72,7 @@ def why_kept(g: "ConnectedRoadmap", costs: np.ndarray, edge: int) -> str:
             f"{min(finite):.3f} by the best of the {len(others)} other edges, so the search kept it")
 
 
-def notes(proposal: "Proposal", repeats: dict[int, list[str]], last: "Learned | None", safe_distance: float) -> list[str]:
+def notes(proposal: Proposal, repeats: dict[int, list[str]], last: Learned | None, safe_distance: float) -> list[str]:
     """Remarks on the whole proposal, shown under the table."""
     out = []
     facts = proposal.facts
@@ -95,7 +95,7 @@ def notes(proposal: "Proposal", repeats: dict[int, list[str]], last: "Learned | 
     return out
 
 
-def confirm_question(proposal: "Proposal") -> str | None:
+def confirm_question(proposal: Proposal) -> str | None:
     """What a person must confirm before accepting a trajectory through the sensed map (None: nothing)."""
     deep = proposal.penetrating
     if not deep:
@@ -105,7 +105,7 @@ def confirm_question(proposal: "Proposal") -> str | None:
             f"pass{'' if len(deep) > 1 else 'es'} up to {100 * -worst:.1f} cm into what the camera saw. Accept anyway?")
 
 
-def what_changed(step: "Learned", units: LabelUnits, n_waypoints: int) -> str:
+def what_changed(step: Learned, units: LabelUnits, n_waypoints: int) -> str:
     """One line after a critique: which edge costs the learner moved and where the next guidance goes."""
     if step.roadmap is None or step.query.guidance is None:
         return "What changed: nothing is learned without a task model; the next proposal is planned afresh."
@@ -126,7 +126,7 @@ def what_changed(step: "Learned", units: LabelUnits, n_waypoints: int) -> str:
     text = (f"What changed: {name} changed {changed} of {len(after)} edge costs; on this proposal it "
             + (", ".join(parts) if parts else "changed none") + f" (you called {number_spans(bad)} bad)")
     try:
-        nxt = set(int(e) for e in guidance_search(step.roadmap, after, n_waypoints).edges)
+        nxt = {int(e) for e in guidance_search(step.roadmap, after, n_waypoints).edges}
     except BlindError:
         return text + "; no route is left from the start to the goal."
     left = [k + 1 for k, e in enumerate(edges) if int(e) not in nxt]

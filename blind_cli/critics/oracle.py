@@ -179,7 +179,7 @@ class Oracle:
             default=0.0, ge=0, description="clearance to the true scene below which a segment is bad (m); "
                                            "a scenario's critic.safety_margin")
 
-    def __init__(self, options: "Oracle.Options | None" = None):
+    def __init__(self, options: Oracle.Options | None = None):
         self.options = options if options is not None else Oracle.Options()
 
     def clearances(self, problem: Problem, trajectory: np.ndarray) -> Clearances:

@@ -79,7 +79,7 @@ class TerminalCritic(PersonCritic):
             default=False, description="tests only: read answers from stdin even when it is not a terminal"
         )
 
-    def __init__(self, options: "TerminalCritic.Options | None" = None, *,
+    def __init__(self, options: TerminalCritic.Options | None = None, *,
                  stdin: TextIO | None = None, console: Console | None = None):
         super().__init__(options)
         self._stdin = stdin  # None: sys.stdin at the time of asking (so CliRunner's input works)

@@ -166,7 +166,7 @@ class WebCritic(PersonCritic):
         open_browser: bool = Field(default=True, description="open the page in the user's browser (when there is a display)")
         timeout_s: float | None = Field(default=None, gt=0, description="give up waiting for an answer after this long (s)")
 
-    def __init__(self, options: "WebCritic.Options | None" = None, *, console: Console | None = None):
+    def __init__(self, options: WebCritic.Options | None = None, *, console: Console | None = None):
         super().__init__(options)
         self._console = console
         self._server: ThreadingHTTPServer | None = None

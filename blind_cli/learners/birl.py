@@ -83,7 +83,7 @@ class Evidence:
         return self.counts & ~self.good
 
     @classmethod
-    def build(cls, g: ConnectedRoadmap, edges: np.ndarray, good: np.ndarray) -> "Evidence":
+    def build(cls, g: ConnectedRoadmap, edges: np.ndarray, good: np.ndarray) -> Evidence:
         inv = np.empty(g.n_edges, dtype=np.int64)
         inv[g.dp.perm] = np.arange(g.n_edges)
         states = g.edges[edges, 0]
@@ -245,7 +245,7 @@ class BIRL:
             description="add this cost to the edges labelled bad that the chosen reward still makes the best "
                         "action at their state (what no linear reward honours); 0: none")
 
-    def __init__(self, options: "BIRL.Options | None" = None):
+    def __init__(self, options: BIRL.Options | None = None):
         self.options = options or self.Options()
         self.rng = np.random.default_rng(self.options.seed)
         self.n_grid = int(np.floor(self.options.bound / self.options.step + 1e-9))

@@ -16,7 +16,7 @@ class Penalty:
         model_config = ConfigDict(extra="forbid")
         penalty: float = Field(default=100.0, gt=0, description="cost added to every edge labelled bad so far")
 
-    def __init__(self, options: "Penalty.Options | None" = None):
+    def __init__(self, options: Penalty.Options | None = None):
         self.options = options or self.Options()
         self.bad = np.zeros(0, dtype=bool)
 

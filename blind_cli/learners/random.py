@@ -17,7 +17,7 @@ class RandomCosts:
         scale: float = Field(default=1.0, gt=0, description="width of the uniform random part of each edge cost")
         seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
 
-    def __init__(self, options: "RandomCosts.Options | None" = None):
+    def __init__(self, options: RandomCosts.Options | None = None):
         self.options = options or self.Options()
         self.rng = np.random.default_rng(self.options.seed)
 

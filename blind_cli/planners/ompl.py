@@ -31,13 +31,11 @@ not expose a planner's or a state sampler's own generator. What is guaranteed:
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
-from ompl import base as ob
-from ompl import geometric as og
-from ompl import util as ou
+from ompl import base as ob, geometric as og, util as ou
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from blind_cli import collision
@@ -401,7 +399,7 @@ class GuidedOMPL:
                 raise ValueError(f"unknown OMPL planner; this OMPL binding has: {', '.join(GEOMETRIC_PLANNERS)}")
             return name
 
-    def __init__(self, options: "GuidedOMPL.Options | None" = None):
+    def __init__(self, options: GuidedOMPL.Options | None = None):
         self.options = options if options is not None else GuidedOMPL.Options()
 
     def anchors(self, problem: PlanningProblem, guidance: Guidance | None, validity: SensedValidity,

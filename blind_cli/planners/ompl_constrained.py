@@ -65,9 +65,7 @@ from typing import Literal
 
 import numpy as np
 import pinocchio as pin
-from ompl import base as ob
-from ompl import geometric as og
-from ompl import util as ou
+from ompl import base as ob, geometric as og, util as ou
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from blind_cli.contracts import Guidance, PlanningProblem, PlanResult, TimeBudget
@@ -284,7 +282,7 @@ class Leg:
     work: int = 0  # validity checks and constraint evaluations of its OMPL solves
     checks: int = 0  # of which validity checks (of the last tube tried)
     tries: list = field(default_factory=list)  # (radius or None, status, seconds) of every plan tried
-    tube: "TubeConstraint | None" = None  # the tube it was planned in
+    tube: TubeConstraint | None = None  # the tube it was planned in
 
     def record(self, start: int, end: int) -> dict:
         return {"from": start, "to": end, "mode": self.mode, "radius": self.radius, "status": self.status,
@@ -548,7 +546,7 @@ class ConstrainedOMPL:
                 raise ValueError(f"unknown OMPL planner; this OMPL binding has: {', '.join(usable)}")
             return name
 
-    def __init__(self, options: "ConstrainedOMPL.Options | None" = None):
+    def __init__(self, options: ConstrainedOMPL.Options | None = None):
         self.options = options if options is not None else ConstrainedOMPL.Options()
 
     # -- the legs' ends --------------------------------------------------------------------

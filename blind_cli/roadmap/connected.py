@@ -174,7 +174,7 @@ def connect_poses(
     )
 
 
-def connect(roadmap: Roadmap, problem: "PlanningProblem", spec: "RoadmapSpec") -> ConnectedRoadmap:
+def connect(roadmap: Roadmap, problem: PlanningProblem, spec: RoadmapSpec) -> ConnectedRoadmap:
     """ConnectToRoadmap (Alg. 1 line 1) for a planning problem; features from ``spec.features``.
     With ``spec.register_demos`` the demos are first moved onto the problem's sensed scene
     (:mod:`blind_cli.registration`)."""

@@ -54,7 +54,7 @@ class LevelDP:
     goal_pos: int
 
     @classmethod
-    def build(cls, n: int, edges: np.ndarray, goal: int) -> "LevelDP":
+    def build(cls, n: int, edges: np.ndarray, goal: int) -> LevelDP:
         h = heights(n, edges)
         by_level = np.lexsort((np.arange(n), h))
         pos = np.empty(n, dtype=np.int64)
@@ -84,7 +84,7 @@ class LevelDP:
         return values
 
 
-def check_costs(g: "ConnectedRoadmap", costs: np.ndarray) -> np.ndarray:
+def check_costs(g: ConnectedRoadmap, costs: np.ndarray) -> np.ndarray:
     costs = np.asarray(costs, dtype=float)
     if costs.shape[:1] != (g.n_edges,) or costs.ndim > 2:
         raise ValueError(f"edge costs must have shape ({g.n_edges},) or ({g.n_edges}, C), got {costs.shape}")
@@ -93,7 +93,7 @@ def check_costs(g: "ConnectedRoadmap", costs: np.ndarray) -> np.ndarray:
     return costs
 
 
-def cost_to_go(g: "ConnectedRoadmap", costs: np.ndarray) -> np.ndarray:
+def cost_to_go(g: ConnectedRoadmap, costs: np.ndarray) -> np.ndarray:
     """(V,) (or (V,C)) least cost from every vertex to the goal under edge ``costs``; +inf when dead."""
     costs = check_costs(g, costs)
     return g.dp.values(costs[g.dp.perm])[g.dp.pos]

@@ -6,9 +6,10 @@ strictly later t. So sorting by t is a topological order."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -111,7 +112,7 @@ class Roadmap(KeyposeGraph):
     order: np.ndarray = field(init=False, repr=False)  # topological order: by t, ties by id
 
     def __post_init__(self):
-        for name, (dtype, ndim) in ARRAYS.items():
+        for name, (dtype, _ndim) in ARRAYS.items():
             value = np.asarray(getattr(self, name), dtype=dtype)
             if name == "edges" and value.size == 0:
                 value = value.reshape(0, 2)
@@ -125,7 +126,7 @@ class Roadmap(KeyposeGraph):
     def n_demos(self) -> int:
         return len(np.unique(self.demo))
 
-    def for_planning(self) -> "Roadmap":
+    def for_planning(self) -> Roadmap:
         """This roadmap with only the :data:`PLANNING_METADATA` (what learners are given)."""
         return replace(self, metadata={k: self.metadata[k] for k in PLANNING_METADATA if k in self.metadata})
 
@@ -140,7 +141,7 @@ class Roadmap(KeyposeGraph):
         t: Sequence[np.ndarray] | None = None,
         joint_names: Sequence[str] = (),
         metadata: dict | None = None,
-    ) -> "Roadmap":
+    ) -> Roadmap:
         """G from per-demo keyposes: ``poses[i]`` (n_i,4,4), ``configurations[i]`` (n_i,d).
 
         ``t[i]`` defaults to evenly spaced 0 … 1 (keyposes evenly spaced in path length). Each
@@ -180,7 +181,7 @@ class Roadmap(KeyposeGraph):
         return cls(**arrays, edges=np.concatenate(edges + [cross]), joint_names=list(joint_names), metadata=meta)
 
     @classmethod
-    def from_demos(cls, demos: Sequence[np.ndarray], robot, spec: "RoadmapSpec", metadata: dict | None = None) -> "Roadmap":
+    def from_demos(cls, demos: Sequence[np.ndarray], robot, spec: RoadmapSpec, metadata: dict | None = None) -> Roadmap:
         """G from joint trajectories: each demo resampled to ``spec.keyposes`` configurations evenly
         spaced in joint-space path length; vertex poses by forward kinematics."""
         keyed = [resample_path(q, spec.keyposes) for q in demos]
@@ -221,7 +222,7 @@ class Roadmap(KeyposeGraph):
         return fileformat.write(path, {name: getattr(self, name) for name in ARRAYS}, self.joint_names, self.metadata)
 
     @classmethod
-    def load(cls, path: str | Path) -> "Roadmap":
+    def load(cls, path: str | Path) -> Roadmap:
         """Read a roadmap written by :meth:`save`; any other file raises :class:`RoadmapError`."""
         arrays, joint_names, metadata = fileformat.read(path)
         roadmap = cls(**arrays, joint_names=joint_names, metadata=metadata)

@@ -21,8 +21,17 @@ from matplotlib.patches import Polygon
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from blind_cli.contracts import Critique, Guidance, LabelUnits, Problem, number_spans
-from blind_cli.viz.scene import (SENSED, UNSEEN, VOXEL, arm_skeleton, draw_voxels, obstacle_faces, obstacle_lines,
-                                 path_midpoint, set_equal_axes)
+from blind_cli.viz.scene import (
+    SENSED,
+    UNSEEN,
+    VOXEL,
+    arm_skeleton,
+    draw_voxels,
+    obstacle_faces,
+    obstacle_lines,
+    path_midpoint,
+    set_equal_axes,
+)
 
 GOOD, BAD, UNLABELLED = "#2e9e3e", "#d62728", "#1f77b4"
 

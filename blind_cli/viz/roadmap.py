@@ -14,8 +14,8 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
+from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
 
 from blind_cli.contracts import Guidance  # noqa: E402
 from blind_cli.viz.scene import SENSED, UNSEEN, obstacle_lines, set_equal_axes  # noqa: E402

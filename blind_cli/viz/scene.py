@@ -7,7 +7,8 @@ purple ones it cannot, grey voxels what it saw.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Iterable
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection  # noqa: E402
@@ -41,7 +42,7 @@ def _panel(size: np.ndarray) -> np.ndarray | None:
     return corners
 
 
-def obstacle_lines(obstacle: "Obstacle", circle_points: int = 24) -> list[np.ndarray]:
+def obstacle_lines(obstacle: Obstacle, circle_points: int = 24) -> list[np.ndarray]:
     """Polylines (n,3) outlining an obstacle: box edges (a thin box: the outline of its mid-plane),
     cylinder rims and sides, sphere great circles."""
     pose = np.asarray(obstacle.pose, dtype=float)
@@ -63,7 +64,7 @@ def obstacle_lines(obstacle: "Obstacle", circle_points: int = 24) -> list[np.nda
     return [p @ pose[:3, :3].T + pose[:3, 3] for p in local]
 
 
-def obstacle_faces(obstacle: "Obstacle", circle_points: int = 24) -> list[np.ndarray]:
+def obstacle_faces(obstacle: Obstacle, circle_points: int = 24) -> list[np.ndarray]:
     """Polygons (n,3) to fill, translucent, so an obstacle reads as a solid: a thin box's mid-plane,
     a box's six faces, a cylinder's two caps; a sphere has none (its circles suffice)."""
     pose = np.asarray(obstacle.pose, dtype=float)
@@ -80,7 +81,7 @@ def obstacle_faces(obstacle: "Obstacle", circle_points: int = 24) -> list[np.nda
     return [p @ pose[:3, :3].T + pose[:3, 3] for p in local]
 
 
-def arm_spheres(robot: "Robot") -> np.ndarray:
+def arm_spheres(robot: Robot) -> np.ndarray:
     """(S,) the spheres of the arm: moved by a planning joint other than those that move every moving
     sphere (Fetch's torso lift carries the head too; its arm is what the shoulder joints move)."""
     rng = np.random.default_rng(0)
@@ -95,7 +96,7 @@ def arm_spheres(robot: "Robot") -> np.ndarray:
     return arm if arm.any() else moving
 
 
-def arm_skeleton(robot: "Robot", Q: np.ndarray) -> np.ndarray:
+def arm_skeleton(robot: Robot, Q: np.ndarray) -> np.ndarray:
     """(n, d+1, 3): the origin of every planning joint, in chain order, then the end effector: the
     arm drawn as bones, light enough to show many poses in one picture."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
@@ -114,7 +115,7 @@ def path_midpoint(path: np.ndarray) -> np.ndarray:
     return path[i - 1] + a * (path[i] - path[i - 1])
 
 
-def draw_boxes_wireframe(ax, obstacles: "Iterable[Obstacle] | Boxes", color: str | None = None,
+def draw_boxes_wireframe(ax, obstacles: Iterable[Obstacle] | Boxes, color: str | None = None,
                          lw: float = 1.0, alpha: float = 0.9, label: bool = False):
     """Edges of obstacles (orange if sensed, purple if not, unless ``color``) or of a Boxes set."""
     if isinstance(obstacles, Boxes):
@@ -151,7 +152,7 @@ def _sphere_mesh(n: int = 8):
     return np.outer(np.cos(u), np.sin(v)), np.outer(np.sin(u), np.sin(v)), np.outer(np.ones_like(u), np.cos(v))
 
 
-def draw_robot_spheres(ax, robot: "Robot", q, color: str = "#1f77b4", alpha: float = 0.25, resolution: int = 8,
+def draw_robot_spheres(ax, robot: Robot, q, color: str = "#1f77b4", alpha: float = 0.25, resolution: int = 8,
                        only: np.ndarray | None = None):
     """The robot's collision spheres at configuration q, as light surfaces (``only``: a mask of spheres)."""
     centres = robot.sphere_centers(np.asarray(q, dtype=float)[None])[0]
@@ -164,7 +165,7 @@ def draw_robot_spheres(ax, robot: "Robot", q, color: str = "#1f77b4", alpha: flo
                         linewidth=0, shade=False)
 
 
-def frustum_corners(camera_pose: np.ndarray, sensor: "SensorSpec", depth: float) -> np.ndarray:
+def frustum_corners(camera_pose: np.ndarray, sensor: SensorSpec, depth: float) -> np.ndarray:
     """The four image corners at ``depth`` along the optical axis (camera x), base frame: (4,3)."""
     tx = np.tan(np.deg2rad(sensor.fov_deg) / 2)
     ty = tx * sensor.height / sensor.width
@@ -172,7 +173,7 @@ def frustum_corners(camera_pose: np.ndarray, sensor: "SensorSpec", depth: float)
     return local @ camera_pose[:3, :3].T + camera_pose[:3, 3]
 
 
-def draw_frustum(ax, camera_pose: np.ndarray, sensor: "SensorSpec", depth: float = 1.0, color: str = "#17becf"):
+def draw_frustum(ax, camera_pose: np.ndarray, sensor: SensorSpec, depth: float = 1.0, color: str = "#17becf"):
     """The camera's viewing pyramid out to ``depth`` metres (the real range, 4.5 m, swamps a plot)."""
     camera_pose = np.asarray(camera_pose, dtype=float)
     o = camera_pose[:3, 3]

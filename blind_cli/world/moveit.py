@@ -23,7 +23,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -76,7 +75,7 @@ class _At:
     def __init__(self, source: str, path: str = ""):
         self.source, self.path = source, path
 
-    def __truediv__(self, part) -> "_At":
+    def __truediv__(self, part) -> _At:
         if isinstance(part, int):
             return _At(self.source, f"{self.path}[{part}]")
         return _At(self.source, f"{self.path}.{part}" if self.path else str(part))

@@ -52,11 +52,11 @@ class Obstacle:
     __hash__ = None
 
     @classmethod
-    def from_spec(cls, spec: Primitive, index: int = 0) -> "Obstacle":
+    def from_spec(cls, spec: Primitive, index: int = 0) -> Obstacle:
         return cls(spec.name or f"{spec.type}{index}", spec.type, tuple(spec.size),
                    pose_matrix(spec.pose.position, spec.pose.rpy), spec.sensed)
 
-    def moved(self, transform: np.ndarray) -> "Obstacle":
+    def moved(self, transform: np.ndarray) -> Obstacle:
         """The same obstacle with ``transform`` applied on the left (base ← moved base)."""
         return Obstacle(self.name, self.type, self.size, transform @ self.pose, self.sensed)
 

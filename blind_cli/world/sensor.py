@@ -18,10 +18,11 @@ the same tree. Objects that are not ``sensed`` stay invisible from every view.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from itertools import permutations
 from pathlib import Path
-from typing import TYPE_CHECKING, Iterable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import octomap
@@ -101,7 +102,7 @@ class SensedMap:
 
     @classmethod
     def from_cells(cls, occupied: np.ndarray, free: np.ndarray, resolution: float, camera_poses=None, hits=None,
-                   hit_views=None, boxes: Boxes | None = None) -> "SensedMap":
+                   hit_views=None, boxes: Boxes | None = None) -> SensedMap:
         """The map of an OctoMap's occupied and free cells (integer indices (n,3)); the planner's
         boxes are the occupied cells merged (``merge_voxels``) unless ``boxes`` are given."""
         occupied = np.asarray(occupied, dtype=np.int64).reshape(-1, 3)
@@ -122,7 +123,7 @@ class SensedMap:
                    hit_views=np.zeros(len(hits), dtype=int) if hit_views is None else np.asarray(hit_views))
 
     @classmethod
-    def from_points(cls, points, origin, resolution: float = 0.04, max_range: float | None = None) -> "SensedMap":
+    def from_points(cls, points, origin, resolution: float = 0.04, max_range: float | None = None) -> SensedMap:
         """A point cloud (n,3) in the base frame measured from the sensor at ``origin`` (3,): every
         beam from the origin to a point is ray-traced free, its end cell occupied (OctoMap's
         ``insertPointCloud``). Several clouds: pass lists of clouds and origins. Points farther
@@ -137,7 +138,7 @@ class SensedMap:
 
     @classmethod
     def from_depth(cls, depth, intrinsics, camera_pose, resolution: float = 0.04, min_range: float = 0.0,
-                   max_range: float = np.inf) -> "SensedMap":
+                   max_range: float = np.inf) -> SensedMap:
         """A depth image (H, W) in metres, pinhole ``intrinsics`` (fx, fy, cx, cy) or a 3×3 K, from
         a camera whose OPTICAL frame (z forward, x right, y down: ROS's ``*_optical_frame``,
         OpenCV's) is at ``camera_pose`` (4,4) in the base frame. Pixels of depth 0, NaN or inf, or
@@ -147,7 +148,7 @@ class SensedMap:
         return cls.from_points(points, pose[:3, 3], resolution)._replace_camera(pose)
 
     @classmethod
-    def from_octree(cls, tree, camera_pose=None) -> "SensedMap":
+    def from_octree(cls, tree, camera_pose=None) -> SensedMap:
         """An OctoMap: an ``octomap.OcTree`` or a ``.bt`` (binary) / ``.ot`` file; its resolution
         is the tree's, occupied and free leaves as the tree says (unknown: never observed)."""
         if isinstance(tree, (str, Path)):
@@ -158,7 +159,7 @@ class SensedMap:
                               else checked_pose(camera_pose, "camera_pose")[None])
 
     @classmethod
-    def from_boxes(cls, boxes: Boxes, resolution: float = 0.04, bounds=None) -> "SensedMap":
+    def from_boxes(cls, boxes: Boxes, resolution: float = 0.04, bounds=None) -> SensedMap:
         """A fully known map of exact boxes (the planner told the whole scene): the planner's
         boxes are ``boxes`` themselves; the grid over ``bounds`` ((2,3) lo/hi corners; default the
         boxes' extent plus one cell) is occupied in cells whose centre lies in a box, free elsewhere."""
@@ -178,7 +179,7 @@ class SensedMap:
                    camera_pose=np.eye(4), grid_origin=lo, grid=grid, hits=np.zeros((0, 3)),
                    camera_poses=np.eye(4)[None], hit_views=np.zeros(0, dtype=int))
 
-    def _replace_camera(self, pose: np.ndarray) -> "SensedMap":
+    def _replace_camera(self, pose: np.ndarray) -> SensedMap:
         from dataclasses import replace
 
         return replace(self, camera_pose=pose, camera_poses=pose[None])

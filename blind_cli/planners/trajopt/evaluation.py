@@ -4,8 +4,9 @@ the linear model the QP of :mod:`.qp` is built from (TrajOpt's penalty model of 
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -89,7 +90,7 @@ class Terms:
     """The costs and constraints of one problem (eq. (1) by default, :func:`eq1_terms`, plus any
     ``extra`` terms): evaluate and linearise them at X, and the QP's constant Hessian."""
 
-    def __init__(self, problem: PlanningProblem, guidance: Guidance | None, options: "TrajOpt.Options", timer: Timer,
+    def __init__(self, problem: PlanningProblem, guidance: Guidance | None, options: TrajOpt.Options, timer: Timer,
                  reference: np.ndarray | None = None, terms: tuple[Sequence[QuadraticCost], Sequence[Term]] | None = None,
                  extra: Sequence[Term] = ()):
         self.robot = problem.robot

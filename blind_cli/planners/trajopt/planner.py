@@ -65,7 +65,7 @@ class TrajOpt:
         validate_joint_step: float = Field(default=0.05, gt=0, description="dense validation joint step (rad)")
         validate_point_step: float = Field(default=0.03, gt=0, description="dense validation sphere step (m)")
 
-    def __init__(self, options: "TrajOpt.Options | None" = None):
+    def __init__(self, options: TrajOpt.Options | None = None):
         import qpsolvers
 
         self.options = options if options is not None else TrajOpt.Options()

@@ -32,7 +32,7 @@ class Attempt:
         return max(self.evaluation.violations.values()) <= tol
 
 
-def optimise(terms: Terms, X0: np.ndarray, options: "TrajOpt.Options", timer: Timer,
+def optimise(terms: Terms, X0: np.ndarray, options: TrajOpt.Options, timer: Timer,
              budget: TimeBudget | None = None) -> Attempt:
     """TrajOpt's penalty / trust-region SCP from X0 (x_0 and x_T are never moved); with a
     ``budget``, no linearisation starts after it has expired."""

@@ -24,8 +24,9 @@ computed once per trajectory through :class:`Point`.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable, Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -103,7 +104,7 @@ class Rows:
     violation: float = 0.0
 
     @classmethod
-    def empty(cls, d: int, violation: float = 0.0) -> "Rows":
+    def empty(cls, d: int, violation: float = 0.0) -> Rows:
         return cls(np.zeros(0), [(np.zeros(0, dtype=int), np.zeros((0, d)))], violation)
 
 
@@ -413,7 +414,7 @@ class JointVelocityLimit(Term):
         return Rows(values, [(t + 1, g), (t, -g)], max(0.0, float(values.max(initial=0.0))))
 
 
-def eq1_terms(problem: PlanningProblem, guidance: Guidance | None, options: "TrajOpt.Options",
+def eq1_terms(problem: PlanningProblem, guidance: Guidance | None, options: TrajOpt.Options,
               reference: np.ndarray | None = None) -> tuple[list[QuadraticCost], list[Term]]:
     """The costs and constraints of eq. (1) for one problem (and guidance) with ``options``: (1a)
     and, guided with ``reference_weight``, the pull toward ``reference``; (1d) at and between the

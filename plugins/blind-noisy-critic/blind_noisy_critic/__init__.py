@@ -30,7 +30,7 @@ class NoisyOracle:
         flip_probability: float = Field(default=0.1, ge=0, le=1, description="chance that each segment label is flipped")
         seed: int = Field(default=0, ge=0, description="seed of the flips (combined with the problem's seed)")
 
-    def __init__(self, options: "NoisyOracle.Options | None" = None):
+    def __init__(self, options: NoisyOracle.Options | None = None):
         self.options = options if options is not None else NoisyOracle.Options()
         oracle_fields = {k: v for k, v in self.options.model_dump().items() if k in Oracle.Options.model_fields}
         self.oracle = Oracle(Oracle.Options(**oracle_fields))
