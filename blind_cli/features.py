@@ -99,7 +99,7 @@ def paper_rbf_features(positions_a: np.ndarray, positions_b: np.ndarray, sensed)
     b = np.asarray(positions_b, dtype=float)
     mid = 0.5 * (a + b)
     lo, hi = np.minimum(a, b).min(axis=0), np.maximum(a, b).max(axis=0)
-    axes = [np.linspace(l, h, n) for l, h, n in zip(lo, hi, RBF_GRID)]
+    axes = [np.linspace(low, high, n) for low, high, n in zip(lo, hi, RBF_GRID)]
     centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     sigma = np.maximum((hi - lo) / (np.array(RBF_GRID) - 1), 1e-3)
     rbf = np.exp(-0.5 * ((((mid[:, None, :] - centres[None]) / sigma) ** 2).sum(axis=2)))

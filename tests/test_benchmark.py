@@ -249,13 +249,13 @@ def test_episode_streams_depend_on_seed_and_method_only_and_the_planner_on_the_s
         st = EpisodeStreams.of(seed, method)
         return st.planner.random(4), st.learner.random(4)
 
-    (p, l), (p2, l2) = draws(3, "blind"), draws(3, "blind")
-    assert np.array_equal(p, p2) and np.array_equal(l, l2)
+    (p, le), (p2, le2) = draws(3, "blind"), draws(3, "blind")
+    assert np.array_equal(p, p2) and np.array_equal(le, le2)
     other_method, other_seed = draws(3, "p-blind"), draws(4, "blind")
     assert np.array_equal(p, other_method[0])  # common random numbers for the planner
-    assert not np.array_equal(l, other_method[1])
-    assert not np.array_equal(p, other_seed[0]) and not np.array_equal(l, other_seed[1])
-    assert not np.array_equal(p, l)
+    assert not np.array_equal(le, other_method[1])
+    assert not np.array_equal(p, other_seed[0]) and not np.array_equal(le, other_seed[1])
+    assert not np.array_equal(p, le)
     # the same in a fresh interpreter (no per-process string hashing)
     code = "from blind_cli.benchmark.runner import stable_hash; print(stable_hash('blind'))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,

@@ -3,6 +3,7 @@
 import io
 import json
 import re
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -15,6 +16,9 @@ from blind_cli.loop import Query
 from blind_cli.record import query_record
 from blind_cli.viz.critique import BAD, GOOD, critique_figure
 from blind_cli.world.problems import sample_problem
+
+if TYPE_CHECKING:
+    from blind_cli.world.sensor import SensedMap
 
 TIMESTEPS = np.array([0, 2, 4, 6, 12, 14, 16, 18, 19, 20])  # 9 guidance edges of uneven length, T = 20
 

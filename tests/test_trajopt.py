@@ -171,7 +171,7 @@ def test_qp_the_solver_cannot_solve_is_a_failed_step():
 
 
 def test_options_are_checked():
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError, match="trust_box"):
         TrajOpt.Options(trust_box=0.2)  # unknown key
     with pytest.raises(BlindError, match="qp_solver"):
         TrajOpt(TrajOpt.Options(qp_solver="no-such-solver"))

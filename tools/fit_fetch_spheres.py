@@ -284,7 +284,7 @@ def write_urdf(spheres: dict, path: Path = URDF) -> None:
             f'<geometry><sphere radius="{r:.4f}"/></geometry></collision>'
             for i, (c, r) in enumerate(zip(centers, radii)))
         pattern = re.compile(rf'(<link name="{link}">).*?(\n\s*</link>)', re.S)
-        text, found = pattern.subn(lambda m: m.group(1) + lines + m.group(2), text)
+        text, found = pattern.subn(lambda m, lines=lines: m.group(1) + lines + m.group(2), text)
         if found != 1:
             raise SystemExit(f"{path}: expected one <link name=\"{link}\"> ... </link>")
     path.write_text(text)
