@@ -1,0 +1,11 @@
+# pre-commit (https://pre-commit.com), for those who use it: `pip install pre-commit && pre-commit install`.
+# The hooks run the ruff and mypy of your environment (the test extra pins them), with the settings
+# of pyproject.toml: the same checks .ci/run makes.
+repos:
+  - repo: local
+    hooks:
+      - id: ruff
+        name: ruff check
+        entry: ruff check --force-exclude
+        language: system
+        types_or: [python, pyi]
