@@ -64,7 +64,7 @@ def deep_check(scenario: Scenario, robot, n: int = PROBES) -> tuple[list[str], l
                 f"{_seed_list(seeds) if every else _seed_list(which)})")
         sampled = {seed: r for seed, r in results.items() if isinstance(r, Problem)}
         blind = [seed for seed, p in sampled.items() if len(p.planning.sensed.hits) == 0]
-        if blind and any(o.sensed for o in scenario.scene.objects):
+        if blind and scenario.sensor.type == "camera" and any(o.sensed for o in scenario.scene.objects):
             s = scenario.sensor
             line = (f"{source}: sensor: the camera senses nothing from the start of {kind} problem"
                     f"{'s' if len(blind) > 1 else ''} {_seed_list(blind)} (no reading on a sensed object within "

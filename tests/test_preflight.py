@@ -77,3 +77,23 @@ def test_a_vetted_roadmap_short_of_demos_warns_and_counts_accepted_and_rejected(
     assert (f"warning: the task model holds {meta['demos']} demonstrations, not the 4 asked for (roadmap.demos): "
             f"the critic accepted {meta['demos_accepted']} of the 8 planned ({meta['demos_rejected']} rejected) in "
             f"roadmap.vet_slots = 8 slots; raise roadmap.vet_slots") in text
+
+
+def test_validate_deep_on_recorded_octomap_data_says_ok_without_a_camera(tmp_path):
+    """An OctoMap file has no readings (hits): the check for a camera that senses nothing is the
+    simulated camera's; on recorded data it used to read camera settings the sensor has not
+    (AttributeError: 'OctomapSensor' object has no attribute 'min_range', a traceback)."""
+    import numpy as np
+    import octomap
+
+    tree = octomap.OcTree(0.04)
+    wall = np.stack(np.meshgrid([0.9], np.linspace(-0.4, 0.4, 21), np.linspace(0.5, 1.3, 21), indexing="ij"), -1)
+    tree.insertPointCloud(np.ascontiguousarray(wall.reshape(-1, 3)), np.array([0.2, 0.0, 1.2]), maxrange=-1.0)
+    assert tree.writeBinary(str(tmp_path / "map.bt").encode())
+    recorded = scenario_file(tmp_path)
+    doc = yaml.safe_load(recorded.read_text())
+    doc["sensor"] = {"type": "octomap", "file": "map.bt"}  # the whole section: no camera settings
+    recorded.write_text(yaml.safe_dump(doc))
+    result = runner.invoke(app, ["validate", "--deep", str(recorded)])
+    assert result.exit_code == 0, result.output
+    assert f"{recorded}: ok (sampled 3 test and 3 training problems)" in result.output
