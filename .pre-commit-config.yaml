@@ -9,3 +9,9 @@ repos:
         entry: ruff check --force-exclude
         language: system
         types_or: [python, pyi]
+      - id: mypy
+        name: mypy
+        entry: mypy   # the files of [tool.mypy] in pyproject.toml, as a whole
+        language: system
+        types_or: [python, pyi]
+        pass_filenames: false

@@ -17,7 +17,7 @@ import typer
 try:  # typer vendors click from 0.17 on; before, it used the click package
     from typer._click.exceptions import ClickException, UsageError
 except ImportError:  # pragma: no cover
-    from click.exceptions import ClickException, UsageError
+    from click.exceptions import ClickException, UsageError  # type: ignore[no-redef]
 
 from blind_cli import commands
 from blind_cli.app import app

@@ -271,7 +271,7 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
         "vet_slots": max(scenario.roadmap.vet_slots, n_demos) if scenario.roadmap.vet else None,
         "demo_frames": [d.frame for d in good],
     }
-    roadmap = Roadmap.from_demos([d.path for d in good], robot, scenario.roadmap, metadata=metadata)
+    roadmap = Roadmap.from_demos([d.path for d in good if d.path is not None], robot, scenario.roadmap, metadata=metadata)
     solve = [d.solve_seconds for d in demos]
     planning = sum(d.plan_seconds for d in demos)
     summary = {

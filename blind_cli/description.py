@@ -112,6 +112,20 @@ def parse_xml(path: Path, what: str) -> ET.Element:
         raise BlindError(f"{what} {path}: does not parse as XML: {exc}") from None
 
 
+def attr(element: ET.Element | None, key: str, where: str = "robot") -> str:
+    """An XML attribute the file must give (``<joint name=...>``, ``<parent link=...>``); a file
+    without it is one error line."""
+    value = None if element is None else element.get(key)
+    if value is None:
+        tag = "an element" if element is None else f"<{element.tag}{_named(element)}>"
+        raise BlindError(f"{where}: {tag} has no {key}=... attribute")
+    return value
+
+
+def _named(element: ET.Element) -> str:
+    return f" name={element.get('name')!r}" if element.get("name") is not None else ""
+
+
 def mesh_links(urdf_root: ET.Element) -> list[tuple[str, str]]:
     """(link, mesh file) of every link with a mesh among its collision geometry."""
     out = []
@@ -119,7 +133,7 @@ def mesh_links(urdf_root: ET.Element) -> list[tuple[str, str]]:
         for geometry in link.findall("collision/geometry"):
             mesh = geometry.find("mesh")
             if mesh is not None:
-                out.append((link.get("name"), mesh.get("filename", "?")))
+                out.append((attr(link, "name"), mesh.get("filename", "?")))
                 break
     return out
 
@@ -142,14 +156,15 @@ def check_collision_primitives(urdf: Path, urdf_root: ET.Element, name: str) -> 
 
 def adjacent_links(urdf_root: ET.Element) -> set[frozenset[str]]:
     """Link pairs joined by a joint in the URDF."""
-    return {frozenset((j.find("parent").get("link"), j.find("child").get("link"))) for j in urdf_root.findall("joint")}
+    return {frozenset((attr(j.find("parent"), "link"), attr(j.find("child"), "link"))) for j in urdf_root.findall("joint")}
 
 
 def disabled_pairs(srdf_root: ET.Element | None) -> set[frozenset[str]]:
     """The ``<disable_collisions>`` link pairs of an SRDF (MoveIt's format)."""
     if srdf_root is None:
         return set()
-    return {frozenset((d.get("link1"), d.get("link2"))) for d in srdf_root.iter("disable_collisions")}
+    return {frozenset((attr(d, "link1", "robot.srdf"), attr(d, "link2", "robot.srdf")))
+            for d in srdf_root.iter("disable_collisions")}
 
 
 def _moving_joints(urdf_root: ET.Element) -> list[ET.Element]:
@@ -158,40 +173,40 @@ def _moving_joints(urdf_root: ET.Element) -> list[ET.Element]:
 
 def _chain(urdf_root: ET.Element, base: str, tip: str, where: str) -> list[str]:
     """Joint names from ``base`` link to ``tip`` link (URDF tree order)."""
-    parent_joint = {j.find("child").get("link"): j for j in urdf_root.findall("joint")}
+    parent_joint = {attr(j.find("child"), "link"): j for j in urdf_root.findall("joint")}
     out, link = [], tip
     while link != base:
         joint = parent_joint.get(link)
         if joint is None:
             raise BlindError(f"{where}: no chain from link {base!r} to link {tip!r} in the URDF")
-        out.append(joint.get("name"))
-        link = joint.find("parent").get("link")
+        out.append(attr(joint, "name"))
+        link = attr(joint.find("parent"), "link")
     return out[::-1]
 
 
 def group_joints(srdf_root: ET.Element, urdf_root: ET.Element, group: str, where: str, _seen=()) -> tuple[list[str], str | None]:
     """The moving joints of an SRDF group (``<joint>``, ``<chain>``, ``<link>``, subgroups), in URDF
     order, and the tip link of its chain if it has one."""
-    groups = {g.get("name"): g for g in srdf_root.findall("group")}  # top level: a nested <group> refers to one
+    groups = {attr(g, "name", where): g for g in srdf_root.findall("group")}  # top level: a nested <group> refers to one
     if group not in groups:
         raise BlindError(f"{where}: no group {group!r} in the SRDF (groups: {', '.join(groups) or 'none'})")
     if group in _seen:
         raise BlindError(f"{where}: group {group!r} contains itself")
     g, names, tip = groups[group], [], None
-    child_of = {j.find("child").get("link"): j.get("name") for j in urdf_root.findall("joint")}
+    child_of = {attr(j.find("child"), "link"): attr(j, "name") for j in urdf_root.findall("joint")}
     for item in g:
         if item.tag == "joint":
-            names.append(item.get("name"))
+            names.append(attr(item, "name", where))
         elif item.tag == "chain":
-            names += _chain(urdf_root, item.get("base_link"), item.get("tip_link"), where)
-            tip = item.get("tip_link")
+            tip = attr(item, "tip_link", where)
+            names += _chain(urdf_root, attr(item, "base_link", where), tip, where)
         elif item.tag == "link" and item.get("name") in child_of:
-            names.append(child_of[item.get("name")])
+            names.append(child_of[attr(item, "name", where)])
         elif item.tag == "group":
-            sub, sub_tip = group_joints(srdf_root, urdf_root, item.get("name"), where, (*_seen, group))
+            sub, sub_tip = group_joints(srdf_root, urdf_root, attr(item, "name", where), where, (*_seen, group))
             names += sub
             tip = tip or sub_tip
-    moving = [j.get("name") for j in _moving_joints(urdf_root)]
+    moving = [attr(j, "name") for j in _moving_joints(urdf_root)]
     return [j for j in moving if j in set(names)], tip
 
 
@@ -238,8 +253,10 @@ def resolve(d: RobotDescription) -> ResolvedDescription:
         raise BlindError(f"robot {name!r}: say which joints are planned: robot.planning_joints or robot.group")
     end_effector = d.end_effector or (srdf_end_effector(srdf, d.group) if srdf is not None and d.group else None) or tip
     if end_effector is None:
-        child = {j.get("name"): j.find("child").get("link") for j in root.findall("joint")}
+        child = {attr(j, "name"): attr(j.find("child"), "link") for j in root.findall("joint")}
         end_effector = child.get(joints[-1])
+    if end_effector is None:
+        raise BlindError(f"robot {name!r}: robot.planning_joints: no joint named {joints[-1]!r}")
     camera = d.camera_mount.name if d.camera_mount is not None else d.camera
     return ResolvedDescription(d, name, root, joints, end_effector, camera, adjacent_links(root) | disabled_pairs(srdf))
 

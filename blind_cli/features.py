@@ -12,7 +12,7 @@ falls in an OctoMap cell that was observed, free or occupied.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
@@ -20,7 +20,12 @@ from blind_cli.errors import BlindError
 
 EDGE_SAMPLES = 5  # endpoints + 3 interior points per edge for the known-region test
 
-FeatureFn = Callable[[np.ndarray, np.ndarray, object], np.ndarray]
+class FeatureFn(Protocol):
+    names: tuple[str, ...]  # a label per column
+
+    def __call__(self, positions_a: np.ndarray, positions_b: np.ndarray, sensed, /) -> np.ndarray: ...
+
+
 FEATURES: dict[str, FeatureFn] = {}
 
 

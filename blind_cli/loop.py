@@ -139,7 +139,7 @@ def solve(
     for i in range(max_queries):  # line 2
         t = {}
         tic = time.perf_counter()
-        guidance = guidance_search(g, costs, problem.planning.waypoints) if g is not None else None  # line 3
+        guidance = guidance_search(g, costs, problem.planning.waypoints) if g is not None and costs is not None else None  # line 3
         t["guidance"] = time.perf_counter() - tic
 
         tic = time.perf_counter()
@@ -153,7 +153,7 @@ def solve(
 
         t["learner"] = 0.0
         before = None if costs is None else np.array(costs, dtype=float)  # a learner may update in place
-        if not critique.accepted and learner is not None and guidance is not None:
+        if not critique.accepted and learner is not None and g is not None and guidance is not None:
             tic = time.perf_counter()
             costs = learner.update(g, guidance, critique.labels())  # lines 9–10
             t["learner"] = time.perf_counter() - tic

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from blind_cli import registry
+from blind_cli.contracts import Learner, Planner
 from blind_cli.errors import BlindError
 from blind_cli.scenario import (
     MethodSpec,
@@ -20,8 +21,8 @@ from blind_cli.scenario import (
 class Method:
     name: str
     spec: MethodSpec
-    planner: object
-    learner: object | None
+    planner: Planner  # registry.create checked it against the protocol
+    learner: Learner | None
 
     @property
     def uses_roadmap(self) -> bool:

@@ -46,11 +46,11 @@ def environment(env: dict[str, str] | None):
     try:
         yield
     finally:
-        for k, v in saved.items():
-            if v is None:
+        for k, old in saved.items():
+            if old is None:
                 os.environ.pop(k, None)
             else:
-                os.environ[k] = v
+                os.environ[k] = old
 
 
 def _die_with_parent() -> None:
@@ -170,7 +170,8 @@ def imap_processes(fn: Callable, tasks: Sequence[tuple], workers: int, *, contex
                 if w.task is not None:
                     handles[w.conn] = handles[w.process.sentinel] = k
             for k in sorted({handles[h] for h in ready(list(handles))}):
-                w, fut, answered = pool[k], Future(), False
+                w, answered = pool[k], False
+                fut: Future = Future()
                 if w.conn.poll():  # an answer first: a worker that answered and then died did answer
                     try:
                         ok, value = w.conn.recv()
@@ -184,6 +185,7 @@ def imap_processes(fn: Callable, tasks: Sequence[tuple], workers: int, *, contex
                 if not answered:
                     fut.set_exception(w.died())
                 i, w.task = w.task, None
+                assert i is not None  # only workers holding a task are waited on
                 if fresh and w.process.is_alive():
                     _stop([w])
                 if not w.process.is_alive() and queue:

@@ -88,7 +88,9 @@ def missing_requirements(distribution: str, extras: list[str]) -> list[str]:
         wanted = re.findall(r"""extra\s*==\s*["']([^"']+)["']""", marker)
         if not any(e in wanted for e in extras):
             continue
-        name = re.match(r"[A-Za-z0-9._-]+", spec.strip()).group(0)
+        if (match := re.match(r"[A-Za-z0-9._-]+", spec.strip())) is None:
+            continue  # not a requirement (PEP 508 names start with a letter or digit)
+        name = match.group(0)
         try:
             installed(name)
         except PackageNotFoundError:
@@ -110,7 +112,7 @@ def status(plugin: Plugin) -> str:
 
 
 # What each kind must provide: (method, the arguments it is called with), as in blind_cli.contracts.
-PROTOCOLS = {
+PROTOCOLS: dict[str, tuple[tuple[str, tuple[str, ...], dict[str, None]], ...]] = {
     "planners": (("plan", ("problem", "guidance", "rng"), {"budget": None}),),
     "critics": (("review", ("problem", "trajectory", "guidance"), {}),),
     "learners": (("reset", ("roadmap", "rng"), {}), ("update", ("roadmap", "guidance", "labels"), {})),

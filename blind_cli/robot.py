@@ -263,7 +263,7 @@ class Robot:
         the joints that carry spheres, and the world-frame joint Jacobian (n, 6, d) if asked."""
         model, data, moving = self.model, self.data, self._moving
         H = np.empty((len(Q), len(moving), 4, 4))
-        J = np.empty((len(Q), 6, model.nv)) if jacobians else None
+        J = np.empty((len(Q) if jacobians else 0, 6, model.nv))
         for k, qp in enumerate(self._pin_q(Q)):
             if jacobians:
                 pin.computeJointJacobians(model, data, qp)  # also runs forward kinematics
@@ -457,7 +457,7 @@ def panda_files() -> tuple[Path, Path]:
         dist = distribution("example-robot-data")
     except PackageNotFoundError:
         raise BlindError("robot 'panda' needs the example-robot-data wheel: pip install 'blind[panda]'") from None
-    urdf, srdf = Path(dist.locate_file(PANDA_URDF)), Path(dist.locate_file(PANDA_SRDF))
+    urdf, srdf = Path(str(dist.locate_file(PANDA_URDF))), Path(str(dist.locate_file(PANDA_SRDF)))  # a SimplePath
     if not urdf.exists():
         raise BlindError(f"robot 'panda': {urdf} is missing from the example-robot-data wheel")
     return urdf, srdf

@@ -583,7 +583,7 @@ def scenario_errors(path: Path) -> tuple[Scenario | None, list[str]]:
             line = f"{path}: {where if '.' in where else where + '.name'}: {exc}"
             if line not in errors:
                 errors.append(line)
-    if scenario.robot.urdf is None:
+    if scenario.robot.urdf is None and scenario.robot.name is not None:  # (a named robot: RobotSpec sets one)
         try:
             registry.get("robots", scenario.robot.name)
         except registry.PluginError as exc:
@@ -686,6 +686,7 @@ def load_scenario(path: str | Path) -> Scenario:
     scenario, errors = scenario_errors(path)
     if errors:
         raise ScenarioError(errors[0] + (f" (and {len(errors) - 1} more; run `blind validate`)" if len(errors) > 1 else ""))
+    assert scenario is not None  # no errors: it validated
     return scenario
 
 

@@ -180,21 +180,24 @@ def _p(p: float | None) -> str:
 def tables(c: Comparison):
     """Two rich tables: per method, and per pair of methods (three rows each: the two query tests, success)."""
     from rich import box
+    from rich.console import JustifyMethod
     from rich.table import Table
 
     per = Table(title=f"pooled over {len(c.directories)} result director{'y' if len(c.directories) == 1 else 'ies'}",
                 box=box.SIMPLE_HEAD, pad_edge=False,
                 caption="± one standard error; queries: a failure counted at its cap", caption_justify="left")
-    for name, justify in (("method", "left"), ("n", "right"), ("errors", "right"), ("success", "right"),
-                          ("queries", "right")):
+    columns: tuple[tuple[str, JustifyMethod], ...] = (
+        ("method", "left"), ("n", "right"), ("errors", "right"), ("success", "right"), ("queries", "right"))
+    for name, justify in columns:
         per.add_column(name, justify=justify, no_wrap=True)
-    for s in c.methods:
-        per.add_row(s.method, str(s.n), str(s.errors), _pm(s.success).lstrip("+"), _pm(s.queries).lstrip("+"))
+    for m in c.methods:
+        per.add_row(m.method, str(m.n), str(m.errors), _pm(m.success).lstrip("+"), _pm(m.queries).lstrip("+"))
     pairs = Table(title="paired differences A − B on the problems both finished", box=box.SIMPLE_HEAD,
                   pad_edge=False, caption="z = difference / its standard error; p two-sided; McNemar b/c: "
                                           "problems solved by A only / by B only", caption_justify="left")
-    for name, justify in (("A − B", "left"), ("n", "right"), ("", "left"), ("difference", "right"), ("z", "right"),
-                          ("test", "left"), ("p", "right")):
+    columns = (("A − B", "left"), ("n", "right"), ("", "left"), ("difference", "right"), ("z", "right"),
+               ("test", "left"), ("p", "right"))
+    for name, justify in columns:
         pairs.add_column(name, justify=justify, no_wrap=True)
     for p in c.pairs:
         q, s = p.queries, p.success

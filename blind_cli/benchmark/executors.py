@@ -9,17 +9,24 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterator
-from typing import Any
+from typing import Any, Protocol, TypeVar
 
-from blind_cli.benchmark.worker import EpisodeJob, error_row, run_episode
+from blind_cli.benchmark.worker import error_row, run_episode
 from blind_cli.errors import BlindError
 from blind_cli.parallel import SINGLE_THREADED as WORKER_ENV, WorkerDied, imap_processes
 
 __all__ = ["WORKER_ENV", "WorkerDied", "check_executor", "execute", "run_process_pool", "run_ray"]
 
 
-def run_process_pool(jobs: list[EpisodeJob], workers: int, work: Callable[..., dict] = run_episode,
-                     failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[EpisodeJob, dict]]:
+class Job(Protocol):
+    def arguments(self) -> tuple: ...
+
+
+J = TypeVar("J", bound=Job)  # an EpisodeJob, a plan-benchmark's PlanJob
+
+
+def run_process_pool(jobs: list[J], workers: int, work: Callable[..., dict] = run_episode,
+                     failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[J, dict]]:
     """Run ``jobs`` in a spawn-context process pool (:func:`blind_cli.parallel.imap_processes`,
     single-threaded BLAS); yield (job, result) as each finishes. A job that failed outside ``work``
     (its worker died, its result did not unpickle) is ``failed(job, exc)``, an error row: the run goes on."""
@@ -31,8 +38,8 @@ def run_process_pool(jobs: list[EpisodeJob], workers: int, work: Callable[..., d
         yield jobs[i], row
 
 
-def run_ray(jobs: list[EpisodeJob], workers: int | None, address: str | None, work: Callable[..., dict] = run_episode,
-            failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[EpisodeJob, dict]]:
+def run_ray(jobs: list[J], workers: int | None, address: str | None, work: Callable[..., dict] = run_episode,
+            failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[J, dict]]:
     """The same jobs as Ray tasks (one CPU each), on the cluster at ``address`` or a local one.
 
     The scenario and roadmap paths must be readable on every node (a shared filesystem).
@@ -50,7 +57,7 @@ def run_ray(jobs: list[EpisodeJob], workers: int | None, address: str | None, wo
     remote = ray.remote(num_cpus=1)(work)
     window = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
     queue = list(jobs)
-    pending: dict[Any, EpisodeJob] = {}
+    pending: dict[Any, J] = {}
     clean = False
     try:
         while queue or pending:
@@ -84,9 +91,9 @@ def check_executor(executor: str) -> None:
             raise BlindError("executor 'ray' needs the ray extra: pip install 'blind[ray]'")
 
 
-def execute(jobs: list[EpisodeJob], executor: str = "process", workers: int | None = None,
+def execute(jobs: list[J], executor: str = "process", workers: int | None = None,
             address: str | None = None, work: Callable[..., dict] = run_episode,
-            failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[EpisodeJob, dict]]:
+            failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[J, dict]]:
     if executor == "process":
         return run_process_pool(jobs, workers or os.cpu_count() or 1, work, failed)
     if executor == "ray":

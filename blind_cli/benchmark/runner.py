@@ -32,8 +32,7 @@ def merged_run(previous: dict | None, current: dict) -> dict:
     """What the report shows after ``current``: on the same problems, cap and critic, the methods of
     ``previous`` and ``current`` together (``-m blind+`` after ``--methods all`` adds a row; a
     method run again shows its newest configuration); anything else replaces ``previous``."""
-    same = previous is not None and all(previous.get(k) == current[k] for k in ("seeds", "max_queries", "critic"))
-    if not same:
+    if previous is None or any(previous.get(k) != current[k] for k in ("seeds", "max_queries", "critic")):
         return current
     methods = [m for m in previous["methods"] if m not in current["methods"]] + list(current["methods"])
     return {**current, "methods": methods, "configs": {**previous["configs"], **current["configs"]}}

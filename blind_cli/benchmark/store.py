@@ -139,7 +139,7 @@ class Experiment:
 
     name: str
     config_hash: str
-    max_queries: int
+    max_queries: int | None  # None: a plan benchmark (no critique loop)
     critic: str
     seed: int
     setup: str  # the scenario, as JSON
@@ -235,7 +235,7 @@ class ResultsStore:
                 "cpuinfo, date, seed, setup, max_queries, critic, config_hash) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
                 (exp.name, 0.0, None, None, 0, f"blind {__version__}", platform.node(), _cpuinfo(), _now(),
                  str(exp.seed), exp.setup, exp.max_queries, exp.critic, exp.config_hash))
-        return int(cur.lastrowid)
+        return inserted(cur)
 
     def planner_id(self, method: str, settings: dict) -> int:
         text = json.dumps(settings, sort_keys=True)
@@ -244,7 +244,7 @@ class ResultsStore:
             return int(row[0])
         with self.conn:
             cur = self.conn.execute("INSERT INTO plannerConfigs (name, settings) VALUES (?, ?)", (method, text))
-        return int(cur.lastrowid)
+        return inserted(cur)
 
     # ---- episodes ------------------------------------------------------------------------
     def finished(self, scenario: str) -> set[tuple[int, str, str]]:
@@ -271,7 +271,7 @@ class ResultsStore:
             cur = self.conn.execute(
                 f"INSERT INTO episodes ({', '.join(EPISODE_COLUMNS)}) VALUES ({', '.join('?' * len(EPISODE_COLUMNS))})",
                 [values[k] for k in EPISODE_COLUMNS])
-            episode_id = int(cur.lastrowid)
+            episode_id = inserted(cur)
             self.conn.executemany(
                 "INSERT INTO queries (episode_id, query_index, accepted, plan_status, valid_on_sensed_map, labels, "
                 "timings, violations, guidance, trajectory) VALUES (?,?,?,?,?,?,?,?,?,?)",
@@ -321,7 +321,7 @@ class ResultsStore:
             cur = self.conn.execute(
                 f"INSERT INTO plans ({', '.join(PLAN_COLUMNS)}) VALUES ({', '.join('?' * len(PLAN_COLUMNS))})",
                 [values[k] for k in PLAN_COLUMNS])
-            plan_id = int(cur.lastrowid)
+            plan_id = inserted(cur)
             self.conn.execute(
                 "INSERT INTO runs (id, experimentid, plannerid, solved, time, memory, status, plan_time) "
                 "VALUES (?,?,?,?,?,?,?,?)",
@@ -398,6 +398,12 @@ def _read_meta(path: Path, conn: sqlite3.Connection) -> dict[str, str]:
         conn.close()
         raise BlindError(f"{path}: results schema version {meta.get('schema_version')}, this blind reads {SCHEMA_VERSION}")
     return meta
+
+
+def inserted(cur: sqlite3.Cursor) -> int:
+    """The id of the row an INSERT just wrote."""
+    assert cur.lastrowid is not None, "not after an INSERT"
+    return cur.lastrowid
 
 
 def _now() -> str:

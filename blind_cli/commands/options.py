@@ -8,26 +8,31 @@ same range holds for an option and the scenario setting it overrides (``--demos`
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TypedDict
 
 import typer
-from annotated_types import Ge, Gt, Le, Lt
 
 from blind_cli.errors import BlindError
 from blind_cli.scenario import SEED_MAX, BenchmarkSpec, RoadmapSpec
 
 
-def field_range(model, name: str) -> dict[str, int | None]:
+class IntRange(TypedDict):
+    min: int | None
+    max: int | None
+
+
+def field_range(model, name: str) -> IntRange:
     """``{"min": ..., "max": ...}`` of an integer field of a schema model (for ``typer.Option``)."""
     lo = hi = None
-    for m in model.model_fields[name].metadata:
-        if isinstance(m, Ge):
-            lo = m.ge
-        elif isinstance(m, Gt):
-            lo = m.gt + 1
-        elif isinstance(m, Le):
-            hi = m.le
-        elif isinstance(m, Lt):
-            hi = m.lt - 1
+    for m in model.model_fields[name].metadata:  # annotated_types' Ge, Gt, Le, Lt (integer bounds)
+        if isinstance(ge := getattr(m, "ge", None), int):
+            lo = ge
+        if isinstance(gt := getattr(m, "gt", None), int):
+            lo = gt + 1
+        if isinstance(le := getattr(m, "le", None), int):
+            hi = le
+        if isinstance(lt := getattr(m, "lt", None), int):
+            hi = lt - 1
     return {"min": lo, "max": hi}
 
 

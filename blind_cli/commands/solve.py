@@ -108,7 +108,7 @@ def solve(
     timed = None
     if episode.success:  # only what the critic accepted is ever executed
         timed, limits = time_plan(sc.timing, robot, episode.final_trajectory, problem.planning.sensed)
-    write(episode, finished=True, timed=timed and timed.record(limits))
+    write(episode, finished=True, timed=timed.record(limits) if timed is not None else None)
     if timed is not None:
         console.print(f"timed ({timed.path}{': ' + timed.fallback if timed.fallback else ''}): {timed.duration:.2f} s,"
                       f" {len(timed.time)} samples" + (f" · wrote {export}" if export else ""))

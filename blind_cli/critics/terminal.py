@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import TextIO
+from typing import TextIO, TypeVar
 
 import numpy as np
 from pydantic import Field
@@ -39,13 +40,16 @@ YES, NO = ("y", "yes"), ("n", "no")
 _RANGE = re.compile(r"^(good|bad)\s*:\s*(\d+(\s*-\s*\d+)?(\s*,\s*\d+(\s*-\s*\d+)?)*)$")
 
 
+T = TypeVar("T")
+
+
 class CriticInputError(BlindError):
     """The person cannot be asked: no interactive terminal, or input ended before an answer."""
 
 
 def parse_range(spec: str, count: int) -> list[int]:
     """``"1-2,6"`` → [0, 1, 5] (1-based on screen, 0-based out); raises ValueError when out of 1..count."""
-    out = []
+    out: list[int] = []
     for part in spec.split(","):
         lo, _, hi = part.strip().partition("-")
         a, b = int(lo), int(hi or lo)
@@ -79,6 +83,8 @@ class TerminalCritic(PersonCritic):
             default=False, description="tests only: read answers from stdin even when it is not a terminal"
         )
 
+    options: TerminalCritic.Options  # PersonCritic.__init__ sets it; its own Options
+
     def __init__(self, options: TerminalCritic.Options | None = None, *,
                  stdin: TextIO | None = None, console: Console | None = None):
         super().__init__(options)
@@ -110,7 +116,7 @@ class TerminalCritic(PersonCritic):
                 "run it in a terminal, or use --critic oracle for unattended runs"
             )
 
-    def ask_line(self, question: str, valid, decision: bool = False) -> object:
+    def ask_line(self, question: str, valid: Callable[[str], T], decision: bool = False) -> T:
         """Ask until ``valid(answer)`` returns a value (it raises ValueError on a bad answer)."""
         console = self.console
         while True:

@@ -74,6 +74,12 @@ class _Session:
                 out["draft"] = list(self.draft)
             return out
 
+    def started_clock(self) -> Clock:
+        """The person's clock; it starts at the first answer if no page asked for the state first (a script)."""
+        if self.clock is None:
+            self.clock = Clock()
+        return self.clock
+
     def label(self, body: dict) -> dict:
         with self.lock:
             self._check(body)
@@ -81,7 +87,7 @@ class _Session:
             if not isinstance(unit, int) or not 0 <= unit < self.units or not isinstance(good, bool):
                 raise ValueError(f"expected a segment 0..{self.units - 1} and good true/false, got {body}")
             self.draft[unit] = good
-            self.clock.note(f"segment {unit + 1}", "good" if good else "bad", decision=not good)
+            self.started_clock().note(f"segment {unit + 1}", "good" if good else "bad", decision=not good)
             return {"ok": True}
 
     def submit(self, body: dict) -> dict:
@@ -94,10 +100,11 @@ class _Session:
                 raise ValueError("this trajectory passes through the sensed map: accepting it needs confirmed: true")
             labels = [True] * self.units
             if not accepted:
-                labels = body.get("labels")
-                if not (isinstance(labels, list) and len(labels) == self.units and all(isinstance(v, bool) for v in labels)):
+                given = body.get("labels")
+                if not (isinstance(given, list) and len(given) == self.units and all(isinstance(v, bool) for v in given)):
                     raise ValueError(f"expected labels: {self.units} booleans")
-            self.clock.note("verdict", ("accept" + (" (confirmed)" if self.confirm else "")) if accepted else "reject",
+                labels = given
+            self.started_clock().note("verdict", ("accept" + (" (confirmed)" if self.confirm else "")) if accepted else "reject",
                             decision=True)
             self.answer = {"accepted": accepted, "labels": labels}
             self.status, self.view = "waiting", None
@@ -165,6 +172,8 @@ class WebCritic(PersonCritic):
         port: int = Field(default=0, ge=0, le=65535, description="port on 127.0.0.1 (0: a random free one)")
         open_browser: bool = Field(default=True, description="open the page in the user's browser (when there is a display)")
         timeout_s: float | None = Field(default=None, gt=0, description="give up waiting for an answer after this long (s)")
+
+    options: WebCritic.Options  # PersonCritic.__init__ sets it; its own Options
 
     def __init__(self, options: WebCritic.Options | None = None, *, console: Console | None = None):
         super().__init__(options)
@@ -236,7 +245,8 @@ class WebCritic(PersonCritic):
                     s.status = "waiting"
                 raise CriticTimeout(f"no answer on {self.url} within {self.options.timeout_s:g} s")
         with s.lock:
-            answer, clock = s.answer, s.clock
+            answer, clock = s.answer, s.started_clock()
+        assert answer is not None  # (answered)
         return Answer(answer["accepted"], np.asarray(answer["labels"], dtype=bool),
                       clock.response(self.interface, self.options.participant, proposal.truth_good))
 

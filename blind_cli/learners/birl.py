@@ -293,6 +293,7 @@ class BIRL:
         def log_post(z):  # uniform prior on the grid: posterior ∝ likelihood
             return log_likelihood(g, edge_costs(base_s, phi_s, z * o.step), evidence, o.alpha)
 
+        assert self.z is not None  # (reset above)
         samples, lls, self.z, acceptance, evaluations = policy_walk(log_post, self.z, self.n_grid, o.samples, o.burn_in,
                                                                     self.rng)
         self.samples = samples * o.step

@@ -33,6 +33,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from ompl import base as ob, geometric as og, util as ou
@@ -43,6 +44,9 @@ from blind_cli.contracts import Guidance, PlanningProblem, PlanResult, TimeBudge
 from blind_cli.errors import BlindError
 from blind_cli.substeps import substeps
 from blind_cli.validity import CompiledValidity
+
+if TYPE_CHECKING:
+    from blind_cli.robot import Robot
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)  # the default prints debug lines on every solve
 
@@ -304,7 +308,7 @@ class SensedValidity:
     spent in them accumulates in ``seconds``, their number in ``calls``.
     """
 
-    robot: object
+    robot: Robot
     boxes: collision.Boxes
     clearance: float = 0.0
     joint_step: float = 0.02
@@ -435,7 +439,8 @@ class GuidedOMPL:
         qs, ts = self.anchors(problem, guidance, validity, rng)
         t_ik = time.perf_counter() - t0
         ompl_s = simplify_s = 0.0
-        legs, i, failed, timed_out = [], 0, False, False
+        legs: list[np.ndarray] = []
+        i, failed, timed_out = 0, False, False
         while i < len(qs) - 1:
             j = i + 1
             while True:  # plan qs[i] → qs[j]; a failed leg drops its end pose and aims at the next

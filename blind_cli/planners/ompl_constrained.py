@@ -191,7 +191,7 @@ class TubeConstraint(ob.Constraint):
         self.orientation = orientation_tolerance is not None
         self.R_a = np.asarray(start_pose, float)[:3, :3].copy()
         self.omega = pin.log3(self.R_a.T @ np.asarray(end_pose, float)[:3, :3])
-        self.weight = radius / orientation_tolerance if self.orientation else 0.0
+        self.weight = radius / orientation_tolerance if orientation_tolerance is not None else 0.0
         self.radius = float(radius)
         co_dim = len(self.normal) + (3 if self.orientation else 0)
         super().__init__(robot.dof, co_dim, float(radius))
@@ -614,7 +614,8 @@ class ConstrainedOMPL:
         across the queries of an episode: later guidances revisit most of the same vertices."""
         key = (id(problem.sensed), problem.start.tobytes(), problem.goal.tobytes())
         if getattr(self, "_memo_key", None) != key:
-            self._memo_key, self._memo_store = key, {}
+            self._memo_key = key
+            self._memo_store: dict = {}
         return self._memo_store
 
     @staticmethod
@@ -662,7 +663,8 @@ class ConstrainedOMPL:
         radii = [o.tube_radius]
         if o.fallback in ("relax", "relax-then-unconstrained"):
             radii += [o.tube_radius * o.relax_factor ** (i + 1) for i in range(o.relax_steps)]
-        spent, work, tries = 0.0, 0, []
+        spent, work = 0.0, 0
+        tries: list[tuple[float | None, str, float]] = []  # (tube radius or None, status, seconds)
         leg = Leg(None, "failed", None, "timeout")
         for i, radius in enumerate(radii):
             if budget.expired():
@@ -761,7 +763,7 @@ class ConstrainedOMPL:
         between them; checked every ``check_resolution`` rad); unconstrained legs are not counted."""
         worst = 0.0
         for leg in legs:
-            if leg.tube is None or leg.mode == "unconstrained":
+            if leg.tube is None or leg.mode == "unconstrained" or leg.path is None:
                 continue
             Q = np.vstack([subdivide(a, b, self.options.check_resolution) for a, b in zip(leg.path[:-1], leg.path[1:])])
             worst = max(worst, float(leg.tube.segment_distance(self.ee.positions(Q)).max()) - self.options.tube_radius)
@@ -788,16 +790,18 @@ class ConstrainedOMPL:
                                     int(rng.integers(2**31 - 1)), budget)
             legs = [Leg(jp.path, "unconstrained" if jp.path is not None else "failed", None, jp.status,
                         jp.seconds, jp.solve_seconds)]
-            records, skipped, approached = [legs[0].record(0, T)], [], {}
+            records, approached = [legs[0].record(0, T)], {}
+            skipped: list[int] = []
         else:
             legs, records, skipped = self.walk(problem, guidance, validity, rng, budget)
             approached = self.approached
-        failed = not legs or legs[-1].path is None
+        paths = [leg.path for leg in legs if leg.path is not None]
+        failed = not legs or len(paths) < len(legs)  # (walk stops at the first leg that fails)
         if failed:
             s = np.linspace(0.0, 1.0, T + 1)[:, None]
             W = (1.0 - s) * problem.start + s * problem.goal
         else:
-            W = np.vstack([leg.path if k == 0 else leg.path[1:] for k, leg in enumerate(legs)])
+            W = np.vstack([path if k == 0 else path[1:] for k, path in enumerate(paths)])
         obstacle, self_d = validity.path_clearance(W)
         violations = {
             "collision": max(0.0, o.clearance - float(obstacle.min(initial=np.inf))),

@@ -149,7 +149,7 @@ class Roadmap(KeyposeGraph):
         """
         if len(poses) == 0:
             raise RoadmapError("a roadmap needs at least one demo")
-        parts = {name: [] for name in ("positions", "quaternions", "t", "demo", "index", "configurations")}
+        parts: dict[str, list] = {name: [] for name in ("positions", "quaternions", "t", "demo", "index", "configurations")}
         edges, offset = [], 0
         for d, pose in enumerate(poses):
             pose = np.asarray(pose, dtype=float)

@@ -73,11 +73,11 @@ def guidance_search(g: ConnectedRoadmap, costs: np.ndarray, n_waypoints: int) ->
         if not np.isfinite(table[T][g.start]):
             raise BlindError(f"every start-goal path of the roadmap has more than {T} edges; use more waypoints")
         vertices, edges = _walk(g, costs, lambda step: table[T - step - 1])
-    vertices = np.asarray(vertices, dtype=np.int64)
+    path = np.asarray(vertices, dtype=np.int64)
     return Guidance(
-        vertices=vertices,
+        vertices=path,
         edges=np.asarray(edges, dtype=np.int64),
-        timesteps=guidance_timesteps(g.t[vertices], T),
-        poses=g.poses(vertices),
-        configurations=g.configurations[vertices].copy(),
+        timesteps=guidance_timesteps(g.t[path], T),
+        poses=g.poses(path),
+        configurations=g.configurations[path].copy(),
     )

@@ -16,9 +16,9 @@ def queries_boxplot(episodes: list[dict[str, Any]], methods: list[str], path: Pa
     (queries are small integers, so a bare box hides how many problems sit on each value)."""
     rows = [[e for e in episodes if e["method"] == m and e["error"] is None] for m in methods]
     cap = max((e["max_queries"] for r in rows for e in r), default=10)
-    data = [capped_queries([e["success"] for e in r], np.array([e["queries"] for e in r]),
-                           np.array([e["max_queries"] for e in r])) for r in rows]
     solved = [np.array([bool(e["success"]) for e in r], dtype=bool) for r in rows]
+    data = [capped_queries(ok, np.array([e["queries"] for e in r]), np.array([e["max_queries"] for e in r]))
+            for ok, r in zip(solved, rows)]
 
     pad = max(0.3, 0.1 * cap)  # room above the cap for the failure counts
     fig, ax = plt.subplots(figsize=(max(5.0, 1.6 + 1.5 * len(methods)), 4.6), dpi=150)
@@ -38,7 +38,7 @@ def queries_boxplot(episodes: list[dict[str, Any]], methods: list[str], path: Pa
         ax.scatter(x[~ok], np.full((~ok).sum(), cap), s=12, marker="x", color="#c0392b", alpha=0.6, zorder=4,
                    label=f"failure, drawn at the cap ({cap})" if p == 1 else None)
         if (~ok).any():
-            ax.text(p, cap + 0.25 * pad, f"{(~ok).sum()} failed", color="#c0392b", fontsize=7, ha="center", va="bottom")
+            ax.text(float(p), cap + 0.25 * pad, f"{(~ok).sum()} failed", color="#c0392b", fontsize=7, ha="center", va="bottom")
     ax.axhline(cap, color="#c0392b", linestyle=":", linewidth=1, zorder=1)
     labels = [f"{m}\nsuccess {ok.mean():.2f}\nn={len(ok)}" if len(ok) else f"{m}\nn=0" for m, ok in zip(methods, solved)]
     ax.set_xticks(pos, labels, fontsize=8)

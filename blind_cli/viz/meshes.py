@@ -29,11 +29,10 @@ def _rpy(r: float, p: float, y: float) -> np.ndarray:
 def collision_meshes(urdf: Path, packages: dict[str, Path]) -> dict[str, tuple[Path, np.ndarray]]:
     """link → (mesh file, its origin in the link frame (4,4)) from a URDF's ``<collision>`` meshes;
     ``packages`` resolves ``package://name/...``."""
-    out = {}
+    out: dict[str, tuple[Path, np.ndarray]] = {}
     for link in ET.parse(urdf).getroot().iter("link"):
         col = link.find("collision")
-        mesh = None if col is None else col.find("geometry/mesh")
-        if mesh is None:
+        if col is None or (mesh := col.find("geometry/mesh")) is None:
             continue
         name = mesh.get("filename", "")
         if name.startswith("package://"):
@@ -48,8 +47,8 @@ def collision_meshes(urdf: Path, packages: dict[str, Path]) -> dict[str, tuple[P
         if origin is not None:
             pose[:3, :3] = _rpy(*(float(v) for v in origin.get("rpy", "0 0 0").split()))
             pose[:3, 3] = [float(v) for v in origin.get("xyz", "0 0 0").split()]
-        if path.exists():
-            out[link.get("name")] = (path, pose)
+        if path.exists() and (link_name := link.get("name")) is not None:
+            out[link_name] = (path, pose)
     return out
 
 
@@ -97,7 +96,7 @@ def _mesh_sources(robot_name: str) -> dict[str, tuple[Path, np.ndarray]]:
                 **collision_meshes(root / "robots" / "fetch_camera.urdf", packages)}
     if robot_name == "panda":
         try:
-            share = Path(distribution("example-robot-data").locate_file("cmeel.prefix/share/example-robot-data"))
+            share = Path(str(distribution("example-robot-data").locate_file("cmeel.prefix/share/example-robot-data")))
         except PackageNotFoundError:
             return {}
         urdf = share / "robots" / "panda_description" / "urdf" / "panda.urdf"

@@ -99,7 +99,8 @@ def _read_ply(path: Path) -> np.ndarray:
         if f.readline().strip() != b"ply":
             raise BlindError(f"{path}: not a PLY file (the first line is not 'ply')")
         header = _header_lines(f, b"END_HEADER")
-        fmt, elements = None, []  # [(name, count, [(prop, dtype) or (prop, None) for lists])]
+        fmt = None
+        elements: list[tuple[str, int, list[tuple[str, str | None]]]] = []  # (name, count, [(prop, dtype or None: a list)])
         for line in header:
             words = line.split()
             if not words:
@@ -124,15 +125,15 @@ def _read_ply(path: Path) -> np.ndarray:
             if data.shape != (count, len(props)):
                 raise BlindError(f"{path}: expected {count} vertices of {len(props)} values, read {data.shape}")
             return data[:, [names.index(k) for k in "xyz"]]
-        order = {"binary_little_endian": "<", "binary_big_endian": ">"}.get(fmt)
+        order = {"binary_little_endian": "<", "binary_big_endian": ">"}.get(fmt or "")
         if order is None:
             raise BlindError(f"{path}: unknown PLY format {fmt!r}")
-        dtype = np.dtype([(p, order + t) for p, t in props])
+        dtype = np.dtype([(p, order + t) for p, t in props if t is not None])  # (none is: checked above)
         raw = f.read(dtype.itemsize * count)
         if len(raw) < dtype.itemsize * count:
             raise BlindError(f"{path}: truncated: {count} vertices announced, {len(raw) // dtype.itemsize} present")
-        data = np.frombuffer(raw, dtype=dtype, count=count)
-        return np.stack([data[k].astype(float) for k in "xyz"], axis=1)
+        records = np.frombuffer(raw, dtype=dtype, count=count)  # structured: a field per property
+        return np.stack([records[k].astype(float) for k in "xyz"], axis=1)
 
 
 def _read_pcd(path: Path) -> np.ndarray:
@@ -163,8 +164,8 @@ def _read_pcd(path: Path) -> np.ndarray:
         raw = f.read(dtype.itemsize * n)
         if len(raw) < dtype.itemsize * n:
             raise BlindError(f"{path}: truncated: {n} points announced, {len(raw) // dtype.itemsize} present")
-        data = np.frombuffer(raw, dtype=dtype, count=n)
-        return np.stack([data[k].astype(float) for k in "xyz"], axis=1)
+        records = np.frombuffer(raw, dtype=dtype, count=n)  # structured: a field per column
+        return np.stack([records[k].astype(float) for k in "xyz"], axis=1)
 
 
 def read_depth(path: str | Path, scale: float) -> np.ndarray:

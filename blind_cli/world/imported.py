@@ -57,7 +57,8 @@ def robot_spec(scene: ImportedScene, request: MotionRequest | None, robot: str |
 
 
 def configurations(spec: RobotSpec, request: MotionRequest, source: str) -> tuple[list[float], list[float]]:
-    """Start and goal of a request in the planning joints' order."""
+    """Start and goal of a request in the planning joints' order (``spec`` a named robot: robot_spec's)."""
+    assert spec.name is not None
     joints = spec.planning_joints or list(_default_robot(spec.name).joint_names)
     missing = [j for j in joints if j not in request.start]
     if missing:
@@ -68,7 +69,7 @@ def configurations(spec: RobotSpec, request: MotionRequest, source: str) -> tupl
 def primitive_entry(o: Obstacle) -> dict:
     """One ``scene.objects`` entry of a scenario file."""
     rpy = Rotation.from_matrix(o.pose[:3, :3]).as_euler("xyz")  # pose_matrix's convention
-    entry = {"name": o.name, "type": o.type, "size": [float(s) for s in o.size],
+    entry: dict[str, object] = {"name": o.name, "type": o.type, "size": [float(s) for s in o.size],
              "pose": {"position": [float(v) for v in o.pose[:3, 3]], "rpy": [float(v) for v in rpy]}}
     if not o.sensed:
         entry["sensed"] = False

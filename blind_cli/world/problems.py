@@ -69,7 +69,7 @@ def train_seeds(scenario: Scenario, n: int) -> list[int]:
     return seeds
 
 
-test_seeds.__test__ = False  # not a pytest test, despite its name
+test_seeds.__test__ = False  # type: ignore[attr-defined]  # not a pytest test, despite its name
 
 
 def _assert_disjoint(scenario: Scenario, n: int) -> None:
@@ -121,6 +121,7 @@ def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.r
     region: RegionSpec = getattr(spec, which)
     if region.configuration is not None:
         return given_configuration(scenario, robot, which), 0
+    assert region.center is not None  # RegionSpec: a centre unless a configuration is given
     confirm = confirm or (lambda q: True)
     for attempt in range(1, spec.ik_attempts + 1):
         target = region_pose(region, scene, rng, spec.orientation_tolerance)

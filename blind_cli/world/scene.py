@@ -49,7 +49,7 @@ class Obstacle:
         return (isinstance(other, Obstacle) and (self.name, self.type, self.size, self.sensed)
                 == (other.name, other.type, other.size, other.sensed) and np.array_equal(self.pose, other.pose))
 
-    __hash__ = None
+    # (an __eq__ of its own makes instances unhashable, as they hold arrays)
 
     @classmethod
     def from_spec(cls, spec: Primitive, index: int = 0) -> Obstacle:
@@ -117,7 +117,7 @@ class Scene:
         return (isinstance(other, Scene) and self.obstacles == other.obstacles
                 and np.array_equal(self.transform, other.transform))
 
-    __hash__ = None
+    # (an __eq__ of its own makes instances unhashable, as they hold arrays)
 
     @property
     def sensed(self) -> tuple[Obstacle, ...]:

@@ -376,6 +376,7 @@ def scan_poses(robot, q, sensor: SensorSpec) -> np.ndarray:
 def check_mapping(scenario: Scenario, readings: list[np.ndarray], poses: np.ndarray) -> None:
     """Fail with one line, before OctoMap allocates, if the readings would trace more cells than the
     memory limit holds (each reading crosses at most its length / resolution + 1 cells)."""
+    assert scenario.sensor.type == "camera", "the simulated camera's readings"
     res = scenario.sensor.resolution
     cells = sum(float(np.sum(np.linalg.norm(r - p[:3, 3], axis=1))) / res + len(r) for r, p in zip(readings, poses))
     resources.check(resources.octree_bytes(cells),
@@ -387,6 +388,7 @@ def sense(scenario: Scenario, camera_pose: np.ndarray, scene: Scene) -> SensedMa
     """What the robot's depth camera at ``camera_pose`` (4,4) — or at each of the views (K,4,4) of
     a head scan, fused into one OctoMap — learns about ``scene``: a SensedMap."""
     sensor = scenario.sensor
+    assert sensor.type == "camera", "recorded sensor data is read by recorded_map"
     poses = np.array(camera_pose, dtype=float).reshape(-1, 4, 4)
     camera_pose = poses[0]
     readings = [depth_readings(sensor, pose, scene.sensed) for pose in poses]
@@ -496,6 +498,7 @@ def read_octree(path: str | Path):
 
 def recorded_file(scenario: Scenario) -> Path:
     """The data file of a recorded sensor, relative to the scenario file (absolute as given)."""
+    assert scenario.sensor.type != "camera", "a recorded sensor"
     path = Path(scenario.sensor.file)
     return path if path.is_absolute() else Path(scenario.source).parent / path
 
@@ -515,6 +518,7 @@ def recorded_map(scenario: Scenario) -> SensedMap:
     from blind_cli.world.cloud_files import read_depth, read_points
 
     spec, path = scenario.sensor, recorded_file(scenario)
+    assert spec.type != "camera"  # (recorded_file says so)
     if not path.is_file():
         raise BlindError(f"{scenario.source}: sensor.file: {path} not found")
     key = (str(path.resolve()), path.stat().st_mtime_ns, spec.model_dump_json())

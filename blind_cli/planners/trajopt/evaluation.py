@@ -181,10 +181,10 @@ class Terms:
         if len(steps) == 0 or np.any(counts != counts[0]):
             raise ValueError("second-order terms must cover the same waypoints")
         K, m = len(steps), int(counts[0])
-        e = np.concatenate(e)[order].reshape(K, m)
+        residual = np.concatenate(e)[order].reshape(K, m)
         J = np.concatenate(g)[order].reshape(K, m, self.d)
         JJt = J @ J.transpose(0, 2, 1) + damping * np.eye(m)
-        step = -np.einsum("kmd,km->kd", J, np.linalg.solve(JJt, e[..., None])[..., 0])
+        step = -np.einsum("kmd,km->kd", J, np.linalg.solve(JJt, residual[..., None])[..., 0])
         X = X.copy()
         X[steps] = np.clip(X[steps] + step, self.lower, self.upper)
         return X
@@ -192,7 +192,7 @@ class Terms:
     def assemble(self, rows: list[Rows]) -> Linear:
         """Stack the terms' rows into COO triplets over the free variables (no loops over pairs)."""
         out = {}
-        blocks = {}
+        blocks: dict[str, tuple[str, int, int]] = {}
         for penalty in ("hinge", "abs"):
             vals, r_idx, cols, data, weights, scaled, offset = [], [], [], [], [], [], 0
             for term, r in zip(self.terms, rows):

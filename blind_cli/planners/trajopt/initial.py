@@ -42,9 +42,9 @@ def guided_initial(problem: PlanningProblem, guidance: Guidance, rng: np.random.
     elif init_ik == "chain":
         Q = chained(problem, guidance, Q, tau, rng, position_only)
     t = np.arange(T + 1)
-    k = np.clip(np.searchsorted(tau, t, side="right") - 1, 0, len(tau) - 2)
-    s = ((t - tau[k]) / (tau[k + 1] - tau[k]))[:, None]
-    return (1.0 - s) * Q[k] + s * Q[k + 1]
+    seg = np.clip(np.searchsorted(tau, t, side="right") - 1, 0, len(tau) - 2)  # the segment of each timestep
+    s = ((t - tau[seg]) / (tau[seg + 1] - tau[seg]))[:, None]
+    return (1.0 - s) * Q[seg] + s * Q[seg + 1]
 
 
 def chained(problem: PlanningProblem, guidance: Guidance, Q: np.ndarray, tau: np.ndarray,

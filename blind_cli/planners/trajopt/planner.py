@@ -143,6 +143,7 @@ class TrajOpt:
                 best, best_valid = result, bool(valid)
             if best.feasible(o.constraint_tolerance) and best_valid:
                 break
+        assert best is not None  # attempt 0 always runs
         ev = best.evaluation
         if best.feasible(o.constraint_tolerance):
             status = PlanResult.CONVERGED

@@ -36,6 +36,7 @@ from blind_cli.collision import sphere_box_pairs_sd, swept_pairs_sd
 from blind_cli.contracts import Guidance, PlanningProblem
 
 if TYPE_CHECKING:  # pragma: no cover
+    from blind_cli.collision import Boxes
     from blind_cli.planners.trajopt.planner import TrajOpt
 
 KINDS = ("collision", "swept_collision", "self_collision", "pose_position", "pose_orientation", "joint_limits")
@@ -226,7 +227,7 @@ class SphereBoxes:
     """Robot spheres against the sensed map's boxes; what :class:`BoxCollision` and
     :class:`SweptBoxCollision` share, and its signed distances computed once per trajectory."""
 
-    boxes: object  # collision.Boxes
+    boxes: Boxes
     radii: np.ndarray  # (S,)
     safe_distance: float  # d_s
     near: float  # d_s + check distance: pairs farther than this do not enter the QP
