@@ -1,4 +1,7 @@
-"""A per-user cache of task-model roadmaps, keyed by everything that shapes the demonstrations."""
+"""A per-user cache of task-model roadmaps, keyed by everything that shapes the demonstrations, and
+the roadmaps shipped with blind for the bundled scenarios' exact settings (``blind_cli/roadmaps/``,
+built by ``tools/bundled_roadmap.py``): a first ``blind solve`` of the default scenario loads one
+instead of planning its demonstrations."""
 
 from __future__ import annotations
 
@@ -10,6 +13,8 @@ from pathlib import Path
 from blind_cli.demos import DEMOS_VERSION
 from blind_cli.scenario import Scenario
 from blind_cli.world.sensor import recorded_file
+
+BUNDLED = Path(__file__).resolve().parent / "roadmaps"
 
 
 def cache_dir() -> Path:
@@ -43,16 +48,31 @@ def roadmap_key(scenario: Scenario) -> str:
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def roadmap_file_name(scenario: Scenario) -> str:
+    return f"{scenario.name}-{roadmap_key(scenario)}.roadmap.npz"
+
+
+def bundled_roadmap(scenario: Scenario) -> Path | None:
+    """The roadmap shipped with blind for exactly this scenario's demonstration settings, or None."""
+    path = BUNDLED / roadmap_file_name(scenario)
+    return path if path.is_file() else None
+
+
 def cached_roadmap(scenario: Scenario, robot, console=None, jobs: int | None = None):
-    """The scenario's roadmap from the cache, built (and cached) when missing."""
+    """The scenario's roadmap from the cache, else the one shipped for its settings, else built
+    (and cached)."""
     from blind_cli.demos import build_roadmap, short_roadmap
     from blind_cli.roadmap import Roadmap
 
-    path = cache_dir() / f"{scenario.name}-{roadmap_key(scenario)}.roadmap.npz"
+    path = cache_dir() / roadmap_file_name(scenario)
     if path.exists():
         if console is not None:
             console.print(f"roadmap: {path} (cached)")
         roadmap = Roadmap.load(path)
+    elif (shipped := bundled_roadmap(scenario)) is not None:
+        if console is not None:
+            console.print(f"roadmap: {shipped} (shipped with blind for these settings)")
+        roadmap = Roadmap.load(shipped)
     else:
         if console is not None:
             console.print(f"roadmap: building {scenario.roadmap.demos} demonstrations (cached afterwards in {path})")
