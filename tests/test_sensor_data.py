@@ -169,6 +169,13 @@ def test_bad_data_is_one_error_line(tmp_path):
                                          b"property float x\nproperty float y\nproperty float z\nend_header\n\0\0")
     with pytest.raises(BlindError, match="truncated"):
         read_points(tmp_path / "short.ply")
+    (tmp_path / "odd.ply").write_text("ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\n"
+                                      "property float y\nproperty float z\nend_header\n1 2 3\n")
+    with pytest.raises(BlindError, match="PLY property 'x' has type 'float128'; expected one of char"):
+        read_points(tmp_path / "odd.ply")  # was "cannot read the point cloud: 'float128'"
+    (tmp_path / "nosize.pcd").write_text("FIELDS x y z\nTYPE F F F\nPOINTS 1\nDATA ascii\n1 2 3\n")
+    with pytest.raises(BlindError, match="the PCD header has no SIZE line"):
+        read_points(tmp_path / "nosize.pcd")  # was "cannot read the point cloud: 'SIZE'"
 
 
 @pytest.mark.parametrize("sensor, message", [

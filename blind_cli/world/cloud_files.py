@@ -112,6 +112,9 @@ def _read_ply(path: Path) -> np.ndarray:
             elif words[0] == "property" and elements:
                 if words[1] == "list":
                     elements[-1][2].append((words[-1], None))
+                elif words[1] not in _PLY_TYPES:
+                    raise BlindError(f"{path}: PLY property {words[-1]!r} has type {words[1]!r}; expected one of "
+                                     f"{', '.join(_PLY_TYPES)}")
                 else:
                     elements[-1][2].append((words[2], _PLY_TYPES[words[1]]))
         if not elements or elements[0][0] != "vertex":
@@ -147,6 +150,11 @@ def _read_pcd(path: Path) -> np.ndarray:
         names = fields.get("FIELDS", [])
         if not {"x", "y", "z"} <= set(names):
             raise BlindError(f"{path}: the PCD FIELDS need x, y and z, got {names}")
+        missing = [key for key in ("SIZE", "TYPE", "POINTS", "DATA") if not fields.get(key)]
+        if missing:
+            raise BlindError(f"{path}: the PCD header has no {', '.join(missing)} line")
+        if unknown := sorted(set(fields["TYPE"]) - set("FIU")):
+            raise BlindError(f"{path}: PCD TYPE {', '.join(unknown)}; expected F, I or U")
         sizes = [int(s) for s in fields["SIZE"]]
         types = fields["TYPE"]
         counts = [int(c) for c in fields.get("COUNT", ["1"] * len(names))]
