@@ -66,6 +66,19 @@ def test_an_output_directory_that_is_a_file_is_one_line(monkeypatch, capsys, tmp
     assert taken.read_text() == "mine"
 
 
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc, where no directory can be made")
+@pytest.mark.parametrize("command", ["solve", "plan", "inspect", "build-roadmap", "benchmark"])
+def test_an_output_directory_that_cannot_be_made_is_one_line_before_any_work(monkeypatch, capsys, command):
+    """Even root cannot make a directory in /proc: inspect used to sense and draw, then fail writing
+    its picture with a FileNotFoundError traceback."""
+    out = "/proc/blind-cannot/out" + (".npz" if command == "build-roadmap" else "")
+    option = "--output" if command == "benchmark" else "--out"
+    code, stdout, err = blind(monkeypatch, capsys, command, "fetch_box", "-o", out)
+    where = "/proc/blind-cannot" if command == "build-roadmap" else out
+    assert code == 2 and err.strip() == f"error: {option} {where}: cannot create the directory: No such file or directory"
+    assert "roadmap" not in stdout and "problem" not in stdout  # nothing was done first
+
+
 def test_benchmark_and_build_roadmap_refuse_an_output_of_the_wrong_kind(monkeypatch, capsys, tmp_path):
     taken = tmp_path / "taken"
     taken.write_text("mine")

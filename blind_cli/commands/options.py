@@ -57,11 +57,21 @@ def output_directory(path: Path, option: str = "--out", create: bool = True) -> 
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise BlindError(f"{option} {path}: is a file, expected a directory (or a path that does not exist yet)")
-    if create:
-        try:
-            path.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise BlindError(f"{option} {path}: cannot create the directory: {exc.strerror or exc}") from None
+    missing, ancestor = [], path  # the directories to create, deepest first
+    while not ancestor.exists():
+        missing.append(ancestor)
+        ancestor = ancestor.parent
+    made = []
+    try:
+        for directory in reversed(missing):
+            directory.mkdir(exist_ok=True)
+            made.append(directory)
+    except OSError as exc:
+        raise BlindError(f"{option} {path}: cannot create the directory: {exc.strerror or exc}") from None
+    finally:
+        if not create:  # only the check: made and removed again, so the failure shows before any work
+            for directory in reversed(made):
+                directory.rmdir()
     return path
 
 
