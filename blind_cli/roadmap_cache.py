@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 
 from blind_cli.demos import DEMOS_VERSION
+from blind_cli.errors import BlindError
 from blind_cli.scenario import Scenario
 from blind_cli.world.sensor import recorded_file
 
@@ -48,6 +49,17 @@ def roadmap_key(scenario: Scenario) -> str:
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def writable_cache(directory: Path) -> None:
+    """The cache directory, created; one line naming ``BLIND_CACHE`` when it cannot be."""
+    if directory.exists() and not directory.is_dir():
+        raise BlindError(f"roadmap cache {directory}: is a file, expected a directory (BLIND_CACHE chooses another)")
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BlindError(f"roadmap cache {directory}: cannot create the directory: {exc.strerror or exc} "
+                         "(BLIND_CACHE chooses another)") from None
+
+
 def roadmap_file_name(scenario: Scenario) -> str:
     return f"{scenario.name}-{roadmap_key(scenario)}.roadmap.npz"
 
@@ -74,12 +86,12 @@ def cached_roadmap(scenario: Scenario, robot, console=None, jobs: int | None = N
             console.print(f"roadmap: {shipped} (shipped with blind for these settings)")
         roadmap = Roadmap.load(shipped)
     else:
+        writable_cache(path.parent)  # before minutes of planning, not after
         if console is not None:
             console.print(f"roadmap: building {scenario.roadmap.demos} demonstrations (cached afterwards in {path})")
         roadmap, _summary = build_roadmap(scenario, robot, scenario.roadmap.demos, scenario.seeds.train,
                                           jobs=jobs or os.cpu_count() or 1,
                                           progress=console if console is not None else False)
-        path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp.npz")
         roadmap.save(tmp)
         tmp.replace(path)  # a half-written cache file is never picked up

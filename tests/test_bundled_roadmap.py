@@ -8,9 +8,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from rich.console import Console
 
 from blind_cli import roadmap_cache
+from blind_cli.errors import BlindError
 from blind_cli.roadmap import Roadmap
 from blind_cli.scenario import load_scenario, resolve_scenario, with_demos
 
@@ -59,3 +61,12 @@ def test_every_shipped_roadmap_is_for_its_scenario_s_current_settings():
         sc = load_scenario(resolve_scenario(name))
         assert path.name == roadmap_cache.roadmap_file_name(sc), f"{path}: stale; run python tools/bundled_roadmap.py"
         assert Roadmap.load(path).metadata["demos_requested"] == sc.roadmap.demos
+
+
+def test_a_cache_that_cannot_be_written_is_one_line_before_any_demonstration(scenario, tmp_path, monkeypatch):
+    """BLIND_CACHE naming a file used to cost the whole build, then a FileExistsError traceback."""
+    (tmp_path / "a-file").write_text("mine")
+    monkeypatch.setenv("BLIND_CACHE", str(tmp_path / "a-file"))
+    monkeypatch.setattr(roadmap_cache, "BUNDLED", tmp_path / "nothing-shipped")
+    with pytest.raises(BlindError, match=r"roadmap cache .*a-file: is a file, expected a directory \(BLIND_CACHE"):
+        roadmap_cache.cached_roadmap(with_demos(scenario, 1), robot=None)  # robot=None: it never got to building
