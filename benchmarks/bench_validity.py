@@ -111,17 +111,17 @@ def main() -> None:
     assert np.array_equal(before.configurations_valid(Q), after.configurations_valid(Q)), "verdicts differ"
     assert [before.segment_valid(a, b) for a, b in motions] == [after.segment_valid(a, b) for a, b in motions]
 
-    cases = [q for q in Q[:50]]
+    cases = list(Q[:50])
     rows = []
-    for name, fn_before, fn_after, n in [
+    for name, fn, _, n in [
         ("one configuration", lambda v: [v.is_valid(q) for q in cases], None, len(cases)),
         ("a batch of 1000 configurations", lambda v: v.configurations_valid(Q), None, 1),
         (f"one motion (RRTConnect's, {len(motions)} recorded)", lambda v: [v.segment_valid(a, b) for a, b in motions],
          None, len(motions)),
     ]:
         reps_before = max(3, args.repeats // 20)
-        tb = median_seconds(lambda: fn_before(before), reps_before, warmup=True) / n
-        ta = median_seconds(lambda: fn_before(after), args.repeats, warmup=True) / n
+        tb = median_seconds(lambda fn=fn: fn(before), reps_before, warmup=True) / n
+        ta = median_seconds(lambda fn=fn: fn(after), args.repeats, warmup=True) / n
         rows.append((name, tb, ta))
 
     def solve(v, seed):

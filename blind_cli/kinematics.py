@@ -42,7 +42,7 @@ class Chain:
     sphere_local: np.ndarray  # (S,3) centre in its joint's frame
 
     @classmethod
-    def from_model(cls, model: pin.Model, joint_names: list[str], sphere_joint, sphere_local) -> "Chain":
+    def from_model(cls, model: pin.Model, joint_names: list[str], sphere_joint, sphere_local) -> Chain:
         """From a pinocchio model whose joints are exactly the 1-DOF planning joints ``joint_names``."""
         J = model.njoints
         data = model.createData()

@@ -23,8 +23,8 @@ import numpy as np
 import pinocchio as pin
 
 from blind_cli.description import CameraMount, RobotDescription, mount_placement, resolve
-from blind_cli.kinematics import Chain
 from blind_cli.errors import BlindError
+from blind_cli.kinematics import Chain
 
 FETCH_DIR = Path(__file__).resolve().parent / "robots" / "fetch"
 FETCH_GROUP = ["torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",

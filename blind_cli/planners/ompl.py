@@ -268,7 +268,7 @@ def _termination(planner: str, timeout: float, max_checks: int | None, counter: 
     """OMPL's wall-clock condition, or'ed with the work bound ``counter[0] >= max_checks`` when
     :func:`work_bounded`."""
     wall = ob.timedPlannerTerminationCondition(float(timeout))
-    if not work_bounded(planner, max_checks):
+    if max_checks is None or not work_bounded(planner, max_checks):
         return wall
     work = ob.PlannerTerminationCondition(lambda: counter[0] >= max_checks)
     return ob.plannerOrTerminationCondition(work, wall)
