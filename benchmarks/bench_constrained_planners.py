@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     for planner in a.planners.split(","):
         for space in a.spaces.split(","):
             solved, work, cpu, worst, same = 0, [], [], 0.0, 0
-            for i, (qa, qb, Fa, Fb) in enumerate(cases):
+            for i, (qa, qb, _, Fb) in enumerate(cases):
                 runs = []
                 for _ in range(2):
                     c = time.process_time()

@@ -8,8 +8,8 @@ import pinocchio as pin
 import pytest
 
 from blind_cli import collision
-from blind_cli.planners.ompl import ARC_TOLERANCE, BEND, SensedValidity
 from blind_cli.box_distance import box_sd_values, segment_box_sd
+from blind_cli.planners.ompl import ARC_TOLERANCE, BEND, SensedValidity
 from blind_cli.validity import CompiledValidity
 
 
