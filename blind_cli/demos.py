@@ -43,8 +43,9 @@ from blind_cli.errors import BlindError
 from blind_cli.scenario import Scenario
 
 DEMO_PRELOAD = ("blind_cli.demos", "blind_cli.validity", "blind_cli.planners.ompl", "blind_cli.world.problems")
-#: The demo procedure's version, part of the roadmap cache key (2: solves bounded by validity checks).
-DEMOS_VERSION = 2
+#: The demo procedure's version, part of the roadmap cache key (2: solves bounded by validity checks;
+#: 3: the planner's chord tolerance 1 mm, was 5 mm).
+DEMOS_VERSION = 3
 TRUTH_JOINT_STEP = 0.01  # rad; the truth check is finer than the planner's 0.02
 TRUTH_POINT_STEP = 0.01  # m
 

@@ -57,8 +57,10 @@ GEOMETRIC_PLANNERS: tuple[str, ...] = tuple(
 
 #: The swept capsules of the checks are chords of the spheres' arcs: the checks keep this much
 #: extra distance (m) from the sensed boxes, and sub-steps are short enough (:data:`BEND`) that no
-#: arc leaves its chord by more.
-ARC_TOLERANCE = 5e-3
+#: arc leaves its chord by more. 1 mm (was 5 mm): MotionBenchMaker's goals sit 1–5 mm from their
+#: obstacles, and half of its `box` problems had a start or goal inside a 5 mm margin; the finer
+#: sub-steps cost ~2.2x more per motion, cheap with the compiled check.
+ARC_TOLERANCE = 1e-3
 #: Largest distance (m) of any robot sphere from any joint axis that moves it (Fetch: ~1.1 m).
 REACH = 1.5
 #: ℓ1 joint step (rad) of a sub-step at which an arc stays within ARC_TOLERANCE of its chord:
