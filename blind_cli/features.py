@@ -109,3 +109,29 @@ def paper_rbf_features(positions_a: np.ndarray, positions_b: np.ndarray, sensed)
     sigma = np.maximum((hi - lo) / (np.array(RBF_GRID) - 1), 1e-3)
     rbf = np.exp(-0.5 * ((((mid[:, None, :] - centres[None]) / sigma) ** 2).sum(axis=2)))
     return np.column_stack([paper_features(a, b, sensed), rbf])
+
+
+def box_frame(points: np.ndarray, sensed) -> np.ndarray:
+    """``points`` (n,3) in the frame of the sensed box: origin at the centre of the occupied
+    voxels' footprint, x along its principal axis (:func:`blind_cli.registration.footprint_frame`),
+    z up; the base frame itself when the map has too few occupied voxels to fix one."""
+    from blind_cli.registration import footprint_frame
+
+    frame = footprint_frame(np.asarray(sensed.occupied)) if hasattr(sensed, "occupied") else None
+    p = np.asarray(points, dtype=float)
+    if frame is None:
+        return p
+    c, s = np.cos(frame[2]), np.sin(frame[2])
+    d = p[:, :2] - frame[:2]
+    return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], p[:, 2]])
+
+
+@feature_set("paper-box", names=tuple(f"{n} (box)" for n in paper_features.names))
+def paper_box_features(positions_a: np.ndarray, positions_b: np.ndarray, sensed) -> np.ndarray:
+    """The paper's five with the positions in the frame of the sensed box (:func:`box_frame`)
+    instead of the robot base: an edge that the registration moves with the box keeps its
+    features from problem to problem, so a reward learned on one box means the same on the next."""
+    a, b = box_frame(positions_a, sensed), box_frame(positions_b, sensed)
+    spatial = np.abs(a + b)
+    in_m = (known_fraction(positions_a, positions_b, sensed) == 1.0).astype(float)
+    return np.column_stack([spatial, in_m, 1.0 - in_m])

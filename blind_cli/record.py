@@ -47,6 +47,7 @@ def critique_record(q: Query) -> dict[str, Any]:
         "good": units.labels(q.critique.segment_labels).tolist(),
         "waypoints": [[first, last + 1] for first, last in spans],
         "roadmap_edges": None if q.guidance is None else [int(e) for e in q.guidance.edges],
+        "roadmap_vertices": None if q.guidance is None else [int(v) for v in q.guidance.vertices],
         "unit_of_segment": (units.of_segment + 1).tolist(),
     }
 

@@ -21,6 +21,7 @@ CORE = ("blind_cli.contracts", "blind_cli.errors", "blind_cli.loop", "blind_cli.
         "blind_cli.registration", "blind_cli.registry", "blind_cli.record", "blind_cli.roadmap",
         "blind_cli.planners", "blind_cli.learners", "blind_cli.critics", "blind_cli.viz",
         "blind_cli.robot", "blind_cli.kinematics", "blind_cli.validity", "blind_cli.box_distance", "blind_cli.description", "blind_cli.timing", "blind_cli.world.cloud_files")
+CORE += ("blind_cli.session",)  # a session's memory wraps the learners (blind_cli.session)
 # What the planners and learners must never import: the true scene, and whoever holds it.
 TRUTH = ("blind_cli.world.scene", "blind_cli.world.problems", "blind_cli.critics", "blind_cli.demos",
          "blind_cli.scenario", "blind_cli.benchmark")
@@ -119,7 +120,8 @@ def test_the_core_does_not_read_the_scenario_schema(name):
     assert "blind_cli.scenario" not in GRAPH[name]
 
 
-@pytest.mark.parametrize("name", sorted(n for n in MODULES if within(n, ("blind_cli.planners", "blind_cli.learners"))))
+@pytest.mark.parametrize("name", sorted(n for n in MODULES if within(n, ("blind_cli.planners", "blind_cli.learners",
+                                                                         "blind_cli.session"))))
 def test_planners_and_learners_import_nothing_that_holds_the_truth(name):
     assert not {m for m in GRAPH[name] if within(m, TRUTH)}
 

@@ -55,8 +55,10 @@ def error_message(exc: BaseException) -> str:
 
 
 def run_episode(scenario: Scenario, roadmap_path: str | None, method: str, seed: int, max_queries: int,
-                critic: str | None) -> dict[str, Any]:
+                critic: str | None, carry=None) -> dict[str, Any]:
     """Worker: sample problem ``seed``, run Algorithm 1 with ``method``, return the episode as plain data.
+    ``carry``: in a session, wraps the method's learner so it starts from what earlier problems
+    taught (:class:`blind_cli.session.Carried`).
 
     An exception is returned as an error row (``error`` set), never raised: one bad episode
     does not stop the benchmark.
@@ -82,8 +84,11 @@ def run_episode(scenario: Scenario, roadmap_path: str | None, method: str, seed:
                 raise BlindError(f"method {method!r} needs a roadmap and none was given")
             roadmap = Roadmap.load(roadmap_path)
         setup = time.perf_counter() - t0
+        learner = m.learner if m.uses_roadmap else None
+        if carry is not None and learner is not None:
+            learner = carry(learner)
         episode = solve(problem, m.planner, judge, int(max_queries), EpisodeStreams.of(seed, method), roadmap=roadmap,
-                        learner=m.learner if m.uses_roadmap else None, roadmap_spec=scenario.roadmap, method=method)
+                        learner=learner, roadmap_spec=scenario.roadmap, method=method)
         t = episode.timings
         row.update(
             success=bool(episode.success), queries=len(episode.queries),

@@ -28,11 +28,18 @@ def benchmark(
     address: str = typer.Option(None, "--address", help="ray: address of an existing cluster (default: start a local one)"),
     critic: str = typer.Option(None, "--critic", "-c", help="an automatic critic (default: the scenario's, oracle)"),
     roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap for every method (default: build once into the output directory)"),
-    output: Path = typer.Option(None, "--output", "-o", help="results directory (default: out/benchmark/<scenario>)"),
+    output: Path = typer.Option(None, "--output", "-o", help="results directory (default: out/benchmark/<scenario>, "
+                                                              "with --session out/session/<scenario>)"),
+    session: bool = typer.Option(False, "--session", help="lifelong: each method runs the problems in order, its "
+                                                          "learner keeping what earlier problems taught; the learning curve"),
+    carry: str = typer.Option("evidence", "--carry", help="with --session: evidence (the labels, for learners that "
+                                                          "recall them), prior=W (an edge prior in every base cost), "
+                                                          "both comma-separated, or none"),
 ) -> None:
     """Every method on the same test problems and roadmap; results in DIR/results.sqlite.
 
     Re-running the same command resumes: finished episodes are skipped, crashed ones retried.
+    With --session, a session resumes after its last finished problem.
     """
     from blind_cli.benchmark.runner import check_executor, plan_benchmark, run_benchmark
     from blind_cli.scenario import resolve_scenario
@@ -40,8 +47,17 @@ def benchmark(
     check_executor(executor)
     if output is not None:
         output_directory(output, "--output", create=False)
-    run = plan_benchmark(resolve_scenario(scenario), methods, problems, seed, max_queries, critic, roadmap, output,
-                         console=console, demos=demos)
+    path = resolve_scenario(scenario)
+    if session and output is None:
+        from blind_cli.scenario import load_scenario
+
+        output = Path("out/session") / load_scenario(path).name
+    run = plan_benchmark(path, methods, problems, seed, max_queries, critic, roadmap, output, console=console, demos=demos)
+    if session:
+        from blind_cli.benchmark.session import run_session_benchmark
+
+        run_session_benchmark(run, jobs=jobs, executor=executor, address=address, console=console, carry=carry)
+        return
     run_benchmark(run, jobs=jobs, executor=executor, address=address, console=console)  # Ctrl-C: exit 130 (cli.main)
 
 
@@ -63,3 +79,7 @@ def report(
             return
     with ResultsStore.open(directory) as store:
         write_report(store, store.path.parent, console=console)
+        if store.get_meta("session") is not None:
+            from blind_cli.benchmark.session import write_learning_curve
+
+            write_learning_curve(store, store.path.parent, console=console)

@@ -251,6 +251,7 @@ class BIRL:
         self.n_grid = int(np.floor(self.options.bound / self.options.step + 1e-9))
         self._edges: list[np.ndarray] = []
         self._good: list[np.ndarray] = []
+        self._rejected: list[np.ndarray] = []  # this problem's rejected guidances (edge ids)
         self.z: np.ndarray | None = None
         self.weights = np.zeros(0)  # the w behind the last costs
         self.samples = np.zeros((0, 0))  # posterior samples of w of the last update
@@ -272,7 +273,7 @@ class BIRL:
             self.rng = np.random.default_rng(self.options.seed)
         else:
             self.rng = rng
-        self._edges, self._good = [], []
+        self._edges, self._good, self._rejected = [], [], []
         F = g.features.shape[1]
         self.z = self.rng.integers(-self.n_grid, self.n_grid + 1, size=(F, self.options.chains))
         self.weights, self.samples, self.stats, self._consistency = np.zeros(F), np.zeros((0, F)), {}, {}
@@ -286,6 +287,20 @@ class BIRL:
         edges = np.asarray(guidance.edges, dtype=np.int64)
         self._edges.append(edges)
         self._good.append(upstream_blame(g, edges, edge_labels(guidance, labels)))
+        self._rejected.append(edges)
+        return self._resample(g)
+
+    def recall(self, g: ConnectedRoadmap, routes) -> np.ndarray:
+        """Start from a session's earlier problems (:mod:`blind_cli.session`): their labelled
+        routes, laid onto this G' (edge ids, labels, accepted), are evidence like this problem's
+        own, and the posterior is sampled given all of it (one reward for the whole task)."""
+        for edges, good, _ in routes:
+            self._edges.append(np.asarray(edges, dtype=np.int64))
+            self._good.append(upstream_blame(g, edges, good))
+        return self._resample(g)
+
+    def _resample(self, g: ConnectedRoadmap) -> np.ndarray:
+        """Sample the posterior given the evidence so far; UpdateRoadmap from the chosen reward."""
         evidence = Evidence.build(g, np.concatenate(self._edges), np.concatenate(self._good))
         o = self.options
         base_s, phi_s = base_costs(g)[g.dp.perm], g.features[g.dp.perm]
@@ -340,7 +355,7 @@ class BIRL:
         best, best_score = int(order[0]), np.inf
         for lo in range(0, len(order), C):
             idx = order[lo: lo + C]
-            score = contradicted_labels(g, edge_costs(base_s, phi_s, self.samples[idx].T), evidence, self._edges)
+            score = contradicted_labels(g, edge_costs(base_s, phi_s, self.samples[idx].T), evidence, self._rejected)
             k = int(np.argmin(score))
             if score[k] < best_score:
                 best, best_score = int(idx[k]), int(score[k])

@@ -31,3 +31,9 @@ class Penalty:
         good = edge_labels(guidance, labels)
         self.bad[guidance.edges[~good]] = True
         return self.costs(g)
+
+    def recall(self, g: ConnectedRoadmap, routes) -> np.ndarray:
+        """A session's earlier problems (:mod:`blind_cli.session`): their penalties are kept."""
+        for edges, good, _ in routes:
+            self.bad[edges[~good]] = True
+        return self.costs(g)

@@ -49,6 +49,7 @@ class ConnectedRoadmap(KeyposeGraph):
     dp: LevelDP
     alive: np.ndarray  # (V,) bool: the goal is reachable
     switch_cost: float = 0.0  # base cost of an edge from one demonstration to another
+    prior: np.ndarray | None = None  # (E,) a session's edge prior added to the base cost (blind_cli.session)
 
     @property
     def edge_lengths(self) -> np.ndarray:
@@ -68,13 +69,16 @@ class ConnectedRoadmap(KeyposeGraph):
 
 def base_costs(g: ConnectedRoadmap) -> np.ndarray:
     """The part of every learner's edge cost that needs no critique: ε · (end-effector edge length),
-    plus ``g.switch_cost`` on an edge from one demonstration to another (0 unless the scenario asks).
+    plus ``g.switch_cost`` on an edge from one demonstration to another (0 unless the scenario asks),
+    plus ``g.prior``, what a lifelong session's earlier problems say of each edge (None outside one).
 
     With nothing learned yet the guidance is then the shortest end-effector route through past
     experience; learned terms are added on top (BIRL: −w·φ; P-BLIND: penalties; R-BLIND: noise).
     """
     cost = BASE_LENGTH_WEIGHT * g.edge_lengths
-    return cost + g.switch_cost * g.demo_switch if g.switch_cost else cost
+    if g.switch_cost:
+        cost = cost + g.switch_cost * g.demo_switch
+    return cost + g.prior if g.prior is not None else cost
 
 
 def _reachable(n: int, edges: np.ndarray, sources: np.ndarray) -> np.ndarray:
