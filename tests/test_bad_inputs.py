@@ -79,3 +79,14 @@ def test_a_yaml_bomb_is_never_expanded(monkeypatch, capsys, tmp_path):
     assert code == 2 and len(lines) == 19, err
     assert sum(": scene.objects[" in line and "valid dictionary" in line for line in lines) == 10
     assert all(line.startswith(f"{tmp_path / 'bomb.yaml'}: ") for line in lines)
+
+
+def test_a_urdf_element_without_its_name_is_one_line(tmp_path):
+    """A URDF joint without name= used to flow on as None (into the planned joints, the end effector)."""
+    from blind_cli.description import RobotDescription, resolve
+    from blind_cli.errors import BlindError
+
+    (tmp_path / "r.urdf").write_text("<robot name='r'><link name='a'/><link name='b'/><joint type='revolute'>"
+                                     "<parent link='a'/><child link='b'/></joint></robot>")
+    with pytest.raises(BlindError, match=r"^robot: <joint> has no name=\.\.\. attribute$"):
+        resolve(RobotDescription(urdf=str(tmp_path / "r.urdf"), planning_joints=("j",)))
