@@ -21,8 +21,9 @@ same as running on.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -82,7 +83,7 @@ class Carry:
     prior_weight: float = 0.0  # > 0: every learner's base cost gets the session's edge prior
 
     @classmethod
-    def parse(cls, text: str) -> "Carry":
+    def parse(cls, text: str) -> Carry:
         """``evidence``, ``prior=W``, ``evidence,prior=W`` or ``none``."""
         from blind_cli.errors import BlindError
 

@@ -10,16 +10,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from test_benchmark import _invoke, _tiny, runner
 
 from blind_cli.app import app
-
 from blind_cli.contracts import edge_labels
 from blind_cli.loop import EpisodeStreams, solve
 from blind_cli.methods import build_critic, build_method
 from blind_cli.roadmap import base_costs, connect, guidance_search
 from blind_cli.scenario import load_scenario
 from blind_cli.session import Carried, Memory
+from test_benchmark import _invoke, _tiny, runner
 
 METHODS = "p-blind,blind"
 
@@ -114,10 +113,10 @@ def test_memory_maps_routes_by_vertex(problem_with_rejection):
     other = sample_problem(sc, problem.planning.robot, problem.planning.seed + 1)
     g2 = connect(roadmap, other.planning, sc.roadmap)
     memory = _memory(episode.queries)
-    for (edges, good, _), q in zip(memory.on(g1), episode.queries):
+    for (edges, _, _), q in zip(memory.on(g1), episode.queries):
         np.testing.assert_array_equal(edges, q.guidance.edges)
     index = {tuple(e): i for i, e in enumerate(g2.edges.tolist())}
-    for (edges, good, _), r in zip(memory.on(g2), memory.routes):
+    for (edges, _, _), r in zip(memory.on(g2), memory.routes):
         pairs = [tuple(p) for p in np.column_stack([r.vertices[:-1], r.vertices[1:]]).tolist()]
         assert [int(e) for e in edges] == [index[p] for p in pairs if p in index]
         inner = [e for e in edges if e < roadmap.n_edges]

@@ -157,7 +157,6 @@ def run_session_benchmark(run, jobs: int | None = None, executor: str = "process
     from blind_cli.benchmark.report import write_report
     from blind_cli.benchmark.store import Experiment, ResultsStore
     from blind_cli.benchmark.worker import error_row
-
     from blind_cli.session import Carry
 
     check_executor(executor)
@@ -223,7 +222,7 @@ def learning_curve(episodes: list[dict[str, Any]], methods: list[str], seeds: li
                            np.array([e["max_queries"] for e in rows], dtype=float))
         first = ok & (np.array([e["queries"] for e in rows]) == 1)
 
-        def stats(sl: slice) -> dict[str, Any]:
+        def stats(sl: slice, q=q, first=first, ok=ok) -> dict[str, Any]:  # this method's arrays
             n = len(q[sl])
             return {"n": n, "queries_mean": float(q[sl].mean()),
                     "queries_se": float(q[sl].std(ddof=1) / np.sqrt(n)) if n > 1 else None,
