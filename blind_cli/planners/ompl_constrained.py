@@ -78,6 +78,7 @@ from blind_cli.planners.ompl import (
     plan_on_sensed_map,
     planner_class,
     recheck,
+    seed_ompl,
     simplify,
     subdivide,
 )
@@ -347,7 +348,8 @@ def reseed_ompl(seed: int) -> None:
     logs an error when seeds were drawn before (its own generators made earlier are not re-seeded;
     ours are never reused), silenced here."""
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
-    ou.RNG.setSeed(int(seed) % (2**31 - 2) + 1)  # OMPL rejects 0
+    if not seed_ompl(seed):  # the process's first seed goes through seed_ompl, so it will not seed again
+        ou.RNG.setSeed(int(seed) % (2**31 - 2) + 1)  # OMPL rejects 0
     ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
 
