@@ -121,17 +121,29 @@ class PlanResult:
     """What a planner returns: T+1 waypoints and an honest account of how good they are."""
 
     waypoints: np.ndarray  # (T+1, d)
-    status: str  # "converged" | "constraint_violation" | "solver_failure"
+    status: str  # one of the names below: what the plan is, or why the planner stopped short of one
     violations: dict[str, float] = field(default_factory=dict)  # largest left per constraint kind
     iterations: int = 0
     timings: dict[str, float] = field(default_factory=dict)  # seconds: total, qp, collision, fk, ...
     valid_on_sensed_map: bool = False  # dense validation against the sensed map
     details: dict[str, Any] = field(default_factory=dict)  # plain data a planner adds (e.g. how each leg went)
 
+    #: a solution: every constraint within the planner's tolerance and free on the sensed map (dense check)
     CONVERGED = "converged"
-    VIOLATION = "constraint_violation"
-    FAILURE = "solver_failure"
     TIMEOUT = "timeout"  # the time budget ran out before a solution
+    #: free on the sensed map with every clearance kept, but a guidance pose (eq. (1e)) missed by more
+    #: than the tolerance (``violations`` says by how much)
+    POSE_TOLERANCE = "pose_tolerance"
+    #: free on the sensed map (dense check), but closer to it or to itself than the planner was asked to keep
+    CLEARANCE = "clearance"
+    FAILURE = "solver_failure"  # the planner's solver found no step (no solution)
+    ITERATION_LIMIT = "iteration_limit"  # stopped at its iteration limit, in collision on the sensed map
+    #: in collision on the sensed map where the planner stopped (an infeasible local optimum; OMPL: a path the
+    #: dense check refused)
+    COLLISION = "collision"
+    VIOLATION = COLLISION  # the older name of COLLISION (what OMPL's planners return when the dense check fails)
+    #: every status, best first
+    STATUSES = (CONVERGED, POSE_TOLERANCE, CLEARANCE, TIMEOUT, FAILURE, ITERATION_LIMIT, COLLISION)
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ def test_trajopt_stops_when_the_budget_is_spent_and_says_so():
     far = Guidance(g.vertices, g.edges, g.timesteps, poses, g.configurations)
     free = TrajOpt(TrajOpt.Options(restarts=1)).plan(pb, far, np.random.default_rng(1))
     spent = TrajOpt(TrajOpt.Options(restarts=1)).plan(pb, far, np.random.default_rng(1), budget=TimeBudget(0.0))
-    assert free.status == PlanResult.VIOLATION and free.iterations > 0
+    assert free.status == PlanResult.POSE_TOLERANCE and free.iterations > 0
     assert spent.status == PlanResult.TIMEOUT and spent.iterations == 0
     assert spent.waypoints.shape == free.waypoints.shape
     unlimited = TrajOpt(TrajOpt.Options(restarts=1)).plan(pb, far, np.random.default_rng(1), budget=TimeBudget(None))
@@ -46,4 +46,4 @@ def test_ompl_stops_when_the_budget_is_spent_and_says_so():
     short = GuidedOMPL(GuidedOMPL.Options(timeout=30.0)).plan(pb, None, np.random.default_rng(1),
                                                               budget=TimeBudget(0.5))
     assert time.perf_counter() - t0 < 10.0  # bounded by the budget (generously: the machine is shared)
-    assert short.status in (PlanResult.CONVERGED, PlanResult.VIOLATION, PlanResult.TIMEOUT)
+    assert short.status in (PlanResult.CONVERGED, PlanResult.COLLISION, PlanResult.TIMEOUT)

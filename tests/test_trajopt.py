@@ -62,8 +62,8 @@ def test_free_space_gives_the_straight_line():
     assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map
     # the random initial trajectory is forgotten: (1a) alone is minimised by the straight line
     assert np.abs(result.waypoints - TrajOpt.straight_line(START, GOAL, 11)).max() < 1e-4
-    assert set(result.violations) == {"collision", "swept_collision", "self_collision", "pose_position",
-                                      "pose_orientation", "joint_limits"}
+    assert set(result.violations) == {"collision", "swept_collision", "self_collision", "swept_self_collision",
+                                      "pose_position", "pose_orientation", "joint_limits"}
     assert set(result.timings) == {"total", "qp", "collision", "fk", "other"}
     assert result.timings["total"] >= result.timings["qp"] > 0
 
@@ -145,7 +145,7 @@ def test_unreachable_guidance_is_reported_not_raised():
     poses[1, :3, 3] = [3.0, 0.0, 0.5]  # 3 m away: no configuration reaches it
     far = Guidance(g.vertices, g.edges, g.timesteps, poses, g.configurations)
     result = TrajOpt(TrajOpt.Options(restarts=1)).plan(pb, far, np.random.default_rng(0))
-    assert result.status == PlanResult.VIOLATION
+    assert result.status == PlanResult.POSE_TOLERANCE and result.valid_on_sensed_map  # free, the pose missed
     assert result.violations["pose_position"] > 1.0
     assert result.waypoints.shape == (9, robot().dof)
     np.testing.assert_allclose(result.waypoints[[0, -1]], [START, GOAL])
@@ -200,7 +200,7 @@ def test_plan_command_writes_plan_json_and_picture(tmp_path):
         assert (out / "plan.png").stat().st_size > 10_000
         assert record["joint_names"] == robot().joint_names and record["seed"] == 3
         assert len(record["waypoints"]) == sc.planner.waypoints
-        assert record["status"] in ("converged", "constraint_violation", "solver_failure")
+        assert record["status"] in PlanResult.STATUSES
         assert set(record["timings"]) >= {"total", "qp", "collision", "fk", "other"}
         assert "violations" in record and "iterations" in res.output
     guided = json.loads((tmp_path / "guided" / "plan.json").read_text())

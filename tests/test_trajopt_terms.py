@@ -71,3 +71,55 @@ def test_constraints_are_weighted_by_the_penalty_and_costs_are_not():
     assert "velocity_cost" not in ev.violations  # a cost is not a violated constraint
     hinge = np.maximum(ev.linear.v[cfirst:cend], 0.0).sum()
     assert np.isclose(ev.cost - ev.quadratic, 2.0 * hinge) and hinge > 0
+
+
+def dense_minimum(r, X: np.ndarray, per_segment: int, gap) -> np.ndarray:
+    """min over each segment of ``gap(sphere centres)`` at ``per_segment`` configurations along it."""
+    s = np.linspace(0.0, 1.0, per_segment)[:, None]
+    return np.array([gap(r.sphere_centers((1 - s) * X[t] + s * X[t + 1])).min() for t in range(len(X) - 1)])
+
+
+def test_swept_terms_see_what_happens_between_waypoints():
+    """The swept box and self rows are, per segment, the least clearance over the motion (densely
+    sampled here) within the chord error of their sub-steps: the waypoints alone miss it."""
+    from blind_cli.planners.trajopt import SweptBoxCollision, SweptSelfCollision
+    from blind_cli.planners.trajopt.terms import Point
+
+    r = robot()
+    p = r.fk(0.5 * (START + GOAL))[:3, 3]
+    block = Boxes.aabb([p + [-0.1, -0.1, -0.30]], [p + [0.1, 0.1, -0.17]])
+    pb = problem(block, waypoints=3)
+    X = np.tile(0.5 * (START + GOAL), (3, 1))
+    X[:, 4] = [1.86, -0.70, 1.86]  # the elbow swings the forearm past the upper arm and back
+    terms = Terms(pb, None, TrajOpt.Options(check_distance=1.0), Timer())
+    point = Point(X, r, Timer())
+    swept_box = next(t for t in terms.terms if isinstance(t, SweptBoxCollision))
+    swept_self = next(t for t in terms.terms if isinstance(t, SweptSelfCollision))
+    radii, pairs = r.sphere_radii, r.self_pairs
+    i, j = pairs[:, 0], pairs[:, 1]
+
+    def self_gap(C):
+        return np.linalg.norm(C[:, i] - C[:, j], axis=2) - radii[i] - radii[j] - swept_self.threshold
+
+    def box_gap(C):
+        from blind_cli.collision import sphere_box_sd
+        return sphere_box_sd(C.reshape(-1, 3), np.tile(radii, len(C)), block)[0]
+
+    for term, gap, ds in ((swept_self, self_gap, 0.0), (swept_box, box_gap, pb.safe_distance)):
+        rows = term.rows(point)
+        (t, _), _ = rows.parts
+        seen = np.array([ds - rows.values[t == k].max() for k in range(2)])  # least clearance per segment
+        truth = dense_minimum(r, X, 400, gap)
+        waypoints = np.array([gap(r.sphere_centers(X[[k, k + 1]])).min() for k in range(2)])
+        assert np.all(np.abs(seen - truth) < 2e-3), (term.name, seen, truth)
+        assert np.any(waypoints - truth > 1e-2), term.name  # this motion dips between its waypoints
+
+
+def test_compiled_sphere_jacobians_equal_pinocchio():
+    from blind_cli.planners.trajopt.terms import sphere_jacobians
+
+    r = robot()
+    rng = np.random.default_rng(3)
+    Q = np.array([r.random_configuration(rng) for _ in range(20)])
+    C, J = r.sphere_centers_and_jacobians(Q)
+    np.testing.assert_allclose(sphere_jacobians(r, Q, C), J, rtol=0, atol=1e-9)

@@ -54,7 +54,7 @@ def plan(
 
     The plan is query 1 of ``blind solve`` with the same scenario, seed, method and roadmap:
     the same guidance, the same random streams, the same waypoints."""
-    from blind_cli.contracts import TimeBudget
+    from blind_cli.contracts import PlanResult, TimeBudget
     from blind_cli.errors import BlindError
     from blind_cli.loop import EpisodeStreams
     from blind_cli.methods import build_method, build_plugin
@@ -100,7 +100,8 @@ def plan(
     plot_plan(out / "plan.png", problem, result, guidance, name)
 
     how = f"guided by {len(guidance)} poses" if guidance is not None else "unguided"
-    colour = "green" if result.status == "converged" else "red"
+    colour = {PlanResult.CONVERGED: "green", PlanResult.POSE_TOLERANCE: "yellow",
+              PlanResult.CLEARANCE: "yellow"}.get(result.status, "red")  # the last two are free on the map
     valid = "[green]free[/]" if result.valid_on_sensed_map else "[red]in collision[/]"
     t = result.timings
     console.print(f"[bold]{sc.name}[/] · seed {seed} · {name}, {how}")

@@ -431,7 +431,7 @@ class GuidedOMPL:
              budget: TimeBudget | None = None) -> PlanResult:
         """T+1 waypoints through the guidance (see the class docstring), validated densely on the
         sensed map. ``solver_failure``: no path to the goal was found (the straight line start →
-        goal is returned, for the record); ``constraint_violation``: the path is not free on the
+        goal is returned, for the record); ``collision``: the path is not free on the
         sensed map; ``timeout``: the ``budget`` ran out before every leg was planned (each OMPL
         solve gets at most what is left of it). Guidance poses that were skipped show in
         ``violations["pose_position"]``."""

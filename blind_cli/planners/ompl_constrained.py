@@ -777,7 +777,7 @@ class ConstrainedOMPL:
              budget: TimeBudget | None = None) -> PlanResult:
         """T+1 waypoints through the guidance, each leg in its tube (or as its fallback says),
         validated densely on the sensed map. ``solver_failure``: no path to the goal was found (the
-        straight line start → goal is returned, for the record); ``constraint_violation``: the path
+        straight line start → goal is returned, for the record); ``collision``: the path
         is not free on the sensed map; ``timeout``: the ``budget`` ran out before the last leg was
         planned (each OMPL solve gets at most what is left of it). ``details["legs"]``: each leg
         tried, its waypoint range, mode, tube radius, status, seconds, the plans it tried and

@@ -50,6 +50,7 @@ from blind_cli.planners.trajopt.sqp import Attempt, optimise  # noqa: F401
 from blind_cli.planners.trajopt.terms import (  # noqa: F401
     KINDS,
     BoxCollision,
+    Chain,
     JointLimits,
     JointVelocityCost,
     JointVelocityLimit,
@@ -61,8 +62,10 @@ from blind_cli.planners.trajopt.terms import (  # noqa: F401
     Rows,
     SelfCollision,
     SweptBoxCollision,
+    SweptSelfCollision,
     Term,
     Timer,
+    closest_on_motion,
     distances,
     eq1_terms,
     jlog3,

@@ -45,8 +45,17 @@ class TrajOpt:
         position_only: bool = Field(default=False, description="enforce guidance positions only, not orientations")
         check_distance: float = Field(
             default=0.04, ge=0, description="pairs closer than d_s + this enter the QP (TrajOpt: dist_pen + 0.04)")
+        end_ramp: float = Field(
+            default=2.0, ge=0, description="next to a start or goal closer to the map than d_s, the clearance asked "
+                                           "rises from half of the end's own back to d_s over this many segments (0: d_s)")
         self_safe_distance: float = Field(default=0.01, ge=0, description="clearance between robot spheres (m)")
         swept: bool = Field(default=True, description="continuous collision between waypoints (swept spheres)")
+        swept_self: bool = Field(default=True, description="swept: self-collision between waypoints too")
+        swept_joint_step: float = Field(
+            default=0.05, gt=0, description="swept terms: segments cut into sub-steps moving no joint more than this "
+                                            "(rad; inf: one capsule per segment, TrajOpt's continuous collision)")
+        swept_point_step: float = Field(
+            default=0.03, gt=0, description="swept terms: ... and no sphere centre more than this (m)")
         qp_solver: str = Field(default="piqp", description="qpsolvers solver name")
         pose_correction: bool = Field(
             default=True, description="second-order correction: a Gauss-Newton step back onto the guidance poses after each QP step")
@@ -141,17 +150,12 @@ class TrajOpt:
             timer.collision += time.perf_counter() - tic
             if best is None or better(result, valid, best, best_valid, o.constraint_tolerance):
                 best, best_valid = result, bool(valid)
-            if best.feasible(o.constraint_tolerance) and best_valid:
+            if best.status(best_valid, o.constraint_tolerance) == PlanResult.CONVERGED:
                 break
         assert best is not None  # attempt 0 always runs
         ev = best.evaluation
-        if best.feasible(o.constraint_tolerance):
-            status = PlanResult.CONVERGED
-        elif timed_out:
+        status = best.status(best_valid, o.constraint_tolerance)
+        if timed_out and status != PlanResult.CONVERGED:  # the budget ended the search, if not this attempt
             status = PlanResult.TIMEOUT
-        elif best.solver_failed:
-            status = PlanResult.FAILURE
-        else:
-            status = PlanResult.VIOLATION
         return PlanResult(waypoints=ev.X, status=status, violations=dict(ev.violations),
                           iterations=iterations, timings=timer.totals(), valid_on_sensed_map=best_valid)

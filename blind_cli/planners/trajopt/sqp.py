@@ -10,10 +10,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from blind_cli.contracts import TimeBudget
+from blind_cli.contracts import PlanResult, TimeBudget
 from blind_cli.planners.trajopt.evaluation import Evaluation, Terms
 from blind_cli.planners.trajopt.qp import ConvexQP
-from blind_cli.planners.trajopt.terms import Timer
+from blind_cli.planners.trajopt.terms import CLEARANCE_KINDS, Timer
 
 if TYPE_CHECKING:  # pragma: no cover
     from blind_cli.planners.trajopt.planner import TrajOpt
@@ -27,9 +27,28 @@ class Attempt:
     iterations: int
     solver_failed: bool
     timed_out: bool = False  # the time budget ended it
+    iteration_limit: bool = False  # it stopped at ``max_iterations`` with a constraint still violated
 
     def feasible(self, tol: float) -> bool:
         return max(self.evaluation.violations.values()) <= tol
+
+    def clear(self, tol: float) -> bool:
+        """Every constraint but the guidance poses within ``tol``: clearances and joint limits."""
+        v = self.evaluation.violations
+        return max((v.get(k, 0.0) for k in CLEARANCE_KINDS), default=0.0) <= tol
+
+    def status(self, valid: bool, tol: float) -> str:
+        """What this attempt's trajectory is (``valid``: free on the sensed map under the dense check),
+        or why the SQP stopped short of a solution: the first of :attr:`PlanResult.STATUSES` that holds."""
+        if valid and self.feasible(tol):
+            return PlanResult.CONVERGED
+        if self.timed_out:
+            return PlanResult.TIMEOUT
+        if valid:
+            return PlanResult.POSE_TOLERANCE if self.clear(tol) else PlanResult.CLEARANCE
+        if self.solver_failed:
+            return PlanResult.FAILURE
+        return PlanResult.ITERATION_LIMIT if self.iteration_limit else PlanResult.COLLISION
 
 
 def optimise(terms: Terms, X0: np.ndarray, options: TrajOpt.Options, timer: Timer,
@@ -91,10 +110,12 @@ def optimise(terms: Terms, X0: np.ndarray, options: TrajOpt.Options, timer: Time
             break
         mu *= o.penalty_increase
         delta = max(delta, o.min_trust_box_size / o.trust_shrink_ratio * 1.5)
-    return Attempt(current, iterations, failed, timed_out)
+    violated = max(current.violations.values()) > o.constraint_tolerance
+    return Attempt(current, iterations, failed, timed_out, violated and iterations >= o.max_iterations)
 
 
 def better(a: Attempt, a_valid: bool, b: Attempt, b_valid: bool, tol: float) -> bool:
-    """Feasible and valid first, then the smaller penalty, then the shorter path."""
-    key = lambda r, v: (not r.feasible(tol), not v, r.evaluation.penalty, r.evaluation.cost)  # noqa: E731
+    """The better status first (:attr:`PlanResult.STATUSES`), then the smaller penalty, then the shorter path."""
+    rank = PlanResult.STATUSES.index
+    key = lambda r, v: (rank(r.status(v, tol)), r.evaluation.penalty, r.evaluation.cost)  # noqa: E731
     return key(a, a_valid) < key(b, b_valid)

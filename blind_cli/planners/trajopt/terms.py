@@ -31,15 +31,22 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 import pinocchio as pin
 import scipy.sparse as sp
+from numba import njit
 
 from blind_cli.collision import sphere_box_pairs_sd, swept_pairs_sd
 from blind_cli.contracts import Guidance, PlanningProblem
+from blind_cli.kinematics import joint_placements
 
 if TYPE_CHECKING:  # pragma: no cover
     from blind_cli.collision import Boxes
     from blind_cli.planners.trajopt.planner import TrajOpt
 
-KINDS = ("collision", "swept_collision", "self_collision", "pose_position", "pose_orientation", "joint_limits")
+KINDS = ("collision", "swept_collision", "self_collision", "swept_self_collision", "pose_position", "pose_orientation",
+         "joint_limits")
+#: the constraints that keep the robot clear of the map and of itself (a plan meeting them is free)
+CLEARANCE_KINDS = ("collision", "swept_collision", "self_collision", "swept_self_collision", "joint_limits")
+#: the guidance poses, eq. (1e)
+POSE_KINDS = ("pose_position", "pose_orientation")
 
 
 @dataclass
@@ -55,6 +62,44 @@ class Timer:
         total = time.perf_counter() - self.start
         return {"total": total, "qp": self.qp, "collision": self.collision, "fk": self.fk,
                 "other": max(total - self.qp - self.collision - self.fk, 0.0)}
+
+
+def sphere_jacobians(robot, Q: np.ndarray, centers: np.ndarray) -> np.ndarray:
+    """Point Jacobians ∂c_s/∂q (n,S,3,d) of the sphere centres ``centers`` (n,S,3) at Q (n,d), from
+    the compiled joint placements of :mod:`blind_cli.kinematics`: joint j, world axis a_j = R_j a
+    through p_j, moves a point c of its subtree with a_j × (c − p_j) (revolute) or a_j (prismatic).
+    Equal to pinocchio's (``Robot.sphere_centers_and_jacobians``) to 1e-9 (tests/test_trajopt_terms.py),
+    without a pinocchio pass from Python per configuration."""
+    chain = robot.chain
+    Q = np.ascontiguousarray(Q, dtype=float)
+    out = np.zeros((len(Q), len(chain.sphere_joint), 3, Q.shape[1]))
+    _sphere_jacobians_into(Q, np.ascontiguousarray(centers, dtype=float), chain.parents, chain.placement_R,
+                           chain.placement_p, chain.axis, chain.prismatic, chain.q_index, chain.sphere_joint, out)
+    return out
+
+
+@njit(cache=True)
+def _sphere_jacobians_into(Q, C, parents, PR, Pp, axis, prismatic, q_index, sphere_joint, out):  # pragma: no cover
+    oR, op = np.empty_like(PR), np.empty_like(Pp)
+    a = np.empty((len(parents), 3))
+    for k in range(len(Q)):
+        joint_placements(Q[k], parents, PR, Pp, axis, prismatic, q_index, oR, op)
+        for j in range(1, len(parents)):
+            for r in range(3):
+                a[j, r] = oR[j, r, 0] * axis[j, 0] + oR[j, r, 1] * axis[j, 1] + oR[j, r, 2] * axis[j, 2]
+        for s in range(len(sphere_joint)):
+            j = sphere_joint[s]
+            while j > 0:  # the sphere's joint and its ancestors
+                col = q_index[j]
+                if prismatic[j]:
+                    for r in range(3):
+                        out[k, s, r, col] = a[j, r]
+                else:
+                    lx, ly, lz = C[k, s, 0] - op[j, 0], C[k, s, 1] - op[j, 1], C[k, s, 2] - op[j, 2]
+                    out[k, s, 0, col] = a[j, 1] * lz - a[j, 2] * ly
+                    out[k, s, 1, col] = a[j, 2] * lx - a[j, 0] * lz
+                    out[k, s, 2, col] = a[j, 0] * ly - a[j, 1] * lx
+                j = parents[j]
 
 
 class Point:
@@ -74,10 +119,15 @@ class Point:
         """Collision-sphere centres (T+1,S,3) and their Jacobians (T+1,S,3,d) at every waypoint."""
         def compute():
             tic = time.perf_counter()
-            out = self.robot.sphere_centers_and_jacobians(self.X)
+            C = self.robot.sphere_centers(self.X)
+            out = C, sphere_jacobians(self.robot, self.X, C)
             self.timer.fk += time.perf_counter() - tic
             return out
         return self.memo("spheres", compute)
+
+    def chain(self, joint_step: float, point_step: float) -> Chain:
+        """The trajectory's segments cut into sub-steps (:class:`Chain`), shared by the swept terms."""
+        return self.memo(("chain", joint_step, point_step), lambda: Chain(self, joint_step, point_step))
 
     def end_effector(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """End-effector poses (K,4,4) and Jacobians (K,6,d) [v; ω] (world-aligned) at waypoints t."""
@@ -89,6 +139,92 @@ class Point:
             self.timer.fk += time.perf_counter() - tic
             return F, Jee
         return self.memo(("end_effector", t.tobytes()), compute)
+
+
+class Chain:
+    """Every segment x_t → x_{t+1} of the trajectory cut into n_t equal sub-steps, the points the
+    swept terms see: configurations x(t, s) = (1 − s) x_t + s x_{t+1}, s = k / n_t, k = 0 … n_t
+    (each segment keeps both its ends), with their sphere centres; consecutive points of one
+    segment bound an *interval*, over which each sphere sweeps a capsule.
+
+    n_t is the fewest sub-steps in which no joint moves more than ``joint_step`` and no sphere
+    centre more than ``point_step`` along the chord of its waypoints (the density of the
+    planner's own dense check, so a plan that meets the swept constraints passes that check).
+    n_t = 1 everywhere is TrajOpt's continuous collision (one capsule per segment).
+
+    Linearisation (the chain rule through the interpolation): a point c(x(t, s)) moves with
+    ∂c/∂x_t = (1 − s) J(x(t, s)) and ∂c/∂x_{t+1} = s J(x(t, s)), J the sphere's point Jacobian
+    there (exact, computed only at the points some row needs, :meth:`jacobians`).
+    """
+
+    def __init__(self, point: Point, joint_step: float, point_step: float):
+        from blind_cli.substeps import substeps
+
+        X = point.X
+        C, self._J_waypoints = point.spheres()
+        joints = np.abs(np.diff(X, axis=0)).max(axis=1) / joint_step
+        chords = np.linalg.norm(np.diff(C, axis=0), axis=2).max(axis=1) / point_step
+        self.counts = np.maximum(np.ceil(np.maximum(joints, chords) - 1e-9), 1).astype(int)  # (T,)
+        self.Q, self.segment, k = substeps(X, self.counts, ends=True)  # (N,d), (N,), (N,)
+        self.s = k / self.counts[self.segment]
+        N = len(self.Q)
+        # the points at a waypoint reuse its centres and Jacobians; FK runs at the inner ones only
+        self.waypoint = np.where(k == 0, self.segment, np.where(k == self.counts[self.segment], self.segment + 1, -1))
+        inner = self.waypoint < 0
+        self.centers = np.empty((N,) + C.shape[1:])
+        self.centers[~inner] = C[self.waypoint[~inner]]
+        if inner.any():
+            tic = time.perf_counter()
+            self.centers[inner] = point.robot.sphere_centers(self.Q[inner])
+            point.timer.fk += time.perf_counter() - tic
+        last = np.cumsum(self.counts + 1) - 1  # each segment's closing point opens no interval
+        self.first = np.setdiff1d(np.arange(N - 1), last[:-1])  # (M,) the opening point of each interval
+        self._robot, self._timer = point.robot, point.timer
+        self._J = np.empty(self.centers.shape + (X.shape[1],))
+        self._has_J = ~inner
+        self._J[~inner] = self._J_waypoints[self.waypoint[~inner]]
+        # intervals of segment t: k = opening[t] … opening[t] + counts[t] − 1 (they are in segment order)
+        self.opening = np.cumsum(self.counts) - self.counts
+        move = np.linalg.norm(self.centers[self.first + 1] - self.centers[self.first], axis=2)  # (M,S)
+        self.length = np.add.reduceat(move, self.opening, axis=0)  # (T,S) each sphere's polyline over a segment
+
+    @property
+    def T(self) -> int:
+        return len(self.counts)
+
+    def intervals(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every interval of the segments ``t`` (m,): (which entry of ``t`` (n,), interval k (n,))."""
+        r = np.repeat(np.arange(len(t)), self.counts[t])
+        k = self.opening[t][r] + np.arange(len(r)) - np.repeat(np.cumsum(self.counts[t]) - self.counts[t], self.counts[t])
+        return r, k
+
+    def segment_bound(self, at_waypoints: np.ndarray, travel: np.ndarray) -> np.ndarray:
+        """A lower bound (T,...) over each segment's polyline of a 1-Lipschitz quantity whose
+        values at the waypoints are ``at_waypoints`` (T+1,...) and whose argument travels at most
+        ``travel`` (T,...) along the segment: (v_t + v_{t+1} − travel) / 2."""
+        return 0.5 * (at_waypoints[:-1] + at_waypoints[1:] - travel)
+
+    def jacobians(self, points: np.ndarray, spheres: np.ndarray) -> np.ndarray:
+        """Point Jacobians (m,3,d) of ``spheres`` at the chain ``points`` (FK where not yet known)."""
+        missing = np.unique(points[~self._has_J[points]])
+        if len(missing):
+            tic = time.perf_counter()
+            self._J[missing] = sphere_jacobians(self._robot, self.Q[missing], self.centers[missing])
+            self._timer.fk += time.perf_counter() - tic
+            self._has_J[missing] = True
+        return self._J[points, spheres]
+
+    def interval_gradients(self, k: np.ndarray, sigma: np.ndarray, na: np.ndarray, nb: np.ndarray
+                           ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Rows' parts for a quantity at σ ∈ [0, 1] along intervals ``k``, (1 − σ)·(its value at the
+        interval's first point a) + σ·(at its last point b), whose gradients at a and b are
+        ``na``, ``nb`` (m,d): by the chain rule through x(t, s),
+        ∂/∂x_t = (1 − σ)(1 − s_a) n_a + σ (1 − s_b) n_b and ∂/∂x_{t+1} = (1 − σ) s_a n_a + σ s_b n_b."""
+        a = self.first[k]
+        t = self.segment[a]
+        sa, sb, sig = self.s[a][:, None], self.s[a + 1][:, None], sigma[:, None]
+        wa, wb = (1.0 - sig) * na, sig * nb
+        return [(t, (1.0 - sa) * wa + (1.0 - sb) * wb), (t + 1, sa * wa + sb * wb)]
 
 
 @dataclass
@@ -222,6 +358,15 @@ def distances(points: np.ndarray, centers: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(sq, 0.0))
 
 
+def worst_per_group(keys: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Indices of the smallest value of each distinct key, in key order: one row per (segment,
+    pair) from the many intervals of a segment, the one whose constraint is closest to violated
+    (the max over a segment's intervals is one constraint; its linearisation is at the argmax)."""
+    order = np.lexsort((values, keys))
+    _, first = np.unique(keys[order], return_index=True)
+    return order[first]
+
+
 @dataclass(frozen=True)
 class SphereBoxes:
     """Robot spheres against the sensed map's boxes; what :class:`BoxCollision` and
@@ -231,26 +376,47 @@ class SphereBoxes:
     radii: np.ndarray  # (S,)
     safe_distance: float  # d_s
     near: float  # d_s + check distance: pairs farther than this do not enter the QP
+    end_ramp: float = 0.0  # segments over which the clearance asked returns to d_s next to a closer fixed end
 
     @property
     def n_boxes(self) -> int:
         return len(np.asarray(self.boxes.centers))
 
+    def asked(self, sd: np.ndarray, tau: np.ndarray, i: np.ndarray | None = None, b: np.ndarray | None = None
+              ) -> np.ndarray:
+        """The clearance (1d) asks at times ``tau`` (m,) in segments: of every (sphere, box), (m,S,B),
+        or of the pairs (i, b) alone, (m,). d_s, except next to a fixed end x_0 or x_T that is itself
+        closer than d_s (MotionBenchMaker's goals sit 2–7 mm from the shelf): there half the end's
+        own clearance, rising linearly back to d_s over ``end_ramp`` segments. ``sd`` (T+1,S,B) are
+        the waypoints' distances (the ends' are constants: (1b), (1c) fix them). ``end_ramp`` 0: d_s."""
+        ds, T = self.safe_distance, len(sd) - 1
+        tau = np.asarray(tau, dtype=float)
+        ends = (sd[[0, T]] if i is None else sd[[0, T]][:, i, b])  # (2,S,B) or (2,m)
+        out = np.full(tau.shape + sd.shape[1:] if i is None else tau.shape, ds)
+        if self.end_ramp <= 0:
+            return out
+        for end, dt in ((ends[0], tau), (ends[1], T - tau)):
+            base = np.where(end < ds, 0.5 * end, ds)
+            ramp = np.minimum(dt / self.end_ramp, 1.0)
+            out = np.minimum(out, base + (ds - base) * (ramp[:, None, None] if i is None else ramp))
+        return out
+
     def signed_distances(self, point: Point):
-        """sd (T+1,S,B), exact where the broadphase bound is within ``near``, the bound elsewhere;
-        and the (t, i, b) of the exact pairs with their sd and normals."""
-        def compute():
-            C, _ = point.spheres()
-            # broadphase: |c − centre| − circumradius − r bounds sd from below; only pairs whose
-            # bound is within the check distance get the exact distance, the rest keep the bound
-            # (enough for every use: they are farther than anything that matters)
-            circumradius = np.linalg.norm(np.asarray(self.boxes.half).reshape(-1, 3), axis=1)
-            sd = distances(C, self.boxes.centers) - circumradius - self.radii[:, None]  # (T+1,S,B)
-            t, i, b = np.nonzero(sd < self.near)
-            exact, normal = sphere_box_pairs_sd(C[t, i], self.radii[i], self.boxes, b)
-            sd[t, i, b] = exact
-            return sd, t, i, b, exact, normal
-        return point.memo(("sphere_boxes", id(self)), compute)
+        """sd (T+1,S,B) at the waypoints, exact where the broadphase bound is within ``near``, the
+        bound elsewhere; and the (t, i, b) of the exact pairs with their sd and normals."""
+        return point.memo(("sphere_boxes", id(self)), lambda: self.of_centers(point.spheres()[0]))
+
+    def of_centers(self, C: np.ndarray):
+        """:meth:`signed_distances` of sphere centres C (N,S,3)."""
+        # broadphase: |c − centre| − circumradius − r bounds sd from below; only pairs whose
+        # bound is within the check distance get the exact distance, the rest keep the bound
+        # (enough for every use: they are farther than anything that matters)
+        circumradius = np.linalg.norm(np.asarray(self.boxes.half).reshape(-1, 3), axis=1)
+        sd = distances(C, self.boxes.centers) - circumradius - self.radii[:, None]  # (N,S,B)
+        t, i, b = np.nonzero(sd < self.near)
+        exact, normal = sphere_box_pairs_sd(C[t, i], self.radii[i], self.boxes, b)
+        sd[t, i, b] = exact
+        return sd, t, i, b, exact, normal
 
 
 class SphereBoxTerm(Term):
@@ -274,42 +440,61 @@ class BoxCollision(SphereBoxTerm):
     name = "collision"
 
     def box_rows(self, point: Point) -> Rows:
-        T, ds, near = self.T, self.shared.safe_distance, self.shared.near
+        T, near = self.T, self.shared.near
         _, J = point.spheres()
         sd, t, i, b, exact, normal = self.shared.signed_distances(point)
         free = (t > 0) & (t < T) & (exact < near)
         t, i, b, normal = t[free], i[free], b[free], normal[free]
         g = np.einsum("mk,mkd->md", normal, J[t, i])
-        return Rows(ds - sd[t, i, b], [(t, -g)], max(0.0, ds - float(sd[1:T].min(initial=np.inf))))
+        thr = self.shared.asked(sd, np.arange(1, T))  # (T-1,S,B) at the free waypoints
+        return Rows(thr[t - 1, i, b] - sd[t, i, b], [(t, -g)], max(0.0, float((thr - sd[1:T]).max(initial=0.0))))
 
 
 class SweptBoxCollision(SphereBoxTerm):
-    """(1d) between waypoints (TrajOpt's continuous collision): each sphere swept from x_t to x_{t+1}
-    (a capsule, the convex hull of the sphere at t and t+1) against each box; linearised
-    sd ≈ sd₀ + (1−s) nᵀJ_t Δx_t + s nᵀJ_{t+1} Δx_{t+1}."""
+    """(1d) between waypoints (TrajOpt's continuous collision, Schulman et al. 2014 §IV-C, made
+    dense): each segment cut into the sub-steps of a :class:`Chain`, each sphere swept over each
+    interval (a capsule, the convex hull of the sphere at the interval's two points) against each
+    box, sd(capsule, box) ≥ d_s, hinge d_s − sd. Linearised at the capsule's closest point
+    σ: sd ≈ sd₀ + nᵀ((1 − σ) δc_a + σ δc_b), through :meth:`Chain.interval_gradients`; with one
+    sub-step per segment (``joint_step``, ``point_step`` infinite) this is TrajOpt's own
+    sd ≈ sd₀ + (1 − σ) nᵀJ_t Δx_t + σ nᵀJ_{t+1} Δx_{t+1}."""
 
     name = "swept_collision"
 
+    def __init__(self, shared: SphereBoxes, T: int, d: int, coeff: float = 1.0,
+                 joint_step: float = np.inf, point_step: float = np.inf):
+        super().__init__(shared, T, d, coeff)
+        self.joint_step, self.point_step = float(joint_step), float(point_step)
+
     def box_rows(self, point: Point) -> Rows:
-        T, ds, near, radii = self.T, self.shared.safe_distance, self.shared.near, self.shared.radii
-        C, J = point.spheres()
-        sd = self.shared.signed_distances(point)[0]
-        # a capsule touching a fixed end can be no safer than that end already is
-        thr = np.full((T, len(radii), self.shared.n_boxes), ds)
-        thr[0] = np.minimum(thr[0], sd[0])
-        thr[-1] = np.minimum(thr[-1], sd[T])
-        # sd is 1-Lipschitz, so sd(capsule) >= (sd_t + sd_{t+1} - |c_{t+1} - c_t|) / 2:
-        # only pairs whose bound is within the check distance need the exact swept distance
-        step = np.sqrt(np.einsum("tsk,tsk->ts", dc := C[1:] - C[:-1], dc))[..., None]
-        bound = 0.5 * (sd[:-1] + sd[1:] - step)
-        t, i, b = np.nonzero(bound - thr < near - ds)
-        sw, s, n_tib = swept_pairs_sd(C[t, i], C[t + 1, i], radii[i], self.shared.boxes, b)
-        thr = thr[t, i, b]
-        close = sw - thr < near - ds
-        t, i, sw, s, n_tib, thr = t[close], i[close], sw[close], s[close, None], n_tib[close], thr[close]
-        g0 = (1.0 - s) * np.einsum("mk,mkd->md", n_tib, J[t, i])
-        g1 = s * np.einsum("mk,mkd->md", n_tib, J[t + 1, i])
-        return Rows(thr - sw, [(t, -g0), (t + 1, -g1)], max(0.0, float((thr - sw).max(initial=0.0))))
+        ds, near, radii = self.shared.safe_distance, self.shared.near, self.shared.radii
+        chain = point.chain(self.joint_step, self.point_step)
+        C, T = chain.centers, self.T
+        sd = self.shared.signed_distances(point)[0]  # (T+1,S,B) at the waypoints
+        # a capsule in the first or last segment can be no safer than the fixed end already is
+        seg_thr = self.shared.asked(sd, np.arange(T))  # per segment: its least (the ramp is monotone)
+        seg_thr = np.minimum(seg_thr, self.shared.asked(sd, np.arange(1, T + 1)))
+        seg_thr[0] = np.minimum(seg_thr[0], sd[0])
+        seg_thr[-1] = np.minimum(seg_thr[-1], sd[T])
+        # sd is 1-Lipschitz: only the (segment, sphere, box) whose bound is within the check
+        # distance need the swept distance of their intervals
+        bound = chain.segment_bound(sd, chain.length[..., None])
+        t, i, b = np.nonzero(bound - seg_thr < near - ds)
+        r, k = chain.intervals(t)
+        a, i_r, b_r = chain.first[k], i[r], b[r]
+        sw, sigma, normal = swept_pairs_sd(C[a, i_r], C[a + 1, i_r], radii[i_r], self.shared.boxes, b_r)
+        # each interval asks the least of what its two ends ask (the ramp is linear in between)
+        thr = np.minimum(np.minimum(self.shared.asked(sd, t[r] + chain.s[a], i_r, b_r),
+                                    self.shared.asked(sd, t[r] + chain.s[a + 1], i_r, b_r)), seg_thr[t[r], i_r, b_r])
+        worst = worst_per_group(r, sw - thr)  # one row per (segment, sphere, box): its closest interval
+        thr = thr[worst]
+        near_enough = sw[worst] - thr < near - ds
+        close, thr = worst[near_enough], thr[near_enough]
+        k, a, i, sw, sigma, normal = k[close], a[close], i_r[close], sw[close], sigma[close], normal[close]
+        na = np.einsum("mk,mkd->md", normal, chain.jacobians(a, i))
+        nb = np.einsum("mk,mkd->md", normal, chain.jacobians(a + 1, i))
+        parts = [(t, -g) for t, g in chain.interval_gradients(k, sigma, na, nb)]
+        return Rows(thr - sw, parts, max(0.0, float((thr - sw).max(initial=0.0))))
 
 
 class SelfCollision(Term):
@@ -337,6 +522,61 @@ class SelfCollision(Term):
         t = t + 1
         g = np.einsum("mk,mkd->md", nvec, J[t, pi[p]] - J[t, pj[p]])
         return Rows(-dsd[t - 1, p], [(t, -g)], max(0.0, -float(dsd.min(initial=np.inf))))
+
+
+def closest_on_motion(e0: np.ndarray, e1: np.ndarray) -> np.ndarray:
+    """τ* ∈ [0, 1] minimising |e0 + τ(e1 − e0)| for stacks of vectors (...,3): the closest
+    approach of two points that move linearly (τ* = clip(−e0·Δ / |Δ|², 0, 1), Δ = e1 − e0)."""
+    delta = e1 - e0
+    return np.clip(-np.einsum("...k,...k->...", e0, delta) / np.maximum(np.einsum("...k,...k->...", delta, delta), 1e-18),
+                   0.0, 1.0)
+
+
+class SweptSelfCollision(SelfCollision):
+    """Self-collision between waypoints, the (1d)-type constraint of the robot's own sphere pairs
+    made continuous: over every interval of the :class:`Chain` both centres of a pair move
+    linearly, so their difference e(τ) = e_a + τ(e_b − e_a) does too, and the pair's smallest
+    distance on the interval, |e(τ*)| − r_i − r_j (:func:`closest_on_motion`), must stay ≥ the
+    pair's threshold. Linearised at τ*: δ|e| = nᵀ((1 − τ*) δe_a + τ* δe_b), n = e(τ*)/|e(τ*)|,
+    δe = (J_i − J_j) δx at each point, through :meth:`Chain.interval_gradients`. The intervals
+    include the waypoints, so this replaces :class:`SelfCollision` there."""
+
+    name = "swept_self_collision"
+
+    def __init__(self, pairs: np.ndarray, radii: np.ndarray, threshold: np.ndarray, check_distance: float,
+                 T: int, d: int, coeff: float = 1.0, joint_step: float = np.inf, point_step: float = np.inf):
+        super().__init__(pairs, radii, threshold, check_distance, T, d, coeff)
+        self.joint_step, self.point_step = float(joint_step), float(point_step)
+
+    def rows(self, point: Point) -> Rows:
+        if not len(self.pairs):
+            return Rows.empty(self.d)
+        chain = point.chain(self.joint_step, self.point_step)
+        C, first = chain.centers, chain.first
+        pi, pj = self.pairs[:, 0], self.pairs[:, 1]
+        Cw = point.spheres()[0]
+        Ew = Cw[:, pi] - Cw[:, pj]  # (T+1,P,3) at the waypoints
+        gap = np.sqrt(np.einsum("tpk,tpk->tp", Ew, Ew)) - self.radii[pi] - self.radii[pj] - self.threshold
+        # |e| is 1-Lipschitz and e travels at most the two spheres' polylines over a segment:
+        # only the (segment, pair) whose bound is within the check distance need their intervals
+        bound = chain.segment_bound(gap, chain.length[:, pi] + chain.length[:, pj])
+        t, p = np.nonzero(bound < self.check_distance)
+        r, k = chain.intervals(t)
+        a, p = first[k], p[r]
+        e0 = C[a, pi[p]] - C[a, pj[p]]
+        e1 = C[a + 1, pi[p]] - C[a + 1, pj[p]]
+        tau = closest_on_motion(e0, e1)
+        e = e0 + tau[:, None] * (e1 - e0)
+        dist = np.sqrt(np.einsum("mk,mk->m", e, e))
+        dsd = dist - self.radii[pi[p]] - self.radii[pj[p]] - self.threshold[p]  # ≥ 0 required
+        worst = worst_per_group(r, dsd)  # one row per (segment, pair): its closest interval
+        close = worst[dsd[worst] < self.check_distance]
+        k, a, p, tau, e, dist, dsd = k[close], a[close], p[close], tau[close], e[close], dist[close], dsd[close]
+        n = e / np.maximum(dist, 1e-12)[:, None]
+        na = np.einsum("mk,mkd->md", n, chain.jacobians(a, pi[p]) - chain.jacobians(a, pj[p]))
+        nb = np.einsum("mk,mkd->md", n, chain.jacobians(a + 1, pi[p]) - chain.jacobians(a + 1, pj[p]))
+        parts = [(t, -g) for t, g in chain.interval_gradients(k, tau, na, nb)]
+        return Rows(-dsd, parts, max(0.0, -float(dsd.min(initial=np.inf))))
 
 
 class PosePosition(Term):
@@ -428,15 +668,18 @@ def eq1_terms(problem: PlanningProblem, guidance: Guidance | None, options: Traj
         costs.append(ReferenceCost(reference, options.reference_weight))
     radii = np.asarray(robot.sphere_radii, dtype=float)
     ds = float(problem.safe_distance)
-    shared = SphereBoxes(problem.sensed.boxes, radii, ds, ds + float(options.check_distance))
+    shared = SphereBoxes(problem.sensed.boxes, radii, ds, ds + float(options.check_distance), options.end_ramp)
+    steps = (options.swept_joint_step, options.swept_point_step)
     terms: list[Term] = [BoxCollision(shared, T, d, options.collision_coeff)]
     if options.swept:
-        terms.append(SweptBoxCollision(shared, T, d, options.collision_coeff))
+        terms.append(SweptBoxCollision(shared, T, d, options.collision_coeff, *steps))
     pairs = np.asarray(robot.self_pairs, dtype=int).reshape(-1, 2)
     # a pair already closer at the start or goal cannot be asked to be farther next to it
     ends = robot.self_distances(np.stack([problem.start, problem.goal])) if len(pairs) else np.zeros((2, 0))
     threshold = np.minimum(float(options.self_safe_distance), ends.min(axis=0))
-    terms.append(SelfCollision(pairs, radii, threshold, options.check_distance, T, d, options.collision_coeff))
+    self_args = (pairs, radii, threshold, options.check_distance, T, d, options.collision_coeff)
+    terms.append(SweptSelfCollision(*self_args, *steps) if options.swept and options.swept_self
+                 else SelfCollision(*self_args))
     if guidance is not None:
         tau = np.asarray(guidance.timesteps, dtype=int)
         inner = (tau > 0) & (tau < T)
