@@ -49,9 +49,10 @@ __all__ = [
 ]
 
 
-def load_scenario(name_or_path: str | Path = "fetch_box") -> Scenario:
-    """A bundled scenario by name (``fetch_box``, ``panda_box``) or a YAML file, fully validated."""
-    return _load_scenario(resolve_scenario(str(name_or_path)))
+def load_scenario(name_or_path: str | Path = "fetch_box", preset: str | None = None) -> Scenario:
+    """A bundled scenario by name (``fetch_box``, ``panda_box``) or a YAML file, fully validated;
+    ``preset="paper"``: under the paper's protocol instead of the file's preset (:mod:`blind_cli.presets`)."""
+    return _load_scenario(resolve_scenario(str(name_or_path)), preset)
 
 
 def load_robot(scenario: Scenario) -> Robot:

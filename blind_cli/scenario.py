@@ -28,6 +28,7 @@ from pydantic import (
 )
 
 from blind_cli.errors import BlindError
+from blind_cli.presets import DEFAULT_PRESET, PRESETS, plugin_defaults, section_defaults
 
 # Bounds. Every number of a scenario is finite (no NaN or inf anywhere: ``Strict``) and within a
 # range a robot workspace can have, so that a value which validates also runs: positions within
@@ -327,12 +328,22 @@ class ProblemSpec(Strict):
     ik_attempts: int = Field(default=200, gt=0, le=10_000, description="IK samples before giving up")
     ik_candidates: int = Field(
         default=1, gt=0, le=100, description="IK solutions per sampled pose; the one farthest from the true obstacles is kept")
+    scene_draws: int = Field(
+        default=10, gt=0, le=1000, description="scenes drawn (from the problem's seed) until one has room for a start "
+                                               "and a goal within ik_attempts each; then the problem is an error")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        return _without_defaults(handler(self), self, ("scene_draws",))  # see ROBOT_SETTINGS_SINCE_URDF
 
 
 class RoadmapSpec(Strict):
-    """The task model G (paper Sec. III-A)."""
+    """The task model G (paper Sec. III-A). Defaults are preset ``blind``'s; ``preset: paper``
+    changes those marked so (:mod:`blind_cli.presets`)."""
 
-    demos: int = Field(default=10, gt=0, le=10_000, description="training scenes, one demonstration each")
+    demos: int = Field(default=80, gt=0, le=10_000, description="demonstrations G is built from, one per training scene "
+                                                               "(blind: 80; paper: 10, which left half the test problems "
+                                                               "without a route that transfers)")
     demo_planner: str = Field(default="RRTConnect", description="OMPL geometric planner for demos")
     demo_checks: int = Field(default=2000, gt=0, le=10_000_000,
                              description="validity checks (configurations and motions) per OMPL solve of a demo: the "
@@ -341,19 +352,25 @@ class RoadmapSpec(Strict):
     demo_timeout: float = Field(default=60.0, gt=0, le=3600, description="wall-clock backstop per OMPL solve (s); a demo it "
                                                                        "stops depends on the machine's load")
     demo_retries: int = Field(default=5, ge=0, le=100, description="new problems tried when a demo plan fails")
-    vet: bool = Field(default=False, description="show every demonstration to the critic in its own training scene and build G "
-                                               "from the accepted ones only; false: the paper's G, colliding demos kept")
-    vet_slots: int = Field(default=400, gt=0, le=100_000, description="with vet: demonstrations planned at most to find `demos` accepted ones")
+    vet: bool = Field(default=True, description="show every demonstration to the critic in its own training scene and build G "
+                                              "from the accepted ones only (blind: true); false: the paper's G, colliding "
+                                              "demos kept (paper)")
+    vet_slots: int = Field(default=800, gt=0, le=100_000, description="with vet: demonstrations planned at most to find `demos` "
+                                                                    "accepted ones (blind: 800; paper: 400, unused)")
     keyposes: int = Field(default=11, ge=2, le=1000, description="roadmap vertices per demonstration")
     k: int = Field(default=3, ge=0, le=100, description="cross edges per vertex to other demos")
     radius: float = Field(default=0.25, gt=0, le=WORKSPACE, description="cross edge radius (m, end-effector position)")
-    connect_k: int = Field(default=4, gt=0, le=1000, description="edges from start / to goal")
-    switch_cost: float = Field(default=0.0, ge=0, le=1e6, description="base cost of a cross edge between two demonstrations (m of "
-                                                           "end-effector length): guidance keeps to one demonstrated "
-                                                           "route unless switching saves this much (ours)")
-    features: str = Field(default="paper", description="edge feature set")
-    register_demos: bool = Field(default=False, description="move each demo's poses by the planar motion between the sensed "
-                                                      "footprint of its training scene and the problem's (ours)")
+    connect_k: int = Field(default=12, gt=0, le=1000, description="edges from start / to goal (blind: 12; paper: 4, with "
+                                                                "which the learners kept re-proposing the same approach)")
+    switch_cost: float = Field(default=0.0, ge=0, le=1e6, description="experimental (tried, not adopted): base cost of a cross "
+                                                           "edge between two demonstrations (m of end-effector length): "
+                                                           "guidance keeps to one demonstrated route unless switching "
+                                                           "saves this much")
+    features: str = Field(default="paper", description="edge feature set: paper (both presets); paper+, paper-path, "
+                                                       "paper+rbf are experimental (tried, not adopted)")
+    register_demos: bool = Field(default=True, description="move each demo's poses by the planar motion between the sensed "
+                                                         "footprint of its training scene and the problem's (blind: true; "
+                                                         "paper: false)")
     check_resolution: float = Field(default=0.02, ge=1e-3, le=1.0, description="joint-space step for segment checks (rad)")
 
 
@@ -446,9 +463,16 @@ class SeedSpec(Strict):
 
 
 class Scenario(Strict):
+    """A whole run's settings. ``preset`` fills what the file leaves out (:mod:`blind_cli.presets`):
+    ``blind`` (the default, the class defaults) or ``paper`` (the paper's protocol)."""
+
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=100,
                       description="names the cache and output files: letters, digits, _ . -")
     description: str = ""
+    preset: Literal[tuple(PRESETS)] = Field(  # type: ignore[valid-type]
+        default=DEFAULT_PRESET, description="blind: the defaults measured best (80 vetted, registered demos; BIRL bound "
+                                            "0.1, contradicted edges raised); paper: the paper's protocol (10 demos as "
+                                            "planned, BIRL bound 1)")
     robot: RobotSpec = RobotSpec()
     scene: SceneSpec = SceneSpec()
     variation: VariationSpec = VariationSpec()
@@ -467,7 +491,17 @@ class Scenario(Strict):
 
     @model_serializer(mode="wrap")
     def _dump(self, handler):
-        return _without_defaults(handler(self), self, ("timing",))  # see ROBOT_SETTINGS_SINCE_URDF
+        return _without_defaults(handler(self), self, ("timing", "preset"))  # see ROBOT_SETTINGS_SINCE_URDF
+
+    @model_validator(mode="before")
+    @classmethod
+    def _preset_under_the_file(cls, data):
+        """The preset's core settings laid under the file's (its plugin options: validate_plugin_options)."""
+        if isinstance(data, dict) and data.get("preset", DEFAULT_PRESET) in PRESETS:
+            roadmap = section_defaults(data.get("preset", DEFAULT_PRESET), "roadmap")
+            if roadmap and isinstance(data.get("roadmap", {}), dict):
+                data = {**data, "roadmap": {**roadmap, **data.get("roadmap", {})}}
+        return data
 
     @model_validator(mode="after")
     def _camera_needs_a_scene(self) -> Scenario:
@@ -554,12 +588,15 @@ def read_yaml(path: Path) -> dict:
     return data
 
 
-def scenario_errors(path: Path) -> tuple[Scenario | None, list[str]]:
-    """Every error in a scenario file (core sections and plugin options), one line each."""
+def scenario_errors(path: Path, preset: str | None = None) -> tuple[Scenario | None, list[str]]:
+    """Every error in a scenario file (core sections and plugin options), one line each; with
+    ``preset``, as if the file said ``preset: PRESET``."""
     try:
         data = read_yaml(path)
     except ScenarioError as exc:
         return None, [str(exc)]
+    if preset is not None:
+        data = {**data, "preset": preset}
     try:
         scenario = Scenario.model_validate({**data, "source": str(path)})
     except ValidationError as exc:
@@ -646,7 +683,7 @@ def validate_plugin_options(scenario: Scenario, kind: str, section: PluginSectio
         if section.options:
             raise ScenarioError(f"{scenario.source}: {where}.options: plugin {section.name!r} takes no options")
         return None
-    raw = dict(section.options)
+    raw = {**plugin_defaults(scenario.preset, kind, section.name), **section.options}
     if isinstance(section, CriticSection) and "safety_margin" in model.model_fields:
         raw.setdefault("safety_margin", section.safety_margin)  # the section's margin is the critic's option
     try:
@@ -680,10 +717,13 @@ def with_demos(scenario: Scenario, demos: int | None) -> Scenario:
     return scenario.model_copy(update={"roadmap": scenario.roadmap.model_copy(update={"demos": int(demos)})})
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Load and fully validate a scenario; raises :class:`ScenarioError` with the first error line."""
+def load_scenario(path: str | Path, preset: str | None = None) -> Scenario:
+    """Load and fully validate a scenario; raises :class:`ScenarioError` with the first error line.
+    ``preset`` (``--preset``) replaces the file's ``preset:``."""
+    if preset is not None and preset not in PRESETS:
+        raise ScenarioError(f"--preset {preset}: not a preset (presets: {', '.join(PRESETS)})")
     path = Path(path)
-    scenario, errors = scenario_errors(path)
+    scenario, errors = scenario_errors(path, preset)
     if errors:
         raise ScenarioError(errors[0] + (f" (and {len(errors) - 1} more; run `blind validate`)" if len(errors) > 1 else ""))
     assert scenario is not None  # no errors: it validated

@@ -37,24 +37,10 @@ problems:
     tolerance: [0.1, 0.1, 0.05]
     orientation_rpy: [0.0, 1.5707963268, 0.0]
   ik_attempts: 200
-planner:
-  name: trajopt
-  options:
-    init_ik: chain       # guidance poses re-solved by IK from the previous pose's configuration
-roadmap:
-  demos: 80              # the paper's 10 leave half the test problems without a route that transfers; 40 succeeded
-                         # 0.02-0.03 less often (README)
-  vet: true              # ours: G from demos the critic accepted in their own scene (about 1 in 8 of those planned
-                         # on the sensed map); false is the paper's G, colliding demos kept (README: both tables)
-  vet_slots: 800         # demos planned at most to find 80 accepted ones (640 here)
-  register_demos: true   # ours: each demo moved with the box, as far as the sensed front wall tells (README)
-  connect_k: 12          # start/goal edges: with 4 the learners kept re-proposing the same approach
-learner:
-  name: birl
-  options:               # the paper's features are |x_a + x_b| ~ 1-3 m against 0.1 m edge lengths: a bound of 1
-    bound: 0.1           # let the reward drown the base cost (0.84 vs 0.87 success, README)
-    step: 0.02
-    contradicted_cost: 100.0  # ours: the bad edges no linear reward steers off are raised as P-BLIND does (README)
+# planner, roadmap and learner: the defaults (preset blind, blind_cli/presets.py) - 80 demonstrations vetted by the
+# critic and registered to the sensed box, 12 start/goal edges, TrajOpt's IK chain, BIRL bound 0.1 with contradicted
+# edges raised - measured best here and kept, untuned, on every variant (README: Results; docs/experiments.md says
+# why each). `preset: paper` here (or `blind benchmark --preset paper`) runs the paper's protocol instead.
 methods:                 # the paper's four (benchmark --methods all), and ours
   p-trajopt: {planner: trajopt, roadmap: false, learner: null}
   r-blind: {planner: trajopt, roadmap: true, learner: random}

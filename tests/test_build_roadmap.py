@@ -29,7 +29,7 @@ def paper_scenario_file(tmp_path_factory):
     from blind_cli.scenario import resolve_scenario
 
     data = yaml.safe_load(resolve_scenario("fetch_box").read_text())
-    data["roadmap"]["vet"] = False
+    data.setdefault("roadmap", {})["vet"] = False
     path = tmp_path_factory.mktemp("scenario") / "fetch_box.yaml"
     path.write_text(yaml.safe_dump(data))
     return path

@@ -54,6 +54,11 @@ def route_b_guidance(g):
 
 # ------------------------------------------------------------------------- BIRL
 
+# the toy roadmap's features are O(1) against O(1) edge costs: the paper's grid fits it (the defaults'
+# bound of 0.1 is for fetch_box's metres of |x_a + x_b| against 0.1 m edges), and nothing raised, so
+# what is tested is the posterior alone
+PAPER = {"bound": 1.0, "step": 0.2, "contradicted_cost": 0.0}
+
 
 def test_first_guidance_takes_route_a_the_short_one(routes):
     g = routes
@@ -67,7 +72,7 @@ def test_first_guidance_takes_route_a_the_short_one(routes):
 @pytest.mark.parametrize("estimate", ["mean", "sample", "map", "consistent", "least-change"])
 def test_birl_learns_to_avoid_the_unseen_route(routes, estimate):
     g = routes
-    learner = BIRL(BIRL.Options(seed=1, estimate=estimate))
+    learner = BIRL(BIRL.Options(seed=1, estimate=estimate, **PAPER))
     costs = learner.reset(g, np.random.default_rng(0))
     gd_a = guidance_search(g, costs, T + 1)
     critique = truthful_critique(g, gd_a)
@@ -91,7 +96,7 @@ def test_birl_learns_to_avoid_the_unseen_route(routes, estimate):
 
 def test_least_change_is_the_honouring_sample_that_moves_the_costs_least(routes):
     g = routes
-    learner = BIRL(BIRL.Options(seed=2, estimate="least-change"))
+    learner = BIRL(BIRL.Options(seed=2, estimate="least-change", **PAPER))
     gd_a = guidance_search(g, learner.reset(g, np.random.default_rng(0)), T + 1)
     learner.update(g, gd_a, truthful_critique(g, gd_a))
     evidence = Evidence.build(g, np.concatenate(learner._edges), np.concatenate(learner._good))
@@ -271,7 +276,7 @@ def test_path_features_are_the_paper_features_times_length(routes):
 
 def test_birl_with_a_bad_edge_cost_never_repeats_a_bad_edge(routes):
     g = routes
-    plain, plus = BIRL(BIRL.Options(seed=0)), BIRL(BIRL.Options(seed=0, bad_edge_cost=100.0))
+    plain, plus = BIRL(BIRL.Options(seed=0, **PAPER)), BIRL(BIRL.Options(seed=0, bad_edge_cost=100.0, **PAPER))
     plain.reset(g, np.random.default_rng(0))
     costs0 = plus.reset(g, np.random.default_rng(0))
     assert np.array_equal(costs0, base_costs(g))  # nothing said yet: the paper's costs

@@ -19,6 +19,7 @@ BASE = yaml.safe_load(resolve_scenario("fetch_box").read_text())
 def scenario_file(tmp_path, name="case", **sections):
     doc = copy.deepcopy(BASE)
     doc["problems"]["ik_attempts"] = 20  # an impossible region fails in a fraction of a second
+    doc["problems"]["scene_draws"] = 2  # (every scene drawn again is as hopeless)
     for section, values in sections.items():
         doc[section] = {**doc.get(section, {}), **values} if isinstance(values, dict) else values
     path = tmp_path / f"{name}.yaml"
@@ -61,7 +62,7 @@ def test_a_roadmap_build_with_an_impossible_region_fails_at_once_saying_why(tmp_
 
 def test_a_vetted_roadmap_short_of_demos_warns_and_counts_accepted_and_rejected(tmp_path):
     doc = copy.deepcopy(BASE)
-    doc["roadmap"].update(demos=4, vet_slots=8, keyposes=5)  # fetch_box's critic accepts about 1 demo in 3 here
+    doc.setdefault("roadmap", {}).update(demos=4, vet_slots=8, keyposes=5)  # fetch_box's critic accepts about 1 demo in 3 here
     path = tmp_path / "short.yaml"
     path.write_text(yaml.safe_dump(doc))
     out = tmp_path / "short.roadmap.npz"

@@ -47,7 +47,7 @@ def test_a_roadmap_build_through_a_pipe_prints_progress_lines(tmp_path):
     from blind_cli.scenario import resolve_scenario
 
     doc = yaml.safe_load(resolve_scenario("fetch_box").read_text())
-    doc["roadmap"].update(demos=1, vet=False, keyposes=5)
+    doc.setdefault("roadmap", {}).update(demos=1, vet=False, keyposes=5)
     path = tmp_path / "one.yaml"
     path.write_text(yaml.safe_dump(doc))
     result = CliRunner().invoke(app, ["build-roadmap", str(path), "-o", str(tmp_path / "one.npz"), "--no-plot"],

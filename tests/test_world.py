@@ -236,3 +236,27 @@ def test_inspect_command_writes_the_picture(tmp_path):
     assert "occupied voxels" in result.output and "surface seen" in result.output
     png = tmp_path / "inspect.png"
     assert png.exists() and png.stat().st_size > 20_000 and str(png) in result.output.replace("\n", "")
+
+
+def test_a_scene_without_room_for_start_or_goal_is_drawn_again(scenario, robot):
+    """The box moved up to 1 m away: many drawn scenes put the goal out of reach; those problems
+    are drawn again from the same generator instead of failing, and stay a function of the seed."""
+    far = scenario.model_copy(update={
+        "variation": scenario.variation.model_copy(update={"x": (0.0, 1.0)}),
+        "problems": scenario.problems.model_copy(update={"ik_attempts": 10})})
+    first_shift = {s: sample_scene(far, np.random.default_rng(s)).transform[0, 3] for s in range(40)}
+    seed = next(s for s, dx in first_shift.items() if dx > 0.9)  # the goal ~1.6 m from the base: no IK
+    problem = sample_problem(far, robot, seed)
+    assert problem.scene.transform[0, 3] < first_shift[seed]  # another draw of the scene
+    again = sample_problem(far, robot, seed)
+    assert np.array_equal(problem.planning.start, again.planning.start)
+    assert np.array_equal(problem.scene.transform, again.scene.transform)
+
+
+def test_a_region_no_scene_draw_reaches_is_one_error_naming_the_draws(scenario, robot):
+    far = scenario.problems.goal.model_copy(update={"center": (3.0, 0.0, 0.7)})
+    bad = scenario.model_copy(update={"problems": scenario.problems.model_copy(
+        update={"goal": far, "ik_attempts": 2, "scene_draws": 3})})
+    with pytest.raises(BlindError, match=r"problems\.goal: no collision-free IK solution in 2 attempts .*; in every one "
+                                         r"of 3 scene draws \(problems\.scene_draws\)$"):
+        sample_problem(bad, robot, 5)

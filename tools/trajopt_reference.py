@@ -13,8 +13,8 @@ roadmap is built or loaded): for a planner change, which leaves the guidance alo
 Cases: fetch_box problems ``--seeds`` (0 ends in a constraint violation, 3 and 4 converge), each
 planned guided (the guidance is the
 least-cost path of the scenario's roadmap under the base costs, stored in the file so the test needs
-no roadmap) with the scenario's planner options and with TrajOpt's defaults, and plain with the
-scenario's options. The generator of a case is ``default_rng(seed)``.
+no roadmap) with TrajOpt's defaults (preset blind: ``init_ik: chain``) and with preset paper's
+options (``init_ik: line``), and plain with the defaults. The generator of a case is ``default_rng(seed)``.
 """
 
 from __future__ import annotations
@@ -34,10 +34,10 @@ GUIDANCE_FIELDS = ("vertices", "edges", "timesteps", "poses", "configurations")
 
 
 def cases(seeds: list[int]) -> list[dict]:
-    """The cases: seed, guided or plain, which options (``scenario`` or ``default``)."""
-    return ([{"seed": s, "guided": True, "options": "scenario"} for s in seeds]
-            + [{"seed": s, "guided": True, "options": "default"} for s in seeds]
-            + [{"seed": s, "guided": False, "options": "scenario"} for s in seeds])
+    """The cases: seed, guided or plain, which options (preset ``blind`` or ``paper``)."""
+    return ([{"seed": s, "guided": True, "options": "blind"} for s in seeds]
+            + [{"seed": s, "guided": True, "options": "paper"} for s in seeds]
+            + [{"seed": s, "guided": False, "options": "blind"} for s in seeds])
 
 
 def main() -> None:
@@ -50,6 +50,7 @@ def main() -> None:
 
     from blind_cli.contracts import Guidance
     from blind_cli.planners.trajopt import TrajOpt
+    from blind_cli.presets import plugin_defaults
     from blind_cli.roadmap import base_costs, connect, guidance_search
     from blind_cli.roadmap_cache import cached_roadmap
     from blind_cli.scenario import load_scenario, resolve_scenario
@@ -57,7 +58,7 @@ def main() -> None:
 
     sc = load_scenario(resolve_scenario("fetch_box"))
     robot = load_robot(sc)
-    options = {"scenario": dict(sc.planner.options), "default": {}}
+    options = {preset: plugin_defaults(preset, "planners", "trajopt") for preset in ("blind", "paper")}
     if args.keep_guidance:
         with np.load(FIXTURE, allow_pickle=False) as z:
             stored = {name: z[name] for name in z.files}

@@ -95,16 +95,19 @@ def prepare_roadmap(scenario, directory: Path, given: Path | None, console=None)
 
 def plan_benchmark(scenario_path: Path, methods: str = "all", problems: int | None = None, seed: int = 0,
                    max_queries: int | None = None, critic: str | None = None, roadmap: Path | None = None,
-                   output: Path | None = None, console=None, demos: int | None = None) -> BenchmarkRun:
-    """Resolve the command's options against the scenario; build (or reuse) the shared roadmap
-    (of ``demos`` demonstrations when given, else the scenario's ``roadmap.demos``)."""
+                   output: Path | None = None, console=None, demos: int | None = None,
+                   preset: str | None = None) -> BenchmarkRun:
+    """Resolve the command's options against the scenario (read under ``preset`` when given); build
+    (or reuse) the shared roadmap (of ``demos`` demonstrations when given, else the scenario's
+    ``roadmap.demos``)."""
     from blind_cli import registry
     from blind_cli.benchmark.store import ResultsStore
     from blind_cli.methods import expand_methods, resolved_options
+    from blind_cli.presets import DEFAULT_PRESET
     from blind_cli.scenario import load_scenario, with_demos
     from blind_cli.world.problems import test_seeds
 
-    scenario = with_demos(load_scenario(scenario_path), demos)
+    scenario = with_demos(load_scenario(scenario_path, preset), demos)
     names = expand_methods(scenario, methods)
     if not names:
         raise BlindError("--methods: no method given")
@@ -118,7 +121,8 @@ def plan_benchmark(scenario_path: Path, methods: str = "all", problems: int | No
     if seed < 0:
         raise BlindError(f"--seed: must be >= 0, got {seed}")
     seeds = [int(s) for s in test_seeds(scenario, seed + n)[seed:]]  # --seed shifts the window of test seeds
-    directory = Path(output) if output is not None else Path("out/benchmark") / scenario.name
+    default_dir = scenario.name + ("" if scenario.preset == DEFAULT_PRESET else f"-{scenario.preset}")
+    directory = Path(output) if output is not None else Path("out/benchmark") / default_dir
     ResultsStore.create(directory, scenario.name).close()  # a foreign or other-scenario store fails before any work
     needs_roadmap = any(scenario.methods[m].roadmap for m in names)
     roadmap_path = prepare_roadmap(scenario, directory, roadmap, console) if needs_roadmap else None

@@ -8,7 +8,7 @@ import typer
 from rich.console import Console
 
 from blind_cli.app import app
-from blind_cli.commands.options import demos_option, field_range, max_queries_option, output_directory
+from blind_cli.commands.options import demos_option, field_range, max_queries_option, output_directory, preset_option
 from blind_cli.scenario import SEED_MAX, BenchmarkSpec
 
 console = Console()
@@ -23,13 +23,14 @@ def benchmark(
     seed: int = typer.Option(0, "--seed", "-s", min=0, max=SEED_MAX, help="skip this many test seeds (a different window of test problems)"),
     max_queries: int = max_queries_option(),
     demos: int = demos_option(short=False),
+    preset: str = preset_option(),
     jobs: int = typer.Option(None, "--jobs", "-j", min=1, max=256, help="parallel episodes (default: all CPUs)"),
     executor: str = typer.Option("process", "--executor", "-e", help="process (a local process pool) or ray"),
     address: str = typer.Option(None, "--address", help="ray: address of an existing cluster (default: start a local one)"),
     critic: str = typer.Option(None, "--critic", "-c", help="an automatic critic (default: the scenario's, oracle)"),
     roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap for every method (default: build once into the output directory)"),
     output: Path = typer.Option(None, "--output", "-o", help="results directory (default: out/benchmark/<scenario>, "
-                                                              "with --session out/session/<scenario>)"),
+                                                              "<scenario>-paper with --preset paper, out/session/<scenario> with --session)"),
     session: bool = typer.Option(False, "--session", help="lifelong: each method runs the problems in order, its "
                                                           "learner keeping what earlier problems taught; the learning curve"),
     carry: str = typer.Option("evidence", "--carry", help="with --session: evidence (the labels, for learners that "
@@ -51,8 +52,9 @@ def benchmark(
     if session and output is None:
         from blind_cli.scenario import load_scenario
 
-        output = Path("out/session") / load_scenario(path).name
-    run = plan_benchmark(path, methods, problems, seed, max_queries, critic, roadmap, output, console=console, demos=demos)
+        output = Path("out/session") / load_scenario(path, preset).name
+    run = plan_benchmark(path, methods, problems, seed, max_queries, critic, roadmap, output, console=console, demos=demos,
+                         preset=preset)
     if session:
         from blind_cli.benchmark.session import run_session_benchmark
 

@@ -50,6 +50,11 @@ def demos_option(short: bool = True):
                         help="demonstrations in the task-model roadmap (default: the scenario's roadmap.demos)")
 
 
+def preset_option():
+    return typer.Option(None, "--preset", help="blind (the defaults, measured best) or paper (the paper's protocol: "
+                                               "10 demonstrations as planned, BIRL bound 1); default: the scenario's preset")
+
+
 def output_directory(path: Path, option: str = "--out", create: bool = True) -> Path:
     """``path`` created as a directory, or one line saying why it cannot be (a file is there, no
     permission). ``create=False``: only the check, before any work (nothing is left behind when the

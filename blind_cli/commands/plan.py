@@ -10,7 +10,7 @@ import typer
 from rich.console import Console
 
 from blind_cli.app import app
-from blind_cli.commands.options import output_directory, seed_option
+from blind_cli.commands.options import output_directory, preset_option, seed_option
 
 console = Console()
 
@@ -45,6 +45,7 @@ def plan(
         None, "--method", "-m",
         help="the method whose first query this is: its learner's initial costs pick the guidance, and the "
              "random streams are its episode's (default: blind with a roadmap, p-trajopt without)"),
+    preset: str = preset_option(),
     time_limit: float = typer.Option(None, "--time-limit", min=0.0, help="seconds the planner may take (default: no limit)"),
     out: Path = typer.Option(Path("out/plan"), "--out", "-o", help="output directory"),
     export: Path = typer.Option(None, "--export", "-e", help="also write the timed trajectory: FILE.json "
@@ -65,7 +66,7 @@ def plan(
     from blind_cli.world.problems import load_robot, sample_problem, test_seeds
 
     check_export(export)
-    sc = load_scenario(resolve_scenario(scenario))
+    sc = load_scenario(resolve_scenario(scenario), preset)
     output_directory(out, create=False)
     method = method or ("blind" if roadmap is not None else "p-trajopt")
     m = build_method(sc, method)  # an unknown method names the scenario's

@@ -9,7 +9,7 @@ import typer
 from rich.console import Console
 
 from blind_cli.app import app
-from blind_cli.commands.options import demos_option, output_directory, output_file, seed_option
+from blind_cli.commands.options import demos_option, output_directory, output_file, preset_option, seed_option
 
 console = Console()
 
@@ -25,6 +25,7 @@ def build_roadmap_command(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
     out: Path = typer.Option(None, "--out", "-o", help="roadmap file (default: out/<scenario>.roadmap.npz)"),
     demos: int = demos_option(),
+    preset: str = preset_option(),
     seed: int = seed_option("first training seed (default: the scenario's seeds.train)"),
     jobs: int = typer.Option(1, "--jobs", "-j", min=1, max=256, help="worker processes planning demos in parallel"),
     plot: bool = typer.Option(True, "--plot/--no-plot", help="also draw the roadmap (PNG next to the file)"),
@@ -34,7 +35,7 @@ def build_roadmap_command(
     from blind_cli.scenario import load_scenario, resolve_scenario
     from blind_cli.world.problems import load_robot
 
-    sc = load_scenario(resolve_scenario(scenario))
+    sc = load_scenario(resolve_scenario(scenario), preset)
     n = demos if demos is not None else sc.roadmap.demos
     seed = sc.seeds.train if seed is None else seed
     out = output_file(out if out is not None else Path("out") / f"{sc.name}.roadmap.npz")

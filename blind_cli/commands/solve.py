@@ -10,7 +10,7 @@ import typer
 from rich.console import Console
 
 from blind_cli.app import app
-from blind_cli.commands.options import demos_option, max_queries_option, output_directory, seed_option
+from blind_cli.commands.options import demos_option, max_queries_option, output_directory, preset_option, seed_option
 from blind_cli.errors import BlindError
 from blind_cli.scenario import load_scenario, resolve_scenario, with_demos
 
@@ -39,6 +39,7 @@ def solve(
     out: Path = typer.Option(Path("out/solve"), "--out", "-o", help="output directory"),
     max_queries: int = max_queries_option(),
     demos: int = demos_option(),
+    preset: str = preset_option(),
     participant: str = typer.Option(None, "--participant", help="a person critic: who answers (recorded in episode.json)"),
     export: Path = typer.Option(None, "--export", "-e", help="also write the accepted trajectory, timed: FILE.json "
                                 "(a trajectory_msgs/JointTrajectory) or FILE.csv"),
@@ -58,7 +59,7 @@ def solve(
 
     check_export(export)
     path = resolve_scenario(scenario)
-    sc = with_demos(load_scenario(path), demos)
+    sc = with_demos(load_scenario(path, preset), demos)
     output_directory(out, create=False)
     m = build_method(sc, method)
     person = needs_person(critic or sc.critic.name)

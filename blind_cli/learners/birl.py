@@ -222,9 +222,12 @@ class BIRL:
 
     class Options(BaseModel):
         model_config = ConfigDict(extra="forbid")
-        alpha: float = Field(default=5.0, gt=0, description="confidence α of the softmax policy")
-        step: float = Field(default=0.2, gt=0, description="PolicyWalk grid step δ on each weight")
-        bound: float = Field(default=1.0, gt=0, description="weights lie in [-bound, bound] (uniform prior on the grid)")
+        alpha: float = Field(default=5.0, gt=0, description="confidence α of the softmax policy (both presets; 20 tried, "
+                                                            "not adopted)")
+        step: float = Field(default=0.02, gt=0, description="PolicyWalk grid step δ on each weight (blind: 0.02; paper: 0.2)")
+        bound: float = Field(default=0.1, gt=0, description="weights lie in [-bound, bound] (uniform prior on the grid; "
+                                                            "blind: 0.1; paper: 1, with which the features' metres drown "
+                                                            "the base cost)")
         chains: int = Field(default=32, ge=1, description="MCMC chains run together (one DP pass per step)")
         samples: int = Field(default=50, ge=1, description="MCMC steps kept per chain after burn-in")
         burn_in: int = Field(default=50, ge=0, description="MCMC steps discarded per chain at every update")
@@ -232,18 +235,18 @@ class BIRL:
             default="consistent",
             description="edge costs from a random posterior sample whose reward honours the critiques (no edge "
                         "labelled bad optimal at its state, no rejected guidance a least-cost route; measured best "
-                        "on fetch_box, README), from the sample among those that honour them that changes the base "
-                        "costs least (least-change), from any posterior sample (Thompson sampling), from the "
-                        "posterior mean, or from the most probable sample (MAP)")
+                        "on fetch_box; both presets); experimental (tried, not adopted): from the sample among those "
+                        "that honour them that changes the base costs least (least-change), from any posterior sample "
+                        "(Thompson sampling), from the posterior mean, or from the most probable sample (MAP)")
         seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
         bad_edge_cost: float = Field(
             default=0.0, ge=0,
-            description="also add this cost to every edge labelled bad (P-BLIND's penalty on top of the "
-                        "learned reward); 0: the paper's BLIND")
+            description="experimental (method blind+, tried, not adopted): also add this cost to every edge labelled "
+                        "bad (P-BLIND's penalty on top of the learned reward); 0: BLIND (both presets)")
         contradicted_cost: float = Field(
-            default=0.0, ge=0,
+            default=100.0, ge=0,
             description="add this cost to the edges labelled bad that the chosen reward still makes the best "
-                        "action at their state (what no linear reward honours); 0: none")
+                        "action at their state (what no linear reward honours; blind: 100); 0: none (paper)")
 
     def __init__(self, options: BIRL.Options | None = None):
         self.options = options or self.Options()

@@ -30,6 +30,10 @@ from blind_cli.world.sensor import SensedMap, problem_map
 IK_RESTARTS = 3  # DLS restarts per sampled end-effector pose (robot.ik's own random restarts)
 
 
+class UnreachableRegion(BlindError):
+    """No start or goal configuration in one drawn scene (another draw of the scene may have one)."""
+
+
 # --- robots ----------------------------------------------------------------------------------
 
 
@@ -137,7 +141,7 @@ def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.r
         for i in np.argsort(-scene_clearance(robot, np.array(found), scene), kind="stable"):
             if confirm(found[i]):
                 return found[i], attempt
-    raise BlindError(
+    raise UnreachableRegion(
         f"{scenario.source or scenario.name}: problems.{which}: no collision-free IK solution in "
         f"{spec.ik_attempts} attempts (region centre {list(region.center)} ± {list(region.tolerance)}, "
         f"frame {region.frame}, clearance {scenario.planner.safe_distance} m)")
@@ -165,9 +169,29 @@ def sample_problem(scenario: Scenario, robot, seed: int) -> Problem:
     (the voxels overhang the true surfaces by up to a cell), and so must the goal, so the
     planner's own constraints are satisfiable. A start or goal given as a ``configuration`` (an
     imported MoveIt request) is used as it is, checked against the joint limits only.
+
+    A drawn scene in which no start or goal fits (the box turned so far that its wall covers the
+    goal region, say) is drawn again from the same generator, up to ``problems.scene_draws``
+    times; then one error says so. A seed whose first draw fits gives the same problem as before
+    resampling existed.
     """
     rng = np.random.default_rng(seed)
-    scene = sample_scene(scenario, rng)
+    draws = scenario.problems.scene_draws
+    for draw in range(1, draws + 1):
+        scene = sample_scene(scenario, rng)
+        try:
+            start, goal, sensed = _start_and_goal(scenario, robot, scene, rng)
+            break
+        except UnreachableRegion as exc:  # this pose of the scene leaves no room: the next draw of it
+            if draw == draws:
+                raise UnreachableRegion(f"{exc}; in every one of {draws} scene draws (problems.scene_draws)") from None
+    planning = PlanningProblem(robot=robot, start=start, goal=goal, sensed=sensed, waypoints=scenario.planner.waypoints,
+                               safe_distance=scenario.planner.safe_distance, seed=int(seed))
+    return Problem(planning=planning, scene=scene)
+
+
+def _start_and_goal(scenario: Scenario, robot, scene: Scene, rng: np.random.Generator):
+    """Start, goal and the sensed map in one drawn scene; :class:`UnreachableRegion` if it has none."""
     d_s = scenario.planner.safe_distance
 
     def clear_of_truth(q) -> bool:
@@ -189,6 +213,4 @@ def sample_problem(scenario: Scenario, robot, seed: int) -> Problem:
         return clear_of_truth(q) and robot_clearance(robot, q, sensed.boxes)[0] >= d_s
 
     goal, _ = _ik_in_region(scenario, robot, scene, "goal", rng, goal_ok)
-    planning = PlanningProblem(robot=robot, start=start, goal=goal, sensed=sensed,
-                               waypoints=scenario.planner.waypoints, safe_distance=d_s, seed=int(seed))
-    return Problem(planning=planning, scene=scene)
+    return start, goal, sensed

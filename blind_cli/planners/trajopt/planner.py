@@ -61,12 +61,13 @@ class TrajOpt:
             default=True, description="second-order correction: a Gauss-Newton step back onto the guidance poses after each QP step")
         reference_weight: float = Field(
             default=0.0, ge=0,
-            description="guided: weight of Σ‖x_t − x̄_t‖² toward the initial trajectory through the "
+            description="experimental (tried, not adopted): guided: weight of Σ‖x_t − x̄_t‖² toward the initial trajectory through the "
                         "vertices' demonstrated configurations (0: eq. (1a) alone)")
         init_ik: Literal["off", "line", "chain"] = Field(
-            default="line",
+            default="chain",
             description="guided initial trajectory: the vertices' stored configurations (off), or each guidance pose "
-                        "re-solved by IK seeded on the start-goal line (line) or at the previous pose's configuration (chain)")
+                        "re-solved by IK seeded on the start-goal line (line; preset paper) or at the previous pose's "
+                        "configuration, from the start and back from the goal (chain; preset blind)")
         restarts: int = Field(default=2, ge=0, description="retries from a perturbed initial trajectory")
         random_init_blend: float = Field(
             default=0.5, ge=0, le=1,
