@@ -22,6 +22,7 @@ CORE = ("blind_cli.contracts", "blind_cli.errors", "blind_cli.loop", "blind_cli.
         "blind_cli.planners", "blind_cli.learners", "blind_cli.critics", "blind_cli.viz",
         "blind_cli.robot", "blind_cli.kinematics", "blind_cli.validity", "blind_cli.box_distance", "blind_cli.description", "blind_cli.timing", "blind_cli.world.cloud_files")
 CORE += ("blind_cli.session",)  # a session's memory wraps the learners (blind_cli.session)
+CORE += ("blind_cli.spherize",)  # blind spherize: meshes to spheres, below the robot description
 # What the planners and learners must never import: the true scene, and whoever holds it.
 TRUTH = ("blind_cli.world.scene", "blind_cli.world.problems", "blind_cli.critics", "blind_cli.demos",
          "blind_cli.scenario", "blind_cli.benchmark")
