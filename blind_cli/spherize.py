@@ -94,18 +94,20 @@ def link_meshes(urdf: Path, package_dirs=()) -> dict[str, list]:
         raise BlindError(f"URDF {urdf}: the root element is <{root.tag}>, not <robot>")
     out: dict[str, list] = {}
     for link in root.findall("link"):
+        name = link.get("name") or ""
         for i, collision in enumerate(link.findall("collision")):
             mesh = collision.find("geometry/mesh")
             if mesh is None:
                 continue
-            where = f"URDF {urdf}: link {link.get('name')!r} collision {i}"
-            if not mesh.get("filename"):
+            where = f"URDF {urdf}: link {name!r} collision {i}"
+            filename = mesh.get("filename")
+            if not filename:
                 raise BlindError(f"{where}: <mesh> has no filename")
-            m = load_mesh(resolve_uri(mesh.get("filename"), urdf.parent, package_dirs), where)
+            m = load_mesh(resolve_uri(filename, urdf.parent, package_dirs), where)
             scale = np.ones(3) * [float(v) for v in mesh.get("scale", "1 1 1").split()]
             m.apply_scale(scale) if np.allclose(scale, scale[0]) else m.apply_transform(np.diag([*scale, 1.0]))
             m.apply_transform(_origin(collision.find("origin")))
-            out.setdefault(link.get("name"), []).append(m)
+            out.setdefault(name, []).append(m)
     return out
 
 
@@ -158,7 +160,7 @@ def medial_points(meshes: list, count: int, rng, iterations: int = 12) -> tuple[
     ρ ← |p − q|² / (2 (p − q)·n), until q is p itself."""
     import trimesh
 
-    surface = trimesh.util.concatenate(meshes)
+    surface: trimesh.Trimesh = trimesh.util.concatenate(meshes)  # type: ignore[assignment]
     V, F = np.asarray(surface.vertices), np.asarray(surface.faces)
     p, tri = surface_samples(V, F, count, rng, triangles_too=True)
     n = np.asarray(surface.face_normals)[tri]
@@ -203,16 +205,16 @@ def greedy_cover(distance: np.ndarray, depth: np.ndarray, tolerance: float, cove
     """
     holds = distance <= (depth + tolerance)[:, None]
     free = np.ones(distance.shape[1], dtype=bool)
-    chosen = []
+    picked: list[int] = []
     allowed = int(np.floor((1.0 - cover) * len(free)))
     while free.sum() > allowed:
         gain = holds[:, free].sum(axis=1)
         best = int(gain.argmax())
         if gain[best] == 0:
             raise ValueError("a point no candidate holds")
-        chosen.append(best)
+        picked.append(best)
         free &= ~holds[best]
-    chosen = np.array(chosen)
+    chosen = np.array(picked)
     slack = distance[chosen] - (depth[chosen] + tolerance)[:, None]  # < 0 inside
     slack[~holds[chosen]] = np.inf
     owner = np.where(np.isfinite(slack).any(axis=0), slack.argmin(axis=0), -1)
