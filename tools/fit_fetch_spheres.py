@@ -47,7 +47,7 @@ SRDF = URDF.with_suffix(".srdf")
 # faces and sharp edges takes 30+ spheres a link and they are rarely near what the arm reaches
 # around (the torso's old spheres already keep the tuck pose and 98 of MBM's 100 box starts free).
 LINKS: dict[str, tuple[float, int]] = {
-    "base_link": (0.03, 24),
+    "base_link": (0.03, 16),
     "shoulder_pan_link": (0.02, 24),
     "shoulder_lift_link": (0.02, 24),
     "upperarm_roll_link": (0.02, 24),
