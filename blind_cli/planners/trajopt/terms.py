@@ -359,12 +359,16 @@ def distances(points: np.ndarray, centers: np.ndarray) -> np.ndarray:
 
 
 def worst_per_group(keys: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Indices of the smallest value of each distinct key, in key order: one row per (segment,
-    pair) from the many intervals of a segment, the one whose constraint is closest to violated
-    (the max over a segment's intervals is one constraint; its linearisation is at the argmax)."""
-    order = np.lexsort((values, keys))
-    _, first = np.unique(keys[order], return_index=True)
-    return order[first]
+    """Indices of the smallest value of each group of equal ``keys`` (sorted, so each group is one
+    run), the first on a tie: one row per (segment, pair) from the many intervals of a segment, the
+    one whose constraint is closest to violated (the max over a segment's intervals is one
+    constraint; its linearisation is at the argmax). One pass, no sort."""
+    if len(keys) == 0:
+        return np.zeros(0, dtype=int)
+    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+    least = np.minimum.reduceat(values, starts)
+    hit = np.flatnonzero(values == np.repeat(least, np.diff(np.r_[starts, len(keys)])))
+    return hit[np.r_[True, keys[hit][1:] != keys[hit][:-1]]]
 
 
 @dataclass(frozen=True)
