@@ -10,16 +10,13 @@ import json
 import os
 from pathlib import Path
 
+from blind_cli.cache import cache_dir
 from blind_cli.demos import DEMOS_VERSION
 from blind_cli.errors import BlindError
 from blind_cli.scenario import Scenario
 from blind_cli.world.sensor import recorded_file
 
 BUNDLED = Path(__file__).resolve().parent / "roadmaps"
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get("BLIND_CACHE", Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "blind"))
 
 
 def robot_files_hash(scenario: Scenario) -> str:
