@@ -60,7 +60,7 @@ def test_bad_input_is_one_line_and_exit_2(monkeypatch, capsys, tmp_path, case):
 
 @pytest.mark.parametrize("change, field, says", [
     (lambda d: d["sensor"].update(width="wide"), "sensor.width", "Input should be a valid integer"),
-    (lambda d: d["planner"].update(name="nope"), "planner.name", "no planner named 'nope'; available: "),
+    (lambda d: d.update(planner={"name": "nope"}), "planner.name", "no planner named 'nope'; available: "),
     (lambda d: d["sensor"].update(widht=10), "sensor.widht", "unknown key"),
 ])
 def test_a_wrong_setting_is_one_line_naming_file_and_field(monkeypatch, capsys, tmp_path, change, field, says):
