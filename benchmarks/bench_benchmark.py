@@ -40,8 +40,19 @@ def main() -> None:
         with ResultsStore.open(args.output) as store:
             before = len(store.episodes("error IS NULL"))
 
-    cmd = [sys.executable, "-m", "blind_cli.cli", "benchmark", args.scenario, "--methods", "all",
-           "--problems", str(args.problems), "-o", str(args.output)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "blind_cli.cli",
+        "benchmark",
+        args.scenario,
+        "--methods",
+        "all",
+        "--problems",
+        str(args.problems),
+        "-o",
+        str(args.output),
+    ]
     if args.jobs:
         cmd += ["--jobs", str(args.jobs)]
     console.print("$ " + " ".join(cmd))
@@ -57,17 +68,29 @@ def main() -> None:
         ran = len(store.episodes("error IS NULL")) - before
         console.print()
         console.print(table(summary, selection.scenario))
-        console.print(f"wall time {wall:.1f} s for the {ran} episodes run now (roadmap build included; "
-                      f"{wall / max(ran, 1):.1f} s of wall time per episode)")
+        console.print(
+            f"wall time {wall:.1f} s for the {ran} episodes run now (roadmap build included; "
+            f"{wall / max(ran, 1):.1f} s of wall time per episode)"
+        )
 
-        workers = Table("worker", "episodes", "peak memory (MiB)", "episode time median (s)",
-                        title="per-worker peak memory (getrusage ru_maxrss)")
+        workers = Table(
+            "worker",
+            "episodes",
+            "peak memory (MiB)",
+            "episode time median (s)",
+            title="per-worker peak memory (getrusage ru_maxrss)",
+        )
         rows = store.conn.execute(
             "SELECT worker, COUNT(*), MAX(peak_memory_mb) FROM episodes WHERE worker IS NOT NULL GROUP BY worker "
-            "ORDER BY worker").fetchall()
+            "ORDER BY worker"
+        ).fetchall()
         for worker, n, peak in rows:
-            times = sorted(t for (t,) in store.conn.execute(
-                "SELECT total_time FROM episodes WHERE worker = ? AND total_time IS NOT NULL", (worker,)))
+            times = sorted(
+                t
+                for (t,) in store.conn.execute(
+                    "SELECT total_time FROM episodes WHERE worker = ? AND total_time IS NOT NULL", (worker,)
+                )
+            )
             median = times[len(times) // 2] if times else float("nan")
             workers.add_row(worker, str(n), f"{peak:.0f}", f"{median:.1f}")
         console.print(workers)

@@ -65,9 +65,23 @@ def main(argv: list[str] | None = None) -> int:
                 runs = []
                 for _ in range(2):
                     c = time.process_time()
-                    leg = plan_tube_leg(robot, qa, qb[None], Fb, 7, validity, radius=0.03, orientation_tolerance=0.3,
-                                        space=space, planner=planner, work=a.work, timeout=3.0, direct_first=False,
-                                        margin=0.5, seed=100 + i)
+                    leg = plan_tube_leg(
+                        robot,
+                        qa,
+                        qb[None],
+                        Fb,
+                        7,
+                        validity,
+                        radius=0.03,
+                        orientation_tolerance=0.3,
+                        space=space,
+                        planner=planner,
+                        work=a.work,
+                        timeout=3.0,
+                        direct_first=False,
+                        margin=0.5,
+                        seed=100 + i,
+                    )
                     runs.append((leg, time.process_time() - c))
                 (leg, seconds), (again, _) = runs
                 if leg.path is None:
@@ -78,15 +92,23 @@ def main(argv: list[str] | None = None) -> int:
                 p = robot.fk_many(leg.path)[:, :3, 3]
                 worst = max(worst, float(leg.tube.segment_distance(p).max()))
                 same += again.path is not None and np.array_equal(again.path, leg.path)
-            row = {"planner": planner, "space": space, "solved": f"{solved}/{len(cases)}",
-                   "median_work": float(np.median(work)) if work else None,
-                   "median_cpu_s": round(float(np.median(cpu)), 3) if cpu else None,
-                   "max_tube_distance_m": round(worst, 4), "same_twice": f"{same}/{solved}",
-                   "time_bounded": planner in THREADED}
+            row = {
+                "planner": planner,
+                "space": space,
+                "solved": f"{solved}/{len(cases)}",
+                "median_work": float(np.median(work)) if work else None,
+                "median_cpu_s": round(float(np.median(cpu)), 3) if cpu else None,
+                "max_tube_distance_m": round(worst, 4),
+                "same_twice": f"{same}/{solved}",
+                "time_bounded": planner in THREADED,
+            }
             rows.append(row)
             print(json.dumps(row), flush=True)
-    summary = {"load_before": [round(x, 2) for x in load], "load_after": [round(x, 2) for x in os.getloadavg()],
-               "rows": rows}
+    summary = {
+        "load_before": [round(x, 2) for x in load],
+        "load_after": [round(x, 2) for x in os.getloadavg()],
+        "rows": rows,
+    }
     print(json.dumps({k: v for k, v in summary.items() if k != "rows"}))
     if a.json:
         with open(a.json, "w") as f:

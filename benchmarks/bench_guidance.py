@@ -71,16 +71,19 @@ def main() -> None:
     t0 = time.perf_counter()
     rm = synthetic_roadmap(n_demos, keyposes)
     build = time.perf_counter() - t0
-    connect = median_ms(lambda: connect_poses(rm, pose(START), pose(GOAL), np.zeros(8), np.zeros(8), slab_map(),
-                                              connect_k=10), 5)
+    connect = median_ms(
+        lambda: connect_poses(rm, pose(START), pose(GOAL), np.zeros(8), np.zeros(8), slab_map(), connect_k=10), 5
+    )
     g = connect_poses(rm, pose(START), pose(GOAL), np.zeros(8), np.zeros(8), slab_map(), connect_k=10)
     rng = np.random.default_rng(1)
     costs = base_costs(g) + rng.normal(0, 0.3, g.n_edges)  # some negative
     dp = median_ms(lambda: cost_to_go(g, costs), args.repeats)
     search = median_ms(lambda: guidance_search(g, costs, 21), args.repeats)
     gd = guidance_search(g, costs, 21)
-    print(f"roadmap: {g.n_vertices} vertices, {g.n_edges} edges, {len(g.dp.blocks)} DP levels, "
-          f"{int(g.alive.sum())} alive; built in {build:.2f} s")
+    print(
+        f"roadmap: {g.n_vertices} vertices, {g.n_edges} edges, {len(g.dp.blocks)} DP levels, "
+        f"{int(g.alive.sum())} alive; built in {build:.2f} s"
+    )
     print(f"connect (median of 5):          {connect:8.3f} ms")
     print(f"cost-to-go DP (median):         {dp:8.3f} ms")
     print(f"guidance search (median):       {search:8.3f} ms   (goal <= 5 ms; path of {len(gd)} vertices)")

@@ -87,8 +87,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="skip this many test seeds")
     ap.add_argument("--max-queries", type=int, default=None)
     ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--set", action="append", default=[], metavar="OPTION=VALUE",
-                    help="a planner option of the method (JSON value), repeatable")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="OPTION=VALUE",
+        help="a planner option of the method (JSON value), repeatable",
+    )
     ap.add_argument("--json", default=None, help="also write the summary here")
     a = ap.parse_args(argv)
 
@@ -99,13 +104,12 @@ def main(argv: list[str] | None = None) -> int:
     scenario = load_scenario(resolve_scenario(a.scenario))
     if a.set:
         spec = scenario.methods[a.method]
-        extra = {k: json.loads(v) if v[:1] in "[{0123456789-tfn\"" else v
-                 for k, v in (s.split("=", 1) for s in a.set)}
+        extra = {k: json.loads(v) if v[:1] in '[{0123456789-tfn"' else v for k, v in (s.split("=", 1) for s in a.set)}
         scenario.methods[a.method] = spec.model_copy(update={"planner_options": {**spec.planner_options, **extra}})
     cached_roadmap(scenario, load_robot(scenario))
     roadmap = str(cache_dir() / f"{scenario.name}-{roadmap_key(scenario)}.roadmap.npz")
     max_queries = a.max_queries or scenario.benchmark.max_queries
-    seeds = test_seeds(scenario, a.seed + a.problems)[a.seed:]
+    seeds = test_seeds(scenario, a.seed + a.problems)[a.seed :]
     jobs = [(scenario.model_dump_json(), roadmap, a.method, s, max_queries) for s in seeds]
     load = os.getloadavg()
     if a.jobs > 1:
@@ -113,9 +117,15 @@ def main(argv: list[str] | None = None) -> int:
             rows = list(pool.map(_episode, jobs))
     else:
         rows = [_episode(j) for j in jobs]
-    summary = {"method": a.method, "options": a.set, "problems": a.problems, "seed": a.seed,
-               "load_before": [round(x, 2) for x in load], "load_after": [round(x, 2) for x in os.getloadavg()],
-               **summarise(rows)}
+    summary = {
+        "method": a.method,
+        "options": a.set,
+        "problems": a.problems,
+        "seed": a.seed,
+        "load_before": [round(x, 2) for x in load],
+        "load_after": [round(x, 2) for x in os.getloadavg()],
+        **summarise(rows),
+    }
     print(json.dumps(summary, indent=1))
     if a.json:
         with open(a.json, "w") as f:

@@ -27,12 +27,16 @@ def run(scenario, robot, n: int, jobs: int) -> dict:
     roadmap, summary = build_roadmap(scenario, robot, n, scenario.seeds.train, jobs=jobs)
     wall = time.perf_counter() - t
     per_demo = [d["seconds"] for d in summary["demos"]]
-    print(f"{n} demos, {jobs} jobs: {wall:.1f} s wall · per demo median {np.median(per_demo):.2f} s"
-          f" (max {np.max(per_demo):.2f}) · median OMPL solve {summary['median_solve_seconds'] * 1e3:.0f} ms"
-          f" · collision checks {summary['collision_check_share']:.0%} of the OMPL planning time")
-    print(f"  {summary['n_demos']} planned, {summary['n_failed']} failed, {summary['n_retried']} retried,"
-          f" {summary['demos_colliding_with_truth']} hit the true scene · {roadmap.n_vertices} vertices,"
-          f" {roadmap.n_edges} edges")
+    print(
+        f"{n} demos, {jobs} jobs: {wall:.1f} s wall · per demo median {np.median(per_demo):.2f} s"
+        f" (max {np.max(per_demo):.2f}) · median OMPL solve {summary['median_solve_seconds'] * 1e3:.0f} ms"
+        f" · collision checks {summary['collision_check_share']:.0%} of the OMPL planning time"
+    )
+    print(
+        f"  {summary['n_demos']} planned, {summary['n_failed']} failed, {summary['n_retried']} retried,"
+        f" {summary['demos_colliding_with_truth']} hit the true scene · {roadmap.n_vertices} vertices,"
+        f" {roadmap.n_edges} edges"
+    )
     return summary
 
 
@@ -48,8 +52,10 @@ def main() -> None:
     if args.big:
         summary = run(scenario, robot, 100, args.jobs)
         me = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(f"  build time {summary['seconds']:.1f} s · peak memory: main process {me:.0f} MB,"
-              f" largest worker {summary['peak_worker_memory_mb']:.0f} MB")
+        print(
+            f"  build time {summary['seconds']:.1f} s · peak memory: main process {me:.0f} MB,"
+            f" largest worker {summary['peak_worker_memory_mb']:.0f} MB"
+        )
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Timings of the robot model's hot paths (medians; not a test).
 
-    python benchmarks/bench_robot.py
+python benchmarks/bench_robot.py
 """
 
 from __future__ import annotations

@@ -47,26 +47,47 @@ def main() -> None:
     fallbacks: Counter = Counter()
     for seed in test_seeds(sc, args.problems):
         problem = sample_problem(sc, robot, seed)
-        episode = solve(problem, method.planner, critic, sc.benchmark.max_queries, EpisodeStreams.of(seed, args.method),
-                        roadmap=roadmap, learner=method.learner, roadmap_spec=sc.roadmap, method=args.method)
+        episode = solve(
+            problem,
+            method.planner,
+            critic,
+            sc.benchmark.max_queries,
+            EpisodeStreams.of(seed, args.method),
+            roadmap=roadmap,
+            learner=method.learner,
+            roadmap_spec=sc.roadmap,
+            method=args.method,
+        )
         if not episode.success:
             continue
         for path in rows:
             t0 = time.perf_counter()
-            timed = time_trajectory(robot, episode.final_trajectory, limits, path, 0.01, spec.max_deviation,
-                                    spec.knot_spacing, problem.planning.sensed.boxes)
+            timed = time_trajectory(
+                robot,
+                episode.final_trajectory,
+                limits,
+                path,
+                0.01,
+                spec.max_deviation,
+                spec.knot_spacing,
+                problem.planning.sensed.boxes,
+            )
             seconds = time.perf_counter() - t0
             if path == "spline" and timed.fallback:
                 fallbacks[timed.fallback.split(" by ")[0]] += 1
             free = oracle.review(problem, timed.positions).accepted
             rows[path].append((timed.duration, seconds, free, timed.path == path, timed.deviation))
     n = len(rows["stop"])
-    print(f"{sc.name}: {n} accepted trajectories of {args.problems} problems ({args.method}, oracle); "
-          f"limits v={limits.velocity.round(3).tolist()} a={limits.acceleration.round(3).tolist()}")
+    print(
+        f"{sc.name}: {n} accepted trajectories of {args.problems} problems ({args.method}, oracle); "
+        f"limits v={limits.velocity.round(3).tolist()} a={limits.acceleration.round(3).tolist()}"
+    )
     for path, r in rows.items():
         d, s, free, used, dev = map(np.array, zip(*r))
-        print(f"{path:7s} duration median {np.median(d):6.2f} s · parameterisation median {np.median(s) * 1e3:6.1f} ms"
-              f" · free on the true scene {free.sum()}/{n} · used {used.sum()}/{n} · deviation max {dev.max() * 1e3:.2f} mm")
+        print(
+            f"{path:7s} duration median {np.median(d):6.2f} s · parameterisation median {np.median(s) * 1e3:6.1f} ms"
+            f" · free on the true scene {free.sum()}/{n} · used {used.sum()}/{n} · deviation max {dev.max() * 1e3:.2f} mm"
+        )
     ratio = np.array([a[0] / b[0] for a, b in zip(rows["spline"], rows["stop"])])
     print(f"spline / stop duration: median {np.median(ratio):.3f} (min {ratio.min():.3f}, max {ratio.max():.3f})")
     print("spline fallbacks:", dict(fallbacks) or "none")

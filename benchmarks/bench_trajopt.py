@@ -39,9 +39,11 @@ def summary(name: str, results) -> dict:
     its = float(np.median([r.iterations for r in results]))
     conv = sum(r.status == "converged" for r in results)
     valid = sum(r.valid_on_sensed_map for r in results)
-    print(f"{name:22s} {med['total'] * 1e3:7.1f} ms  (qp {med['qp'] * 1e3:5.1f}, collision {med['collision'] * 1e3:5.1f},"
-          f" fk {med['fk'] * 1e3:5.1f}, other {med['other'] * 1e3:5.1f})  iterations {its:4.1f}"
-          f"  converged {conv}/{len(results)}  free on sensed map {valid}/{len(results)}")
+    print(
+        f"{name:22s} {med['total'] * 1e3:7.1f} ms  (qp {med['qp'] * 1e3:5.1f}, collision {med['collision'] * 1e3:5.1f},"
+        f" fk {med['fk'] * 1e3:5.1f}, other {med['other'] * 1e3:5.1f})  iterations {its:4.1f}"
+        f"  converged {conv}/{len(results)}  free on sensed map {valid}/{len(results)}"
+    )
     return med
 
 
@@ -68,9 +70,11 @@ def main() -> None:
         pp = sample_problem(sc, robot, seed).planning
         g = connect(roadmap, pp, sc.roadmap)
         cases.append((pp, guidance_search(g, base_costs(g), pp.waypoints)))
-    print(f"{len(cases)} fetch_box problems, {sc.planner.waypoints} waypoints, {robot.dof} DOF,"
-          f" {len(robot.sphere_radii)} spheres, median {np.median([len(pp.sensed.boxes) for pp, _ in cases]):.0f}"
-          f" sensed boxes, median {np.median([len(g) for _, g in cases]):.0f} guidance poses\n")
+    print(
+        f"{len(cases)} fetch_box problems, {sc.planner.waypoints} waypoints, {robot.dof} DOF,"
+        f" {len(robot.sphere_radii)} spheres, median {np.median([len(pp.sensed.boxes) for pp, _ in cases]):.0f}"
+        f" sensed boxes, median {np.median([len(g) for _, g in cases]):.0f} guidance poses\n"
+    )
 
     solvers = ["piqp"] + ([args.other] if args.other and args.other in qpsolvers.available_solvers else [])
     if args.other and args.other not in solvers:

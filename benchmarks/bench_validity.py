@@ -68,7 +68,9 @@ class NumpyValidity(SensedValidity):
             r = np.tile(self.robot.sphere_radii, len(Q) - 1)
             near = self._near((c0 + c1) / 2, r + np.linalg.norm(c1 - c0, axis=1) / 2)
             if len(near):
-                ok = bool(collision.swept_sphere_box_sd(c0[near], c1[near], r[near], self.boxes)[0].min() >= self.margin)
+                ok = bool(
+                    collision.swept_sphere_box_sd(c0[near], c1[near], r[near], self.boxes)[0].min() >= self.margin
+                )
         return ok
 
 
@@ -98,15 +100,25 @@ def main() -> None:
     after = SensedValidity(robot, boxes, 0.0, scenario.roadmap.check_resolution)
     after.is_valid(problem.start), after.segment_valid(problem.start, problem.goal)
     first = time.perf_counter() - t
-    print(f"fetch_box, one training problem's sensed map: {len(boxes)} boxes, {len(robot.sphere_radii)} spheres, "
-          f"{len(robot.self_pairs)} self pairs; first compiled call (incl. loading numba's cache) {first:.2f} s; "
-          f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(
+        f"fetch_box, one training problem's sensed map: {len(boxes)} boxes, {len(robot.sphere_radii)} spheres, "
+        f"{len(robot.self_pairs)} self pairs; first compiled call (incl. loading numba's cache) {first:.2f} s; "
+        f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+    )
 
     rng = np.random.default_rng(0)
     Q = np.clip(problem.start + rng.normal(scale=0.5, size=(1000, robot.dof)), robot.lower, robot.upper)
     recording = Recording(robot, boxes, 0.0, scenario.roadmap.check_resolution)
-    plan_on_sensed_map(problem, problem.start, problem.goal, scenario.planner.waypoints, recording,
-                       scenario.roadmap.demo_planner, 10.0, seed=1)
+    plan_on_sensed_map(
+        problem,
+        problem.start,
+        problem.goal,
+        scenario.planner.waypoints,
+        recording,
+        scenario.roadmap.demo_planner,
+        10.0,
+        seed=1,
+    )
     motions = recording.motions[:200]
     assert np.array_equal(before.configurations_valid(Q), after.configurations_valid(Q)), "verdicts differ"
     assert [before.segment_valid(a, b) for a, b in motions] == [after.segment_valid(a, b) for a, b in motions]
@@ -116,8 +128,12 @@ def main() -> None:
     for name, fn, _, n in [
         ("one configuration", lambda v: [v.is_valid(q) for q in cases], None, len(cases)),
         ("a batch of 1000 configurations", lambda v: v.configurations_valid(Q), None, 1),
-        (f"one motion (RRTConnect's, {len(motions)} recorded)", lambda v: [v.segment_valid(a, b) for a, b in motions],
-         None, len(motions)),
+        (
+            f"one motion (RRTConnect's, {len(motions)} recorded)",
+            lambda v: [v.segment_valid(a, b) for a, b in motions],
+            None,
+            len(motions),
+        ),
     ]:
         reps_before = max(3, args.repeats // 20)
         tb = median_seconds(lambda fn=fn: fn(before), reps_before, warmup=True) / n
@@ -125,12 +141,21 @@ def main() -> None:
         rows.append((name, tb, ta))
 
     def solve(v, seed):
-        return plan_on_sensed_map(problem, problem.start, problem.goal, scenario.planner.waypoints, v,
-                                  scenario.roadmap.demo_planner, 30.0, seed=seed)
+        return plan_on_sensed_map(
+            problem,
+            problem.start,
+            problem.goal,
+            scenario.planner.waypoints,
+            v,
+            scenario.roadmap.demo_planner,
+            30.0,
+            seed=seed,
+        )
 
     # OMPL seeds once per process: the solves differ in their sequence, not their seed
-    solves_after = [solve(SensedValidity(robot, boxes, 0.0, scenario.roadmap.check_resolution), s)
-                    for s in range(args.solves)]
+    solves_after = [
+        solve(SensedValidity(robot, boxes, 0.0, scenario.roadmap.check_resolution), s) for s in range(args.solves)
+    ]
     solves_before = [solve(before, s) for s in range(max(1, args.solves // 2))]
     sb = float(np.median([p.seconds for p in solves_before]))
     sa = float(np.median([p.seconds for p in solves_after]))
@@ -139,8 +164,10 @@ def main() -> None:
     print(f"{'check':56s} {'before':>11s} {'after':>11s} {'ratio':>7s}")
     for name, tb, ta in rows:
         print(f"{name:56s} {_fmt(tb):>11s} {_fmt(ta):>11s} {tb / ta:7.1f}")
-    print(f"plans found: before {sum(p.path is not None for p in solves_before)}/{len(solves_before)}, "
-          f"after {sum(p.path is not None for p in solves_after)}/{len(solves_after)}; load {os.getloadavg()[0]:.1f}")
+    print(
+        f"plans found: before {sum(p.path is not None for p in solves_before)}/{len(solves_before)}, "
+        f"after {sum(p.path is not None for p in solves_after)}/{len(solves_after)}; load {os.getloadavg()[0]:.1f}"
+    )
 
 
 def _fmt(seconds: float) -> str:

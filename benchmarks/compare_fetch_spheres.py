@@ -63,8 +63,11 @@ def load_model(urdf: Path) -> Robot:
     root = ET.parse(urdf).getroot()
     names = {j.get("name"): j for j in root.findall("joint")}
     fixed = tuple((j, v) for j, v in FETCH_FIXED.items() if j in names and names[j].get("type") != "fixed")
-    parent = {j.find("child").get("link"): j.find("parent").get("link") for j in root.findall("joint")
-              if j.get("type") == "fixed"}
+    parent = {
+        j.find("child").get("link"): j.find("parent").get("link")
+        for j in root.findall("joint")
+        if j.get("type") == "fixed"
+    }
     srdf = ET.parse(FETCH_DIR / "fetch.srdf").getroot()
     for d in list(srdf.iter("disable_collisions")):
         for alias, of in parent.items():
@@ -73,8 +76,15 @@ def load_model(urdf: Path) -> Robot:
                     srdf.append(ET.Element("disable_collisions", link1=alias, link2=b, reason="alias"))
     path = Path(tempfile.mkdtemp()) / "fetch.srdf"
     ET.ElementTree(srdf).write(path)
-    return Robot(RobotDescription(urdf=str(urdf.resolve()), srdf=str(path), planning_joints=tuple(FETCH_GROUP),
-                                  end_effector="gripper_link", fixed_joints=fixed))
+    return Robot(
+        RobotDescription(
+            urdf=str(urdf.resolve()),
+            srdf=str(path),
+            planning_joints=tuple(FETCH_GROUP),
+            end_effector="gripper_link",
+            fixed_joints=fixed,
+        )
+    )
 
 
 def fit(robot: Robot, meshes: dict[str, list]) -> dict:
@@ -98,8 +108,14 @@ def fit(robot: Robot, meshes: dict[str, list]) -> dict:
         protrusion.append(c.protrusion)
         per_body[robot.model.names[joint]] = c.summary()
     p = np.concatenate(protrusion)
-    return {"spheres": len(robot.sphere_radii), "enclosed": enclosed / vertices, "protrusion_median": float(np.median(p)),
-            "protrusion_p95": float(np.percentile(p, 95)), "protrusion_max": float(p.max()), "bodies": per_body}
+    return {
+        "spheres": len(robot.sphere_radii),
+        "enclosed": enclosed / vertices,
+        "protrusion_median": float(np.median(p)),
+        "protrusion_p95": float(np.percentile(p, 95)),
+        "protrusion_max": float(p.max()),
+        "bodies": per_body,
+    }
 
 
 def mbm_validity(robot: Robot, problems: Path, problem_set: str = "box") -> dict:
@@ -124,33 +140,51 @@ def mbm_validity(robot: Robot, problems: Path, problem_set: str = "box") -> dict
     world = np.array([r[1] for r in rows])
     own = np.array([r[2] for r in rows])
     free = (world >= 0) & (own >= 0)
-    return {"problems": len(rows), "starts_valid": int(free[:, 0].sum()), "goals_valid": int(free[:, 1].sum()),
-            "worst_clearance_mm": float(1e3 * world.min()), "self_invalid": int((own < 0).sum()),
-            "invalid": [f"{name}:{'start' if k == 0 else 'goal'} {1e3 * w[k]:.1f} mm"
-                        for name, w, o in rows for k in range(2) if w[k] < 0 or o[k] < 0]}
+    return {
+        "problems": len(rows),
+        "starts_valid": int(free[:, 0].sum()),
+        "goals_valid": int(free[:, 1].sum()),
+        "worst_clearance_mm": float(1e3 * world.min()),
+        "self_invalid": int((own < 0).sum()),
+        "invalid": [
+            f"{name}:{'start' if k == 0 else 'goal'} {1e3 * w[k]:.1f} mm"
+            for name, w, o in rows
+            for k in range(2)
+            if w[k] < 0 or o[k] < 0
+        ],
+    }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("urdf", nargs="*", type=Path, help="sphere models (default: ours and MBM's)")
-    ap.add_argument("--mbm", type=Path, default=Path("data/mbm"), help="benchmarks/fetch_mbm.py --dest (default data/mbm)")
+    ap.add_argument(
+        "--mbm", type=Path, default=Path("data/mbm"), help="benchmarks/fetch_mbm.py --dest (default data/mbm)"
+    )
     ap.add_argument("--bodies", action="store_true", help="also print each rigid body's figures")
     args = ap.parse_args()
     models = args.urdf or [FETCH_DIR / "fetch.urdf", args.mbm / "fetch_spherized.urdf"]
     meshes = rtb_meshes()
-    print("| model | spheres | vertices enclosed | sticks out: median / p95 / max (mm) | MBM box starts valid | goals valid | worst (mm) |")
+    print(
+        "| model | spheres | vertices enclosed | sticks out: median / p95 / max (mm) | MBM box starts valid | goals valid | worst (mm) |"
+    )
     print("|---|---|---|---|---|---|---|")
     for urdf in models:
         robot = load_model(urdf)
         f = fit(robot, meshes)
         v = mbm_validity(robot, args.mbm / "problems")
-        print(f"| {urdf} | {f['spheres']} | {100 * f['enclosed']:.1f} % | {1e3 * f['protrusion_median']:.0f} / "
-              f"{1e3 * f['protrusion_p95']:.0f} / {1e3 * f['protrusion_max']:.0f} | {v['starts_valid']}/{v['problems']} | "
-              f"{v['goals_valid']}/{v['problems']} | {v['worst_clearance_mm']:.1f} |", flush=True)
+        print(
+            f"| {urdf} | {f['spheres']} | {100 * f['enclosed']:.1f} % | {1e3 * f['protrusion_median']:.0f} / "
+            f"{1e3 * f['protrusion_p95']:.0f} / {1e3 * f['protrusion_max']:.0f} | {v['starts_valid']}/{v['problems']} | "
+            f"{v['goals_valid']}/{v['problems']} | {v['worst_clearance_mm']:.1f} |",
+            flush=True,
+        )
         if args.bodies:
             for body, s in f["bodies"].items():
-                print(f"    {body:24s} {s['spheres']:3d} spheres  enclosed {100 * s['enclosed']:5.1f} %  sticks out "
-                      f"{1e3 * s['protrusion_median']:.0f} / {1e3 * s['protrusion_p95']:.0f} / {1e3 * s['protrusion_max']:.0f} mm")
+                print(
+                    f"    {body:24s} {s['spheres']:3d} spheres  enclosed {100 * s['enclosed']:5.1f} %  sticks out "
+                    f"{1e3 * s['protrusion_median']:.0f} / {1e3 * s['protrusion_p95']:.0f} / {1e3 * s['protrusion_max']:.0f} mm"
+                )
             print("    invalid: " + ", ".join(v["invalid"][:20]))
 
 

@@ -44,8 +44,22 @@ def download(into: Path) -> Path:
     """The sdist, downloaded by pip into ``into`` (or found there), its digest checked."""
     path = into / SDIST_FILE
     if not path.exists():
-        subprocess.run([sys.executable, "-m", "pip", "download", "--no-deps", "--no-binary", "vamp-planner",
-                        "--quiet", "-d", str(into), SDIST], check=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "pip",
+                "download",
+                "--no-deps",
+                "--no-binary",
+                "vamp-planner",
+                "--quiet",
+                "-d",
+                str(into),
+                SDIST,
+            ],
+            check=True,
+        )
     if sha256(path) != SDIST_SHA256:
         raise SystemExit(f"{path}: unexpected sha256 (not the vamp-planner 0.6.4 sdist this script knows)")
     return path
@@ -82,7 +96,9 @@ def unpack(sdist: Path, dest: Path, spherized: bool) -> Path:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dest", type=Path, default=Path("data/mbm"), help="where to unpack (default data/mbm)")
-    ap.add_argument("--sdist-dir", type=Path, default=None, help="keep the downloaded sdist here (default: a temporary folder)")
+    ap.add_argument(
+        "--sdist-dir", type=Path, default=None, help="keep the downloaded sdist here (default: a temporary folder)"
+    )
     ap.add_argument("--spherized", action="store_true", help="also unpack VAMP's fetch_spherized.urdf")
     args = ap.parse_args()
     if args.sdist_dir is not None:

@@ -61,8 +61,10 @@ def main() -> None:
         print(f"{seed:5d} {''.join('#' if a else '.' for a in accepted[i])}", flush=True)
 
     print("accepted per demo:", accepted.sum(axis=0).tolist())
-    print(f"problems with at least one demo: {int(accepted.any(axis=1).sum())} of {args.problems}; "
-          f"mean acceptance {accepted.mean():.3f}")
+    print(
+        f"problems with at least one demo: {int(accepted.any(axis=1).sum())} of {args.problems}; "
+        f"mean acceptance {accepted.mean():.3f}"
+    )
     summary = args.roadmap.with_name(args.roadmap.name.replace(".npz", ".summary.json"))
     if summary.is_file():  # build-roadmap's bookkeeping: which demos hit their own true scene
         hit = np.array([d["collides_with_truth"] for d in json.loads(summary.read_text())["demos"]])

@@ -57,8 +57,9 @@ def main() -> None:
             result = planner(start, [goal], env, plan_settings, sampler)
             if result.solved:
                 simple = module.simplify(result.path, env, simp_settings, sampler)
-                row.update(solved=True, time=(result.nanoseconds + simple.nanoseconds) * 1e-9,
-                           wall=time.perf_counter() - t)
+                row.update(
+                    solved=True, time=(result.nanoseconds + simple.nanoseconds) * 1e-9, wall=time.perf_counter() - t
+                )
         results.setdefault(p.problem_set, []).append(row)
     print(f"vamp {getattr(vamp, '__version__', '0.6.4')} · {args.planner} · joints {', '.join(joints)}")
     print("| problem set | start and goal valid | solved | median time (solved) | p90 time (solved) |")

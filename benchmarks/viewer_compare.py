@@ -77,10 +77,17 @@ def ours(browser: Chromium, problem, Q) -> dict:
     browser.goto(path.as_uri())
     browser.wait_for("window.blindViewer && window.blindViewer.state().units > 0")
     shown = time.perf_counter() - t0
-    draws = browser.js("(() => { const t = performance.now(); for (let i = 0; i < 20; i++) window.blindViewer.select(i % 5);"
-                       " return (performance.now() - t) / 20; })()")
-    return {"page_bytes": path.stat().st_size, "code_lines": assets + len(Path(html.__file__).read_text().splitlines()),
-            "first_view_s": shown, "redraw_ms": draws, "new_dependencies": 0}
+    draws = browser.js(
+        "(() => { const t = performance.now(); for (let i = 0; i < 20; i++) window.blindViewer.select(i % 5);"
+        " return (performance.now() - t) / 20; })()"
+    )
+    return {
+        "page_bytes": path.stat().st_size,
+        "code_lines": assets + len(Path(html.__file__).read_text().splitlines()),
+        "first_view_s": shown,
+        "redraw_ms": draws,
+        "new_dependencies": 0,
+    }
 
 
 def viser_numbers(browser: Chromium, problem, Q) -> dict | None:
@@ -92,8 +99,11 @@ def viser_numbers(browser: Chromium, problem, Q) -> dict | None:
     import pinocchio as pin
 
     robot = problem.robot
-    server = viser.ViserServer(host="127.0.0.1", port=8089, verbose=False) if "verbose" in \
-        viser.ViserServer.__init__.__code__.co_varnames else viser.ViserServer(host="127.0.0.1", port=8089)
+    server = (
+        viser.ViserServer(host="127.0.0.1", port=8089, verbose=False)
+        if "verbose" in viser.ViserServer.__init__.__code__.co_varnames
+        else viser.ViserServer(host="127.0.0.1", port=8089)
+    )
     viz = ViserVisualizer(robot.model, robot.geometry, robot.geometry)
     viz.initViewer(viewer=server, loadModel=True)
     viz.display(pin.neutral(robot.model))
@@ -104,16 +114,27 @@ def viser_numbers(browser: Chromium, problem, Q) -> dict | None:
     shown = time.perf_counter() - t0
     time.sleep(2)
     browser.js("1")
-    loaded = sum(e["params"].get("encodedDataLength", 0) for e in browser.events if e.get("method") == "Network.loadingFinished")
-    webgl = browser.js("(() => { const c = document.createElement('canvas'); return !!(c.getContext('webgl2') || c.getContext('webgl')); })()")
+    loaded = sum(
+        e["params"].get("encodedDataLength", 0) for e in browser.events if e.get("method") == "Network.loadingFinished"
+    )
+    webgl = browser.js(
+        "(() => { const c = document.createElement('canvas'); return !!(c.getContext('webgl2') || c.getContext('webgl')); })()"
+    )
     server.stop()
     size, files = dist_size("viser")
     deps = requirements_closure("viser")
     ours_deps = requirements_closure("blind")
     keys = [m for m in dir(viser.ViserServer) + dir(viser.ClientHandle) if "key" in m.lower()]
-    return {"page_bytes": loaded, "installed_bytes": size, "files": files, "first_view_s": shown,
-            "new_dependencies": sorted(deps - ours_deps - {"blind"}), "webgl": webgl, "keyboard_api": keys,
-            "version": viser.__version__}
+    return {
+        "page_bytes": loaded,
+        "installed_bytes": size,
+        "files": files,
+        "first_view_s": shown,
+        "new_dependencies": sorted(deps - ours_deps - {"blind"}),
+        "webgl": webgl,
+        "keyboard_api": keys,
+        "version": viser.__version__,
+    }
 
 
 def main() -> None:

@@ -42,10 +42,36 @@ from blind_cli.world.scene import Obstacle, Scene
 from blind_cli.world.sensor import SensedMap
 
 __all__ = [
-    "Boxes", "CameraMount", "Critic", "Critique", "Episode", "Guidance", "JointLimits", "Learner", "Obstacle", "Planner",
-    "PlanningProblem", "PlanResult", "Problem", "Robot", "RobotDescription", "Scenario", "Scene", "SensedMap",
-    "TimedTrajectory", "build_roadmap", "guidance", "load_robot", "load_scenario", "make_problem", "plan", "read_points", "robot",
-    "sample_problem", "solve", "time_trajectory",
+    "Boxes",
+    "CameraMount",
+    "Critic",
+    "Critique",
+    "Episode",
+    "Guidance",
+    "JointLimits",
+    "Learner",
+    "Obstacle",
+    "Planner",
+    "PlanningProblem",
+    "PlanResult",
+    "Problem",
+    "Robot",
+    "RobotDescription",
+    "Scenario",
+    "Scene",
+    "SensedMap",
+    "TimedTrajectory",
+    "build_roadmap",
+    "guidance",
+    "load_robot",
+    "load_scenario",
+    "make_problem",
+    "plan",
+    "read_points",
+    "robot",
+    "sample_problem",
+    "solve",
+    "time_trajectory",
 ]
 
 
@@ -62,17 +88,34 @@ def load_robot(scenario: Scenario) -> Robot:
     return _load_robot(scenario)
 
 
-def robot(urdf: str | Path, *, srdf: str | Path | None = None, group: str | None = None, planning_joints=(),
-          end_effector: str | None = None, camera: str | None = None, camera_mount: CameraMount | None = None,
-          fixed_joints: dict[str, float] | None = None, package_dirs=()) -> Robot:
+def robot(
+    urdf: str | Path,
+    *,
+    srdf: str | Path | None = None,
+    group: str | None = None,
+    planning_joints=(),
+    end_effector: str | None = None,
+    camera: str | None = None,
+    camera_mount: CameraMount | None = None,
+    fixed_joints: dict[str, float] | None = None,
+    package_dirs=(),
+) -> Robot:
     """A robot from its URDF (and SRDF), as a scenario's ``robot: {urdf: ...}`` gives it.
     ``package://`` paths resolve through ``package_dirs``, ROS_PACKAGE_PATH and installed wheels."""
     dirs = tuple(str(d) for d in package_dirs)
-    return Robot(RobotDescription(
-        urdf=str(resolve_uri(str(urdf), Path.cwd(), dirs).resolve()),
-        srdf=None if srdf is None else str(resolve_uri(str(srdf), Path.cwd(), dirs).resolve()),
-        group=group, planning_joints=tuple(planning_joints), end_effector=end_effector, camera=camera,
-        camera_mount=camera_mount, fixed_joints=tuple(sorted((fixed_joints or {}).items())), package_dirs=dirs))
+    return Robot(
+        RobotDescription(
+            urdf=str(resolve_uri(str(urdf), Path.cwd(), dirs).resolve()),
+            srdf=None if srdf is None else str(resolve_uri(str(srdf), Path.cwd(), dirs).resolve()),
+            group=group,
+            planning_joints=tuple(planning_joints),
+            end_effector=end_effector,
+            camera=camera,
+            camera_mount=camera_mount,
+            fixed_joints=tuple(sorted((fixed_joints or {}).items())),
+            package_dirs=dirs,
+        )
+    )
 
 
 def sample_problem(scenario: Scenario, seed: int | None = None, robot: Robot | None = None) -> Problem:
@@ -83,8 +126,17 @@ def sample_problem(scenario: Scenario, seed: int | None = None, robot: Robot | N
     return _sample(scenario, robot or load_robot(scenario), seed)
 
 
-def make_problem(robot: Robot, sensed: SensedMap, start, goal, *, waypoints: int = 21, safe_distance: float = 0.02,
-                 scene: Scene | None = None, seed: int = 0) -> Problem:
+def make_problem(
+    robot: Robot,
+    sensed: SensedMap,
+    start,
+    goal,
+    *,
+    waypoints: int = 21,
+    safe_distance: float = 0.02,
+    scene: Scene | None = None,
+    seed: int = 0,
+) -> Problem:
     """A problem of your own: the planner sees robot, start, goal and ``sensed`` only; ``scene``
     (the true obstacles, if you know them) is for critics such as the oracle."""
     start, goal = (np.asarray(q, dtype=float) for q in (start, goal))
@@ -92,9 +144,18 @@ def make_problem(robot: Robot, sensed: SensedMap, start, goal, *, waypoints: int
         if q.shape != (robot.dof,) or not np.all(np.isfinite(q)):
             from blind_cli.errors import BlindError
 
-            raise BlindError(f"{name}: expected {robot.dof} finite joint values ({', '.join(robot.joint_names)}), got {q.tolist()}")
-    planning = PlanningProblem(robot=robot, start=start, goal=goal, sensed=sensed, waypoints=int(waypoints),
-                               safe_distance=float(safe_distance), seed=int(seed))
+            raise BlindError(
+                f"{name}: expected {robot.dof} finite joint values ({', '.join(robot.joint_names)}), got {q.tolist()}"
+            )
+    planning = PlanningProblem(
+        robot=robot,
+        start=start,
+        goal=goal,
+        sensed=sensed,
+        waypoints=int(waypoints),
+        safe_distance=float(safe_distance),
+        seed=int(seed),
+    )
     return Problem(planning=planning, scene=scene or Scene((), np.eye(4)))
 
 
@@ -113,7 +174,9 @@ def _plugin(kind: str, what, options: dict | None, scenario: Scenario | None):
 
         section = getattr(scenario, SECTIONS[kind])
         base = dict(section.options) if section.name == what else {}
-        return build_plugin(scenario, kind, section.model_copy(update={"name": what, "options": {**base, **(options or {})}}))
+        return build_plugin(
+            scenario, kind, section.model_copy(update={"name": what, "options": {**base, **(options or {})}})
+        )
     model = getattr(registry.get(kind, what), "Options", None)
     return registry.create(kind, what, None if model is None else model.model_validate(options or {}))
 
@@ -133,9 +196,16 @@ def guidance(problem: Problem, roadmap, spec: RoadmapSpec | None = None, costs=N
     return guidance_search(g, base_costs(g) if costs is None else costs, problem.planning.waypoints)
 
 
-def plan(problem: Problem | PlanningProblem, planner: str | Planner = "trajopt", *, options: dict | None = None,
-         guidance: Guidance | None = None, seed: int = 0, scenario: Scenario | None = None,
-         seconds: float | None = None) -> PlanResult:
+def plan(
+    problem: Problem | PlanningProblem,
+    planner: str | Planner = "trajopt",
+    *,
+    options: dict | None = None,
+    guidance: Guidance | None = None,
+    seed: int = 0,
+    scenario: Scenario | None = None,
+    seconds: float | None = None,
+) -> PlanResult:
     """One plan on the sensed map (guided when ``guidance`` is given, within ``seconds`` if given);
     the planner sees the planning problem only."""
     from blind_cli.contracts import TimeBudget
@@ -160,14 +230,27 @@ class CallableCritic:
         if labels.shape != (T,):
             from blind_cli.errors import BlindError
 
-            raise BlindError(f"critic {getattr(self.fn, '__name__', self.fn)!r}: expected True/False or {T} segment "
-                             f"labels, got shape {labels.shape}")
+            raise BlindError(
+                f"critic {getattr(self.fn, '__name__', self.fn)!r}: expected True/False or {T} segment "
+                f"labels, got shape {labels.shape}"
+            )
         return Critique(accepted=bool(labels.all()), segment_labels=labels)
 
 
-def solve(problem: Problem, critic="oracle", *, method: str | None = None, planner: str | Planner = "trajopt",
-          learner: str | Learner | None = "birl", roadmap=None, max_queries: int = 10, scenario: Scenario | None = None,
-          planner_options: dict | None = None, learner_options: dict | None = None, on_query=None) -> Episode:
+def solve(
+    problem: Problem,
+    critic="oracle",
+    *,
+    method: str | None = None,
+    planner: str | Planner = "trajopt",
+    learner: str | Learner | None = "birl",
+    roadmap=None,
+    max_queries: int = 10,
+    scenario: Scenario | None = None,
+    planner_options: dict | None = None,
+    learner_options: dict | None = None,
+    on_query=None,
+) -> Episode:
     """Algorithm 1 on ``problem``: guidance from ``roadmap`` (none: the plain planner), the planner,
     the critic, the learner. ``method`` names one of the scenario's methods instead (its planner,
     learner and roadmap use, the roadmap built or cached as ``blind solve`` does)."""
@@ -188,19 +271,46 @@ def solve(problem: Problem, critic="oracle", *, method: str | None = None, plann
             roadmap = build_roadmap(scenario, problem.robot)
         elif not m.uses_roadmap:
             roadmap = None
-    the_critic = critic if hasattr(critic, "review") else CallableCritic(critic) if callable(critic) else \
-        _plugin("critics", critic, None, scenario)
-    the_learner = None if roadmap is None or learner is None else _plugin("learners", learner, learner_options, scenario)
-    return algorithm_1(problem, _plugin("planners", planner, planner_options, scenario), the_critic, max_queries,
-                       EpisodeStreams.of(problem.planning.seed, name), roadmap=roadmap, learner=the_learner,
-                       roadmap_spec=spec, method=name, on_query=on_query)
+    the_critic = (
+        critic
+        if hasattr(critic, "review")
+        else CallableCritic(critic)
+        if callable(critic)
+        else _plugin("critics", critic, None, scenario)
+    )
+    the_learner = (
+        None if roadmap is None or learner is None else _plugin("learners", learner, learner_options, scenario)
+    )
+    return algorithm_1(
+        problem,
+        _plugin("planners", planner, planner_options, scenario),
+        the_critic,
+        max_queries,
+        EpisodeStreams.of(problem.planning.seed, name),
+        roadmap=roadmap,
+        learner=the_learner,
+        roadmap_spec=spec,
+        method=name,
+        on_query=on_query,
+    )
 
 
-def time_trajectory(robot: Robot, waypoints, *, acceleration=1.0, velocity: dict | None = None, velocity_scale: float = 1.0,
-                    path: str = "stop", period: float = 0.05, sensed: SensedMap | None = None) -> TimedTrajectory:
+def time_trajectory(
+    robot: Robot,
+    waypoints,
+    *,
+    acceleration=1.0,
+    velocity: dict | None = None,
+    velocity_scale: float = 1.0,
+    path: str = "stop",
+    period: float = 0.05,
+    sensed: SensedMap | None = None,
+) -> TimedTrajectory:
     """Positions, velocities and accelerations over time under the URDF's velocity limits and
     ``acceleration`` (rad/s², one value or per joint): ``path="stop"`` along the certified
     segments, ``"spline"`` TOPP-RA near them (checked against ``sensed``); ``.write("x.json")``
     gives a trajectory_msgs/JointTrajectory, ``.write("x.csv")`` a table."""
     limits = joint_limits(robot, acceleration, velocity, velocity_scale)
-    return _time_trajectory(robot, waypoints, limits, path, period, sensed_boxes=None if sensed is None else sensed.boxes)
+    return _time_trajectory(
+        robot, waypoints, limits, path, period, sensed_boxes=None if sensed is None else sensed.boxes
+    )

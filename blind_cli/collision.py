@@ -238,15 +238,18 @@ def point_signed_distance(points: np.ndarray, obstacles) -> np.ndarray:
         if ob.type == "box":
             q = np.abs(p) - 0.5 * np.asarray(ob.size, dtype=float)
         elif ob.type == "cylinder":
-            q = np.stack([np.linalg.norm(p[..., :2], axis=-1) - ob.size[0], np.abs(p[..., 2]) - 0.5 * ob.size[1]], axis=-1)
+            q = np.stack(
+                [np.linalg.norm(p[..., :2], axis=-1) - ob.size[0], np.abs(p[..., 2]) - 0.5 * ob.size[1]], axis=-1
+            )
         else:  # sphere
             q = np.linalg.norm(p, axis=-1, keepdims=True) - ob.size[0]
         out[..., o] = np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
     return out
 
 
-def path_clearance(robot: Robot, Q, boxes: Boxes, max_joint_step: float = 0.02,
-                   max_point_step: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+def path_clearance(
+    robot: Robot, Q, boxes: Boxes, max_joint_step: float = 0.02, max_point_step: float = 0.01
+) -> tuple[np.ndarray, np.ndarray]:
     """Per path segment: the smallest SWEPT sphere–box signed distance and the smallest self
     distance over the segment's dense sub-steps, (T,) each.
 
@@ -263,8 +266,10 @@ def path_clearance(robot: Robot, Q, boxes: Boxes, max_joint_step: float = 0.02,
     M, S = Cd.shape[:2]
     obstacle = np.full(T, np.inf)
     if len(boxes) and T:
-        D = box_sd_values(boxes.to_local(Cd.reshape(-1, 3)), boxes.half).reshape(M, S, -1) \
+        D = (
+            box_sd_values(boxes.to_local(Cd.reshape(-1, 3)), boxes.half).reshape(M, S, -1)
             - robot.sphere_radii[None, :, None]
+        )
         ends = np.minimum(D[:-1], D[1:])  # (M-1,S,B)
         np.minimum.at(obstacle, seg, ends.reshape(M - 1, -1).min(axis=1))
         half_len = np.linalg.norm(Cd[1:] - Cd[:-1], axis=2)[..., None] / 2  # (M-1,S,1)
@@ -282,8 +287,9 @@ def path_clearance(robot: Robot, Q, boxes: Boxes, max_joint_step: float = 0.02,
     return obstacle, self_d
 
 
-def path_is_free(robot: Robot, Q, boxes: Boxes, margin: float = 0.0, max_joint_step: float = 0.02,
-                 max_point_step: float = 0.01) -> tuple[bool, np.ndarray]:
+def path_is_free(
+    robot: Robot, Q, boxes: Boxes, margin: float = 0.0, max_joint_step: float = 0.02, max_point_step: float = 0.01
+) -> tuple[bool, np.ndarray]:
     """Dense path validation: (ok, per-segment smallest obstacle signed distance (T,)).
 
     ok: every segment keeps ``margin`` from every box (swept check) and no sub-step is in

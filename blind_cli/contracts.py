@@ -195,8 +195,13 @@ class Labels:
 class Planner(Protocol):
     """GuidedMP of Alg. 1 line 4 (guidance None: the plain planner)."""
 
-    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator,
-             budget: TimeBudget | None = None) -> PlanResult: ...
+    def plan(
+        self,
+        problem: PlanningProblem,
+        guidance: Guidance | None,
+        rng: np.random.Generator,
+        budget: TimeBudget | None = None,
+    ) -> PlanResult: ...
 
 
 @runtime_checkable
@@ -270,4 +275,3 @@ def number_spans(numbers) -> str:
             out.append(f"{start}" if start == a else f"{start}-{a}")
             start = b
     return ", ".join(out)
-

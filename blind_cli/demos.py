@@ -84,11 +84,20 @@ class Demo:
 
     def record(self) -> dict:
         """JSON-ready summary (no path)."""
-        return {"index": self.index, "seed": self.seed, "status": self.status,
-                "attempts": [asdict(a) for a in self.attempts], "solve_seconds": self.solve_seconds,
-                "plan_seconds": self.plan_seconds, "check_seconds": self.check_seconds, "seconds": self.seconds,
-                "collides_with_truth": self.collides_with_truth, "truth_clearance": self.truth_clearance,
-                "accepted": self.accepted, "peak_memory_mb": self.peak_memory_mb}
+        return {
+            "index": self.index,
+            "seed": self.seed,
+            "status": self.status,
+            "attempts": [asdict(a) for a in self.attempts],
+            "solve_seconds": self.solve_seconds,
+            "plan_seconds": self.plan_seconds,
+            "check_seconds": self.check_seconds,
+            "seconds": self.seconds,
+            "collides_with_truth": self.collides_with_truth,
+            "truth_clearance": self.truth_clearance,
+            "accepted": self.accepted,
+            "peak_memory_mb": self.peak_memory_mb,
+        }
 
 
 def attempt_seeds(seeds: list[int], n_demos: int, index: int) -> list[int]:
@@ -133,8 +142,17 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
             continue
         planning = problem.planning  # the planner sees the sensed map, nothing of the true scene
         validity = SensedValidity(robot, planning.sensed.boxes, 0.0, spec.check_resolution)
-        plan = plan_on_sensed_map(planning, planning.start, planning.goal, scenario.planner.waypoints, validity,
-                                  spec.demo_planner, spec.demo_timeout, seed, max_checks=spec.demo_checks)
+        plan = plan_on_sensed_map(
+            planning,
+            planning.start,
+            planning.goal,
+            scenario.planner.waypoints,
+            validity,
+            spec.demo_planner,
+            spec.demo_timeout,
+            seed,
+            max_checks=spec.demo_checks,
+        )
         demo.solve_seconds += plan.solve_seconds
         demo.plan_seconds += plan.seconds
         demo.check_seconds += validity.seconds
@@ -184,16 +202,20 @@ def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progre
         for lo in range(0, len(tasks), n_demos):
             # a forkserver imports these once; each demo is then a cheap fork of a process that has
             # never drawn from OMPL's generator (fresh), whatever ran before it
-            for i, done in imap_processes(run_demo, tasks[lo: lo + n_demos], jobs, context="forkserver",
-                                          preload=DEMO_PRELOAD, fresh=True):
+            for i, done in imap_processes(
+                run_demo, tasks[lo : lo + n_demos], jobs, context="forkserver", preload=DEMO_PRELOAD, fresh=True
+            ):
                 try:
                     demos.append(done.result())
                 except WorkerDied as exc:  # killed, out of memory: the slot planned nothing, the others go on
                     _, index, seeds = tasks[lo + i]
                     demos.append(Demo(index, None, attempts=[DemoAttempt(seeds[0], "worker_died", 0.0, str(exc))]))
                 if bar is not None:
-                    bar.update(job, completed=min(n_demos, sum(bool(d.accepted) for d in demos)) if vet else len(demos),
-                               stats=_progress_note(demos, vet))
+                    bar.update(
+                        job,
+                        completed=min(n_demos, sum(bool(d.accepted) for d in demos)) if vet else len(demos),
+                        stats=_progress_note(demos, vet),
+                    )
             if not vet or sum(bool(d.accepted) for d in demos) >= n_demos or all(d.path is None for d in demos):
                 break
     finally:
@@ -218,9 +240,11 @@ def short_roadmap(metadata: dict) -> str | None:
     if asked is None or kept is None or kept >= asked:
         return None
     if metadata.get("vetted"):
-        why = (f"the critic accepted {metadata.get('demos_accepted')} of the {metadata.get('demos_planned')} planned "
-               f"({metadata.get('demos_rejected')} rejected) in roadmap.vet_slots = {metadata.get('vet_slots')} slots; "
-               f"raise roadmap.vet_slots")
+        why = (
+            f"the critic accepted {metadata.get('demos_accepted')} of the {metadata.get('demos_planned')} planned "
+            f"({metadata.get('demos_rejected')} rejected) in roadmap.vet_slots = {metadata.get('vet_slots')} slots; "
+            f"raise roadmap.vet_slots"
+        )
     else:
         why = f"{metadata.get('demos_failed')} failed every attempt; raise roadmap.demo_retries or roadmap.demo_checks"
     return f"the task model holds {kept} demonstrations, not the {asked} asked for (roadmap.demos): {why}"
@@ -245,15 +269,19 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
     good = [d for d in demos if d.path is not None]
     if not good:
         statuses = sorted({a.status for d in demos for a in d.attempts})
-        raise BlindError(f"{scenario.source or scenario.name}: no demonstration could be planned in "
-                         f"{scenario.roadmap.demo_retries + 1} attempts each (statuses: {', '.join(statuses)}); "
-                         f"try a larger roadmap.demo_checks or roadmap.demo_retries")
+        raise BlindError(
+            f"{scenario.source or scenario.name}: no demonstration could be planned in "
+            f"{scenario.roadmap.demo_retries + 1} attempts each (statuses: {', '.join(statuses)}); "
+            f"try a larger roadmap.demo_checks or roadmap.demo_retries"
+        )
     planned = len(good)
     if scenario.roadmap.vet:
         good = [d for d in good if d.accepted][:n_demos]
         if not good:
-            raise BlindError(f"{scenario.source or scenario.name}: the critic accepted none of {planned} demonstrations "
-                             f"(roadmap.vet); try a larger roadmap.vet_slots or roadmap.vet: false")
+            raise BlindError(
+                f"{scenario.source or scenario.name}: the critic accepted none of {planned} demonstrations "
+                f"(roadmap.vet); try a larger roadmap.vet_slots or roadmap.vet: false"
+            )
     colliding = sum(bool(d.collides_with_truth) for d in good)
     metadata = {
         "scenario": scenario.name,
@@ -272,7 +300,9 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
         "vet_slots": max(scenario.roadmap.vet_slots, n_demos) if scenario.roadmap.vet else None,
         "demo_frames": [d.frame for d in good],
     }
-    roadmap = Roadmap.from_demos([d.path for d in good if d.path is not None], robot, scenario.roadmap, metadata=metadata)
+    roadmap = Roadmap.from_demos(
+        [d.path for d in good if d.path is not None], robot, scenario.roadmap, metadata=metadata
+    )
     solve = [d.solve_seconds for d in demos]
     planning = sum(d.plan_seconds for d in demos)
     summary = {

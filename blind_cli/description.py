@@ -67,7 +67,9 @@ def package_search_path(extra=()) -> list[Path]:
     an importable Python package NAME (``package://blind_cli/robots/fetch/fetch.urdf``)."""
     dirs = [Path(d) for d in extra]
     dirs += [Path(d) for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
-    dirs += [Path(p) / "cmeel.prefix" / "share" for p in sys.path if p and (Path(p) / "cmeel.prefix" / "share").is_dir()]
+    dirs += [
+        Path(p) / "cmeel.prefix" / "share" for p in sys.path if p and (Path(p) / "cmeel.prefix" / "share").is_dir()
+    ]
     return dirs
 
 
@@ -87,7 +89,7 @@ def resolve_uri(uri: str, base: Path | None = None, package_dirs=()) -> Path:
     """A file named in a scenario or a URDF: ``package://NAME/rest`` through the search path (NAME
     itself, or a folder NAME below a search dir), ``file://`` or a path relative to ``base``."""
     if uri.startswith("package://"):
-        name, _, rest = uri[len("package://"):].partition("/")
+        name, _, rest = uri[len("package://") :].partition("/")
         for d in package_search_path(package_dirs):
             if d.name == name and (d / rest).exists():
                 return d / rest
@@ -96,9 +98,11 @@ def resolve_uri(uri: str, base: Path | None = None, package_dirs=()) -> Path:
         package = _python_package(name)
         if package is not None and (package / rest).exists():
             return package / rest
-        raise BlindError(f"{uri}: no package {name!r} holding {rest!r} in the search path (robot.package_paths, "
-                         "ROS_PACKAGE_PATH, installed cmeel wheels, Python packages)")
-    path = Path(uri[len("file://"):] if uri.startswith("file://") else uri).expanduser()
+        raise BlindError(
+            f"{uri}: no package {name!r} holding {rest!r} in the search path (robot.package_paths, "
+            "ROS_PACKAGE_PATH, installed cmeel wheels, Python packages)"
+        )
+    path = Path(uri[len("file://") :] if uri.startswith("file://") else uri).expanduser()
     return path if path.is_absolute() or base is None else base / path
 
 
@@ -142,29 +146,39 @@ def check_collision_primitives(urdf: Path, urdf_root: ET.Element, name: str) -> 
     """Refuse mesh collision geometry, naming the link(s) and how to fit spheres instead."""
     meshes = mesh_links(urdf_root)
     if meshes:
-        links = ", ".join(repr(link) for link, _ in meshes[:3]) + (f" and {len(meshes) - 3} more" if len(meshes) > 3 else "")
+        links = ", ".join(repr(link) for link, _ in meshes[:3]) + (
+            f" and {len(meshes) - 3} more" if len(meshes) > 3 else ""
+        )
         which = f"link {links} has" if len(meshes) == 1 else f"links {links} have"
-        raise BlindError(f"robot {name!r}: {which} mesh collision geometry ({meshes[0][1]}); blind plans "
-                         f"with spheres: fit them with `blind spherize {urdf} -o OUT.urdf` and use OUT.urdf")
+        raise BlindError(
+            f"robot {name!r}: {which} mesh collision geometry ({meshes[0][1]}); blind plans "
+            f"with spheres: fit them with `blind spherize {urdf} -o OUT.urdf` and use OUT.urdf"
+        )
     for link in urdf_root.findall("link"):
         for geometry in link.findall("collision/geometry"):
             kinds = [child.tag for child in geometry]
             if not kinds or kinds[0] not in PRIMITIVES:
-                raise BlindError(f"robot {name!r}: link {link.get('name')!r} has a {kinds[0] if kinds else 'empty'} "
-                                 f"collision geometry; supported: {', '.join(PRIMITIVES)} (or mesh, after `blind spherize`)")
+                raise BlindError(
+                    f"robot {name!r}: link {link.get('name')!r} has a {kinds[0] if kinds else 'empty'} "
+                    f"collision geometry; supported: {', '.join(PRIMITIVES)} (or mesh, after `blind spherize`)"
+                )
 
 
 def adjacent_links(urdf_root: ET.Element) -> set[frozenset[str]]:
     """Link pairs joined by a joint in the URDF."""
-    return {frozenset((attr(j.find("parent"), "link"), attr(j.find("child"), "link"))) for j in urdf_root.findall("joint")}
+    return {
+        frozenset((attr(j.find("parent"), "link"), attr(j.find("child"), "link"))) for j in urdf_root.findall("joint")
+    }
 
 
 def disabled_pairs(srdf_root: ET.Element | None) -> set[frozenset[str]]:
     """The ``<disable_collisions>`` link pairs of an SRDF (MoveIt's format)."""
     if srdf_root is None:
         return set()
-    return {frozenset((attr(d, "link1", "robot.srdf"), attr(d, "link2", "robot.srdf")))
-            for d in srdf_root.iter("disable_collisions")}
+    return {
+        frozenset((attr(d, "link1", "robot.srdf"), attr(d, "link2", "robot.srdf")))
+        for d in srdf_root.iter("disable_collisions")
+    }
 
 
 def _moving_joints(urdf_root: ET.Element) -> list[ET.Element]:
@@ -184,10 +198,14 @@ def _chain(urdf_root: ET.Element, base: str, tip: str, where: str) -> list[str]:
     return out[::-1]
 
 
-def group_joints(srdf_root: ET.Element, urdf_root: ET.Element, group: str, where: str, _seen=()) -> tuple[list[str], str | None]:
+def group_joints(
+    srdf_root: ET.Element, urdf_root: ET.Element, group: str, where: str, _seen=()
+) -> tuple[list[str], str | None]:
     """The moving joints of an SRDF group (``<joint>``, ``<chain>``, ``<link>``, subgroups), in URDF
     order, and the tip link of its chain if it has one."""
-    groups = {attr(g, "name", where): g for g in srdf_root.findall("group")}  # top level: a nested <group> refers to one
+    groups = {
+        attr(g, "name", where): g for g in srdf_root.findall("group")
+    }  # top level: a nested <group> refers to one
     if group not in groups:
         raise BlindError(f"{where}: no group {group!r} in the SRDF (groups: {', '.join(groups) or 'none'})")
     if group in _seen:
@@ -240,7 +258,9 @@ def resolve(d: RobotDescription) -> ResolvedDescription:
     name = d.name or root.get("name") or urdf.stem
     for joint in root.findall("joint"):
         if joint.find("parent") is None or joint.find("child") is None:
-            raise BlindError(f"robot.urdf {urdf}: joint {joint.get('name')!r} needs a <parent link=...> and a <child link=...>")
+            raise BlindError(
+                f"robot.urdf {urdf}: joint {joint.get('name')!r} needs a <parent link=...> and a <child link=...>"
+            )
     check_collision_primitives(urdf, root, name)
     srdf = parse_xml(Path(d.srdf), "robot.srdf") if d.srdf else None
     joints, tip = list(d.planning_joints), None
@@ -275,7 +295,15 @@ def from_spec(spec, base: Path | None) -> RobotDescription:
     srdf = None if spec.srdf is None else resolve_uri(spec.srdf, base, package_dirs)
     m = spec.camera_mount
     mount = None if m is None else CameraMount(m.name, m.parent, tuple(m.position), tuple(m.rpy))
-    return RobotDescription(urdf=str(urdf.resolve()), name=spec.name or "", srdf=None if srdf is None else str(srdf.resolve()),
-                            group=spec.group, planning_joints=tuple(spec.planning_joints or ()),
-                            end_effector=spec.end_effector_frame, camera=spec.camera_frame, camera_mount=mount,
-                            fixed_joints=tuple(sorted(spec.fixed_joints.items())), package_dirs=package_dirs)
+    return RobotDescription(
+        urdf=str(urdf.resolve()),
+        name=spec.name or "",
+        srdf=None if srdf is None else str(srdf.resolve()),
+        group=spec.group,
+        planning_joints=tuple(spec.planning_joints or ()),
+        end_effector=spec.end_effector_frame,
+        camera=spec.camera_frame,
+        camera_mount=mount,
+        fixed_joints=tuple(sorted(spec.fixed_joints.items())),
+        package_dirs=package_dirs,
+    )

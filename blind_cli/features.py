@@ -20,6 +20,7 @@ from blind_cli.errors import BlindError
 
 EDGE_SAMPLES = 5  # endpoints + 3 interior points per edge for the known-region test
 
+
 class FeatureFn(Protocol):
     names: tuple[str, ...]  # a label per column
 

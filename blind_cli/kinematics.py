@@ -64,13 +64,29 @@ class Chain:
             a = linear if prismatic[j] else angular
             axis[j] = a / np.linalg.norm(a)
             q_index[j] = joint_names.index(model.names[j])
-        return cls(parents, R, p, axis, prismatic, q_index, np.array(sphere_joint, dtype=np.int64),
-                   np.array(sphere_local, dtype=float).reshape(-1, 3))
+        return cls(
+            parents,
+            R,
+            p,
+            axis,
+            prismatic,
+            q_index,
+            np.array(sphere_joint, dtype=np.int64),
+            np.array(sphere_local, dtype=float).reshape(-1, 3),
+        )
 
     def args(self) -> tuple:
         """The arrays :func:`sphere_centers_into` takes after ``q``, in order."""
-        return (self.parents, self.placement_R, self.placement_p, self.axis, self.prismatic, self.q_index,
-                self.sphere_joint, self.sphere_local)
+        return (
+            self.parents,
+            self.placement_R,
+            self.placement_p,
+            self.axis,
+            self.prismatic,
+            self.q_index,
+            self.sphere_joint,
+            self.sphere_local,
+        )
 
     def centers(self, Q) -> np.ndarray:
         """(n, S, 3) sphere centres of configurations Q (n, d)."""
@@ -82,8 +98,17 @@ class Chain:
     def placements(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Every joint's world rotation (J,3,3) and translation (J,3) at one configuration."""
         oR, op = np.empty_like(self.placement_R), np.empty_like(self.placement_p)
-        joint_placements(np.asarray(q, dtype=float), self.parents, self.placement_R, self.placement_p, self.axis,
-                         self.prismatic, self.q_index, oR, op)
+        joint_placements(
+            np.asarray(q, dtype=float),
+            self.parents,
+            self.placement_R,
+            self.placement_p,
+            self.axis,
+            self.prismatic,
+            self.q_index,
+            oR,
+            op,
+        )
         return oR, op
 
 
@@ -102,9 +127,11 @@ def joint_placements(q, parents, PR, Pp, axis, prismatic, q_index, oR, op):
             for r in range(3):
                 for c in range(3):
                     M[r, c] = PR[j, r, c]
-            lx, ly, lz = Pp[j, 0] + t * (PR[j, 0, 0] * ax + PR[j, 0, 1] * ay + PR[j, 0, 2] * az), \
-                Pp[j, 1] + t * (PR[j, 1, 0] * ax + PR[j, 1, 1] * ay + PR[j, 1, 2] * az), \
-                Pp[j, 2] + t * (PR[j, 2, 0] * ax + PR[j, 2, 1] * ay + PR[j, 2, 2] * az)
+            lx, ly, lz = (
+                Pp[j, 0] + t * (PR[j, 0, 0] * ax + PR[j, 0, 1] * ay + PR[j, 0, 2] * az),
+                Pp[j, 1] + t * (PR[j, 1, 0] * ax + PR[j, 1, 1] * ay + PR[j, 1, 2] * az),
+                Pp[j, 2] + t * (PR[j, 2, 0] * ax + PR[j, 2, 1] * ay + PR[j, 2, 2] * az),
+            )
         else:  # Rodrigues: exp([a]x t) = I + sin t [a]x + (1 - cos t) [a]x²
             s, c1 = np.sin(t), 1.0 - np.cos(t)
             E00, E01, E02 = 1.0 - c1 * (ay * ay + az * az), -s * az + c1 * ax * ay, s * ay + c1 * ax * az
@@ -141,5 +168,4 @@ def batch_sphere_centers(Q, parents, PR, Pp, axis, prismatic, q_index, sphere_jo
     oR = np.empty(PR.shape)
     op = np.empty(Pp.shape)
     for k in range(Q.shape[0]):
-        sphere_centers_into(Q[k], parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, oR, op,
-                            out[k])
+        sphere_centers_into(Q[k], parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, oR, op, out[k])

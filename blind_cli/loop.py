@@ -53,8 +53,10 @@ class EpisodeStreams:
         depends on the problem alone (common random numbers): on the same problem every method's
         first guided plan is the same, so two methods differ by what they learn, not by the
         planner's luck."""
-        return cls(np.random.default_rng([int(seed), stable_hash("planner")]),
-                   np.random.default_rng([int(seed), stable_hash(method)]))
+        return cls(
+            np.random.default_rng([int(seed), stable_hash("planner")]),
+            np.random.default_rng([int(seed), stable_hash(method)]),
+        )
 
     @classmethod
     def split(cls, rng: np.random.Generator) -> EpisodeStreams:
@@ -139,7 +141,9 @@ def solve(
     for i in range(max_queries):  # line 2
         t = {}
         tic = time.perf_counter()
-        guidance = guidance_search(g, costs, problem.planning.waypoints) if g is not None and costs is not None else None  # line 3
+        guidance = (
+            guidance_search(g, costs, problem.planning.waypoints) if g is not None and costs is not None else None
+        )  # line 3
         t["guidance"] = time.perf_counter() - tic
 
         tic = time.perf_counter()

@@ -81,8 +81,14 @@ def build_automatic_critic(scenario: Scenario):
 
 def expand_methods(scenario: Scenario, methods: str) -> list[str]:
     """``all`` or a comma-separated list, checked against the scenario's methods."""
-    names = list(scenario.benchmark.methods) if methods.strip() == "all" else [m.strip() for m in methods.split(",") if m.strip()]
+    names = (
+        list(scenario.benchmark.methods)
+        if methods.strip() == "all"
+        else [m.strip() for m in methods.split(",") if m.strip()]
+    )
     unknown = [m for m in names if m not in scenario.methods]
     if unknown:
-        raise BlindError(f"--methods: unknown method(s) {', '.join(unknown)}; available: all, {', '.join(scenario.methods)}")
+        raise BlindError(
+            f"--methods: unknown method(s) {', '.join(unknown)}; available: all, {', '.join(scenario.methods)}"
+        )
     return names

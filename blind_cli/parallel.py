@@ -94,9 +94,14 @@ class _Worker:
     def died(self) -> WorkerDied:
         self.process.join(timeout=5)
         code = self.process.exitcode
-        how = (f"by {signal.Signals(-code).name}" if code is not None and code < 0 and -code in signal.valid_signals()
-               else f"with exit code {code}")
-        return WorkerDied(f"the worker process running it died {how} (killed, out of memory, or a crash in native code)")
+        how = (
+            f"by {signal.Signals(-code).name}"
+            if code is not None and code < 0 and -code in signal.valid_signals()
+            else f"with exit code {code}"
+        )
+        return WorkerDied(
+            f"the worker process running it died {how} (killed, out of memory, or a crash in native code)"
+        )
 
 
 def _start(ctx, fn: Callable, env: dict[str, str] | None) -> _Worker:
@@ -125,9 +130,16 @@ def _stop(pool: list[_Worker]) -> None:
         w.conn.close()
 
 
-def imap_processes(fn: Callable, tasks: Sequence[tuple], workers: int, *, context: str = "spawn",
-                   preload: Sequence[str] = (), fresh: bool = False,
-                   env: dict[str, str] | None = None) -> Iterator[tuple[int, Future]]:
+def imap_processes(
+    fn: Callable,
+    tasks: Sequence[tuple],
+    workers: int,
+    *,
+    context: str = "spawn",
+    preload: Sequence[str] = (),
+    fresh: bool = False,
+    env: dict[str, str] | None = None,
+) -> Iterator[tuple[int, Future]]:
     """``fn(*task)`` for every task in a pool of ``workers`` processes of multiprocessing
     ``context``; yields (index of the task, its finished future) as each finishes. The future of a
     task whose worker died holds a :class:`WorkerDied`; the other tasks run on.

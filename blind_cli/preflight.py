@@ -50,7 +50,9 @@ def deep_check(scenario: Scenario, robot, n: int = PROBES) -> tuple[list[str], l
     errors: list[str] = []
     warnings: list[str] = []
     if not any(o.sensed for o in scenario.scene.objects):
-        warnings.append(f"{source}: scene.objects: no object is sensed (sensed: true): the planner will see an empty map")
+        warnings.append(
+            f"{source}: scene.objects: no object is sensed (sensed: true): the planner will see an empty map"
+        )
     for kind, seeds in (("test", test_seeds(scenario, n)), ("training", train_seeds(scenario, n))):
         results = {seed: sample(scenario, robot, seed) for seed in seeds}
         failed: dict[str, list[int]] = {}
@@ -61,14 +63,17 @@ def deep_check(scenario: Scenario, robot, n: int = PROBES) -> tuple[list[str], l
             every = len(which) == len(seeds)
             (errors if every else warnings).append(
                 f"{message} ({'every one of' if every else f'{len(which)} of {len(seeds)}'} {kind} problems "
-                f"{_seed_list(seeds) if every else _seed_list(which)})")
+                f"{_seed_list(seeds) if every else _seed_list(which)})"
+            )
         sampled = {seed: r for seed, r in results.items() if isinstance(r, Problem)}
         blind = [seed for seed, p in sampled.items() if len(p.planning.sensed.hits) == 0]
         if blind and scenario.sensor.type == "camera" and any(o.sensed for o in scenario.scene.objects):
             s = scenario.sensor
-            line = (f"{source}: sensor: the camera senses nothing from the start of {kind} problem"
-                    f"{'s' if len(blind) > 1 else ''} {_seed_list(blind)} (no reading on a sensed object within "
-                    f"{s.min_range:g}-{s.max_range:g} m, {s.fov_deg:g}° field of view): check sensor.min_range, "
-                    f"sensor.max_range, sensor.fov_deg, robot.camera_frame and which scene.objects are sensed")
+            line = (
+                f"{source}: sensor: the camera senses nothing from the start of {kind} problem"
+                f"{'s' if len(blind) > 1 else ''} {_seed_list(blind)} (no reading on a sensed object within "
+                f"{s.min_range:g}-{s.max_range:g} m, {s.fov_deg:g}° field of view): check sensor.min_range, "
+                f"sensor.max_range, sensor.fov_deg, robot.camera_frame and which scene.objects are sensed"
+            )
             (errors if len(blind) == len(sampled) else warnings).append(line)
     return errors, warnings

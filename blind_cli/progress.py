@@ -31,9 +31,16 @@ def progress_bar(console=None):
         TimeRemainingColumn,
     )
 
-    return Progress(TextColumn("{task.description:>14}"), BarColumn(bar_width=30), MofNCompleteColumn(),
-                    TextColumn("{task.fields[stats]}"), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                    console=console)
+    return Progress(
+        TextColumn("{task.description:>14}"),
+        BarColumn(bar_width=30),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[stats]}"),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        console=console,
+    )
 
 
 def progress(console=None, interval: float = INTERVAL):
@@ -84,14 +91,21 @@ class PlainProgress:
         self._thread: threading.Thread | None = None
         self._t0 = time.monotonic()
 
-    def add_task(self, description: str, total: float | None = None, completed: float = 0.0, stats: str = "",
-                 **_fields) -> int:
+    def add_task(
+        self, description: str, total: float | None = None, completed: float = 0.0, stats: str = "", **_fields
+    ) -> int:
         with self._lock:
             self.tasks.append(_Task(description, total, completed, stats))
             return len(self.tasks) - 1
 
-    def update(self, task: int, completed: float | None = None, advance: float | None = None,
-               stats: str | None = None, **_fields) -> None:
+    def update(
+        self,
+        task: int,
+        completed: float | None = None,
+        advance: float | None = None,
+        stats: str | None = None,
+        **_fields,
+    ) -> None:
         with self._lock:
             t = self.tasks[task]
             if completed is not None:

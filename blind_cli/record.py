@@ -25,14 +25,16 @@ def scene_record(problem: Problem) -> list[dict[str, Any]]:
     """The TRUE scene: every obstacle as {type, size, position, quaternion_xyzw}."""
     out = []
     for ob in problem.scene.obstacles:
-        out.append({
-            "name": ob.name,
-            "type": ob.type,
-            "size": list(map(float, ob.size)),
-            "position": np.asarray(ob.pose)[:3, 3].tolist(),
-            "quaternion_xyzw": Rotation.from_matrix(np.asarray(ob.pose)[:3, :3]).as_quat().tolist(),
-            "sensed": bool(ob.sensed),
-        })
+        out.append(
+            {
+                "name": ob.name,
+                "type": ob.type,
+                "size": list(map(float, ob.size)),
+                "position": np.asarray(ob.pose)[:3, 3].tolist(),
+                "quaternion_xyzw": Rotation.from_matrix(np.asarray(ob.pose)[:3, :3]).as_quat().tolist(),
+                "sensed": bool(ob.sensed),
+            }
+        )
     return out
 
 
@@ -59,8 +61,11 @@ def response_record(q: Query) -> dict[str, Any] | None:
     if r is None:
         return None
     return {
-        "interface": r.interface, "participant": r.participant, "shown_at": r.shown_at,
-        "decide_s": float(r.decide_s), "total_s": float(r.total_s),
+        "interface": r.interface,
+        "participant": r.participant,
+        "shown_at": r.shown_at,
+        "decide_s": float(r.decide_s),
+        "total_s": float(r.total_s),
         "answers": [{"t_s": float(t), "asked": asked, "answer": answer} for t, asked, answer in r.answers],
         "truth_good": None if r.truth_good is None else list(r.truth_good),
     }
@@ -80,8 +85,10 @@ def query_record(q: Query) -> dict[str, Any]:
         "violations": {k: float(v) for k, v in q.plan.violations.items()},
         "iterations": int(q.plan.iterations),
         **({"plan_details": q.plan.details} if q.plan.details else {}),
-        "timings": {"plan_detail": {k: float(v) for k, v in q.plan.timings.items()},
-                    **{k: float(v) for k, v in q.timings.items()}},
+        "timings": {
+            "plan_detail": {k: float(v) for k, v in q.plan.timings.items()},
+            **{k: float(v) for k, v in q.timings.items()},
+        },
     }
 
 

@@ -56,8 +56,9 @@ def _load(plugin: Plugin):
     try:
         return plugin.entry_point.load()
     except Exception as exc:  # a broken plugin is reported, not hidden
-        raise PluginError(f"{plugin.kind[:-1]} {plugin.name!r} ({plugin.value}) fails to import: "
-                          f"{type(exc).__name__}: {exc}") from None
+        raise PluginError(
+            f"{plugin.kind[:-1]} {plugin.name!r} ({plugin.value}) fails to import: {type(exc).__name__}: {exc}"
+        ) from None
 
 
 def get(kind: str, name: str):
@@ -99,7 +100,7 @@ def missing_requirements(distribution: str, extras: list[str]) -> list[str]:
 
 
 def status(plugin: Plugin) -> str:
-    """"ok", the requirements its entry point's extras name that are missing, or its import error."""
+    """ "ok", the requirements its entry point's extras name that are missing, or its import error."""
     extras = list(getattr(plugin.entry_point, "extras", []) or [])
     missing = missing_requirements(plugin.distribution, extras) if extras else []
     if missing:
@@ -130,7 +131,9 @@ def check(kind: str, name: str, cls) -> None:
         try:
             inspect.signature(fn).bind(None, *args, **keywords)  # None: self
         except TypeError as exc:
-            raise PluginError(f"{kind[:-1]} {name!r} ({_where(cls)}): {method} cannot be called as {call}: {exc}") from None
+            raise PluginError(
+                f"{kind[:-1]} {name!r} ({_where(cls)}): {method} cannot be called as {call}: {exc}"
+            ) from None
         except ValueError:  # no signature (a builtin): trust it
             pass
 
@@ -147,8 +150,10 @@ def create(kind: str, name: str, options=None):
     (:func:`blind_cli.methods.build_plugin` does both).
     """
     if not isinstance(name, str):
-        raise TypeError("registry.create(kind, name, options) takes a plugin name and its Options; "
-                        "build from a scenario section with blind_cli.methods.build_plugin(scenario, kind, section)")
+        raise TypeError(
+            "registry.create(kind, name, options) takes a plugin name and its Options; "
+            "build from a scenario section with blind_cli.methods.build_plugin(scenario, kind, section)"
+        )
     cls = get(kind, name)
     check(kind, name, cls)
     return cls(options) if options is not None else cls()

@@ -60,8 +60,10 @@ def check(nbytes: float, what: str) -> None:
     """Raise :class:`ResourceError` if ``nbytes`` is above the limit; ``what`` names the setting."""
     limit = memory_limit()
     if nbytes > limit:
-        raise ResourceError(f"{what} needs about {human(nbytes)} of memory, above the limit of {human(limit)} "
-                            f"(set {ENV}, e.g. {ENV}=16G, to allow more)")
+        raise ResourceError(
+            f"{what} needs about {human(nbytes)} of memory, above the limit of {human(limit)} "
+            f"(set {ENV}, e.g. {ENV}=16G, to allow more)"
+        )
 
 
 def ray_cast_bytes(rays: int, obstacles_of_one_type: int) -> float:
@@ -84,9 +86,11 @@ def scenario_resource_errors(scenario) -> list[str]:
     kind, k = max(by_type.items(), key=lambda kv: kv[1], default=("obstacle", 0))
     errors = []
     try:
-        check(ray_cast_bytes(sensor.width * sensor.height, k),
-              f"sensor.width, sensor.height: casting a {sensor.width} × {sensor.height} depth image against "
-              f"{k} sensed {kind}{'es' if kind == 'box' and k != 1 else '' if k == 1 else 's'}")
+        check(
+            ray_cast_bytes(sensor.width * sensor.height, k),
+            f"sensor.width, sensor.height: casting a {sensor.width} × {sensor.height} depth image against "
+            f"{k} sensed {kind}{'es' if kind == 'box' and k != 1 else '' if k == 1 else 's'}",
+        )
     except ResourceError as exc:
         errors.append(str(exc))
     return errors

@@ -53,8 +53,10 @@ def writable_cache(directory: Path) -> None:
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise BlindError(f"roadmap cache {directory}: cannot create the directory: {exc.strerror or exc} "
-                         "(BLIND_CACHE chooses another)") from None
+        raise BlindError(
+            f"roadmap cache {directory}: cannot create the directory: {exc.strerror or exc} "
+            "(BLIND_CACHE chooses another)"
+        ) from None
 
 
 def roadmap_file_name(scenario: Scenario) -> str:
@@ -86,9 +88,14 @@ def cached_roadmap(scenario: Scenario, robot, console=None, jobs: int | None = N
         writable_cache(path.parent)  # before minutes of planning, not after
         if console is not None:
             console.print(f"roadmap: building {scenario.roadmap.demos} demonstrations (cached afterwards in {path})")
-        roadmap, _summary = build_roadmap(scenario, robot, scenario.roadmap.demos, scenario.seeds.train,
-                                          jobs=jobs or os.cpu_count() or 1,
-                                          progress=console if console is not None else False)
+        roadmap, _summary = build_roadmap(
+            scenario,
+            robot,
+            scenario.roadmap.demos,
+            scenario.seeds.train,
+            jobs=jobs or os.cpu_count() or 1,
+            progress=console if console is not None else False,
+        )
         tmp = path.with_suffix(".tmp.npz")
         roadmap.save(tmp)
         tmp.replace(path)  # a half-written cache file is never picked up

@@ -27,10 +27,22 @@ from blind_cli.errors import BlindError
 from blind_cli.kinematics import Chain
 
 FETCH_DIR = Path(__file__).resolve().parent / "robots" / "fetch"
-FETCH_GROUP = ["torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
-               "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint"]
-FETCH_FIXED = {"head_pan_joint": 0.0, "head_tilt_joint": 0.0,
-               "l_gripper_finger_joint": 0.05, "r_gripper_finger_joint": 0.05}
+FETCH_GROUP = [
+    "torso_lift_joint",
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "upperarm_roll_joint",
+    "elbow_flex_joint",
+    "forearm_roll_joint",
+    "wrist_flex_joint",
+    "wrist_roll_joint",
+]
+FETCH_FIXED = {
+    "head_pan_joint": 0.0,
+    "head_tilt_joint": 0.0,
+    "l_gripper_finger_joint": 0.05,
+    "r_gripper_finger_joint": 0.05,
+}
 FETCH_TUCK = np.array([0.1, 1.32, 1.4, -0.2, 1.72, 0.0, 1.66, 0.0])  # docs/fetch.md
 
 PANDA_URDF = "cmeel.prefix/share/example-robot-data/robots/panda_description/urdf/panda_collision.urdf"
@@ -61,15 +73,26 @@ class Robot:
         try:
             full = pin.buildModelFromUrdf(str(urdf))
         except (ValueError, RuntimeError) as exc:
-            raise BlindError(f"robot {name!r}: robot.urdf {urdf}: pinocchio cannot build a model: "
-                             f"{str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}") from None
+            raise BlindError(
+                f"robot {name!r}: robot.urdf {urdf}: pinocchio cannot build a model: "
+                f"{str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}"
+            ) from None
         mount = description.camera_mount
         if mount is not None:
             if not full.existFrame(mount.parent):
-                raise BlindError(f"robot {name!r}: robot.camera_mount.parent: {mount.parent!r} is not a frame of the model")
+                raise BlindError(
+                    f"robot {name!r}: robot.camera_mount.parent: {mount.parent!r} is not a frame of the model"
+                )
             parent_id = full.getFrameId(mount.parent)
-            full.addFrame(pin.Frame(mount.name, full.frames[parent_id].parentJoint, parent_id,
-                                    full.frames[parent_id].placement * mount_placement(mount), pin.FrameType.OP_FRAME))
+            full.addFrame(
+                pin.Frame(
+                    mount.name,
+                    full.frames[parent_id].parentJoint,
+                    parent_id,
+                    full.frames[parent_id].placement * mount_placement(mount),
+                    pin.FrameType.OP_FRAME,
+                )
+            )
         spheres = _sphere_geometry(full, pin.buildGeomFromUrdf(full, str(urdf), pin.COLLISION), name)
         self.joint_names = list(r.joints)
         fixed = description.fixed
@@ -132,7 +155,9 @@ class Robot:
         return Robot, (self.spec,)
 
     def __repr__(self) -> str:
-        return f"Robot({self.name!r}, dof={self.dof}, spheres={len(self.sphere_radii)}, self_pairs={len(self.self_pairs)})"
+        return (
+            f"Robot({self.name!r}, dof={self.dof}, spheres={len(self.sphere_radii)}, self_pairs={len(self.self_pairs)})"
+        )
 
     # ----- configurations ------------------------------------------------------------------------
 
@@ -205,8 +230,17 @@ class Robot:
         qp = self._pin_q(np.atleast_2d(q))[0]
         return pin.computeFrameJacobian(self.model, self.data, qp, fid, LWA)[:, self._v_index]
 
-    def ik(self, target, rng: np.random.Generator, seed_q=None, position_only: bool = False, attempts: int = 20,
-           tol_pos: float = 1e-3, tol_rot: float = 1e-2, iterations: int = 100) -> np.ndarray | None:
+    def ik(
+        self,
+        target,
+        rng: np.random.Generator,
+        seed_q=None,
+        position_only: bool = False,
+        attempts: int = 20,
+        tol_pos: float = 1e-3,
+        tol_rot: float = 1e-2,
+        iterations: int = 100,
+    ) -> np.ndarray | None:
         """A configuration within the limits whose end effector reaches ``target`` (4, 4), or None.
 
         Damped least squares from ``seed_q`` (if given), then from random configurations.
@@ -215,8 +249,16 @@ class Robot:
         fid = self._frame_id(None)
         for attempt in range(attempts):
             start = seed_q if attempt == 0 and seed_q is not None else self.random_configuration(rng)
-            q = _dls(self, self._project(np.array(start, dtype=float)), goal, fid, position_only,
-                     tol_pos, tol_rot, iterations)
+            q = _dls(
+                self,
+                self._project(np.array(start, dtype=float)),
+                goal,
+                fid,
+                position_only,
+                tol_pos,
+                tol_rot,
+                iterations,
+            )
             if q is not None:
                 return q
         return None
@@ -287,8 +329,18 @@ class Robot:
         return bool(len(self.self_pairs)) and bool((self.self_distances(np.atleast_2d(q))[0] < margin).any())
 
 
-def _dls(robot: Robot, q, goal: pin.SE3, fid: int, position_only: bool, tol_pos: float, tol_rot: float,
-         iterations: int, damping: float = 1e-4, max_step: float = 0.5) -> np.ndarray | None:
+def _dls(
+    robot: Robot,
+    q,
+    goal: pin.SE3,
+    fid: int,
+    position_only: bool,
+    tol_pos: float,
+    tol_rot: float,
+    iterations: int,
+    damping: float = 1e-4,
+    max_step: float = 0.5,
+) -> np.ndarray | None:
     """Damped least squares: q ← q + Jᵀ(J Jᵀ + λI)⁻¹ e, projected into the joint limits.
 
     e is the position error (position only) or the pose error log6(oMf⁻¹ · goal), with
@@ -335,8 +387,9 @@ def _roll_flex_roll(model: pin.Model, jids: list[int]) -> list[tuple[int, int, i
         if ra is None or rb is None or rc is None or model.parents[b] != a or model.parents[c] != b:
             continue
         placements = [model.jointPlacements[b], model.jointPlacements[c]]
-        straight = all(np.allclose(m.rotation, np.eye(3)) and np.allclose(np.cross(m.translation, ra), 0.0)
-                       for m in placements)
+        straight = all(
+            np.allclose(m.rotation, np.eye(3)) and np.allclose(np.cross(m.translation, ra), 0.0) for m in placements
+        )
         if straight and np.allclose(ra, rc) and abs(ra @ rb) < 1e-9:
             out.append((i, i + 1, i + 2))
     return out
@@ -362,12 +415,13 @@ def _set_joint(name: str, model: pin.Model, q: np.ndarray, jid: int, value: floa
     joint = model.joints[jid]
     i = joint.idx_q
     if joint.nq == 2:  # continuous: any angle
-        q[i:i + 2] = np.cos(value), np.sin(value)
+        q[i : i + 2] = np.cos(value), np.sin(value)
         return
     lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]
     if not lo - 1e-9 <= value <= hi + 1e-9:
-        raise BlindError(f"robot {name!r}: robot.fixed_joints: {model.names[jid]} = {value:g} is outside "
-                         f"its limits [{lo:g}, {hi:g}]")
+        raise BlindError(
+            f"robot {name!r}: robot.fixed_joints: {model.names[jid]} = {value:g} is outside its limits [{lo:g}, {hi:g}]"
+        )
     q[i] = value
 
 
@@ -395,12 +449,17 @@ def _sphere_geometry(model: pin.Model, geom: pin.GeometryModel, name: str) -> pi
             centers = [g.placement.translation + s * axis for s in offsets]
             radius = float(np.hypot(r, length / (2 * n)))
         else:
-            raise BlindError(f"robot {name!r}: link {link!r} has a {type(shape).__name__} collision shape; "
-                             "only spheres, cylinders and boxes are supported")
+            raise BlindError(
+                f"robot {name!r}: link {link!r} has a {type(shape).__name__} collision shape; "
+                "only spheres, cylinders and boxes are supported"
+            )
         for c in centers:
             i = count[link] = count.get(link, -1) + 1
-            out.addGeometryObject(pin.GeometryObject(f"{link}_{i}", g.parentJoint, g.parentFrame,
-                                                     pin.SE3(np.eye(3), np.array(c)), coal.Sphere(radius)))
+            out.addGeometryObject(
+                pin.GeometryObject(
+                    f"{link}_{i}", g.parentJoint, g.parentFrame, pin.SE3(np.eye(3), np.array(c)), coal.Sphere(radius)
+                )
+            )
     return out
 
 
@@ -418,14 +477,26 @@ def _self_pairs(links: list[str], joints: np.ndarray, disabled: set[frozenset[st
     """Sphere pairs that are checked: on different links, whose link pair is not disabled, and on
     different joints of the reduced model (spheres on one rigid body keep their distance)."""
     i, j = np.triu_indices(len(links), k=1)
-    keep = [a for a in range(len(i))
-            if joints[i[a]] != joints[j[a]] and frozenset((links[i[a]], links[j[a]])) not in disabled
-            and links[i[a]] != links[j[a]]]
+    keep = [
+        a
+        for a in range(len(i))
+        if joints[i[a]] != joints[j[a]]
+        and frozenset((links[i[a]], links[j[a]])) not in disabled
+        and links[i[a]] != links[j[a]]
+    ]
     return np.stack([i[keep], j[keep]], axis=1) if keep else np.zeros((0, 2), dtype=int)
 
 
-def _named(spec, urdf: Path, srdf: Path | None, group: list[str], fixed: dict[str, float], ee_frame: str,
-           camera_frame: str | None = None, camera_mount: CameraMount | None = None) -> RobotDescription:
+def _named(
+    spec,
+    urdf: Path,
+    srdf: Path | None,
+    group: list[str],
+    fixed: dict[str, float],
+    ee_frame: str,
+    camera_frame: str | None = None,
+    camera_mount: CameraMount | None = None,
+) -> RobotDescription:
     """A bundled robot's description with a scenario's ``robot`` overrides (planning joints,
     frames, fixed joint values) laid over its defaults."""
     planned = tuple(spec.planning_joints or group) if spec is not None else tuple(group)
@@ -435,15 +506,23 @@ def _named(spec, urdf: Path, srdf: Path | None, group: list[str], fixed: dict[st
     camera = (spec.camera_frame if spec is not None else None) or camera_frame
     if camera_mount is not None and camera not in (None, camera_mount.name):
         camera_mount = None  # the scenario names another camera frame
-    return RobotDescription(urdf=str(urdf), name=spec.name if spec is not None and spec.name else "",
-                            srdf=None if srdf is None else str(srdf), planning_joints=planned, end_effector=ee,
-                            camera=camera, camera_mount=camera_mount, fixed_joints=tuple(sorted(fixed.items())))
+    return RobotDescription(
+        urdf=str(urdf),
+        name=spec.name if spec is not None and spec.name else "",
+        srdf=None if srdf is None else str(srdf),
+        planning_joints=planned,
+        end_effector=ee,
+        camera=camera,
+        camera_mount=camera_mount,
+        fixed_joints=tuple(sorted(fixed.items())),
+    )
 
 
 def fetch_description(spec=None, urdf: Path = FETCH_DIR / "fetch.urdf") -> RobotDescription:
     """Fetch from our URDF (spheres fitted to the real meshes), planning torso + 7 arm joints."""
-    return _named(spec, urdf, FETCH_DIR / "fetch.srdf", FETCH_GROUP, FETCH_FIXED, "gripper_link",
-                  "head_camera_depth_frame")
+    return _named(
+        spec, urdf, FETCH_DIR / "fetch.srdf", FETCH_GROUP, FETCH_FIXED, "gripper_link", "head_camera_depth_frame"
+    )
 
 
 def load_fetch(spec=None) -> Robot:

@@ -76,7 +76,9 @@ ROBOT_SETTINGS_SINCE_URDF = ("urdf", "srdf", "group", "package_paths", "camera_m
 def _without_defaults(data, model, names):
     if isinstance(data, dict):
         for name in names:
-            if name in data and getattr(model, name) == type(model).model_fields[name].get_default(call_default_factory=True):
+            if name in data and getattr(model, name) == type(model).model_fields[name].get_default(
+                call_default_factory=True
+            ):
                 del data[name]
     return data
 
@@ -90,22 +92,28 @@ class RobotSpec(Strict):
     and the installed cmeel wheels (example-robot-data).
     """
 
-    name: str | None = Field(default=None, description="a robot plugin (fetch, panda); with urdf: a label "
-                                                      "(default: the URDF's robot name)")
-    urdf: str | None = Field(default=None, description="the robot's URDF (collision geometry: spheres, cylinders, boxes)")
+    name: str | None = Field(
+        default=None, description="a robot plugin (fetch, panda); with urdf: a label (default: the URDF's robot name)"
+    )
+    urdf: str | None = Field(
+        default=None, description="the robot's URDF (collision geometry: spheres, cylinders, boxes)"
+    )
     srdf: str | None = Field(default=None, description="MoveIt SRDF: groups, end effectors, disabled collision pairs")
     group: str | None = Field(default=None, description="the SRDF group whose joints are planned")
     planning_joints: list[str] | None = Field(
         default=None, description="joints the planner moves; None = the robot's default group"
     )
-    end_effector_frame: str | None = Field(default=None, validation_alias=AliasChoices("end_effector_frame", "end_effector"))
+    end_effector_frame: str | None = Field(
+        default=None, validation_alias=AliasChoices("end_effector_frame", "end_effector")
+    )
     camera_frame: str | None = Field(default=None, validation_alias=AliasChoices("camera_frame", "camera"))
     camera_mount: CameraMountSpec | None = Field(default=None, description="add a camera frame the URDF lacks")
     fixed_joints: dict[str, Coordinate] = Field(
         default_factory=dict, description="values of joints that are not planned (head, fingers)"
     )
-    package_paths: list[str] = Field(default_factory=list, description="folders searched for package://NAME "
-                                                                      "(relative to the scenario file)")
+    package_paths: list[str] = Field(
+        default_factory=list, description="folders searched for package://NAME (relative to the scenario file)"
+    )
 
     @model_serializer(mode="wrap")
     def _dump(self, handler):
@@ -151,8 +159,12 @@ class Primitive(Strict):
 class SceneSpec(Strict):
     """The TRUE scene (what the person sees), in the robot base frame, before variation."""
 
-    objects: list[Primitive] = Field(default_factory=list, max_length=10_000, description="at least one with a simulated camera; may be "
-                                                                       "empty with recorded sensor data and a person as critic")
+    objects: list[Primitive] = Field(
+        default_factory=list,
+        max_length=10_000,
+        description="at least one with a simulated camera; may be "
+        "empty with recorded sensor data and a person as critic",
+    )
 
 
 class VariationSpec(Strict):
@@ -183,11 +195,17 @@ class CameraSensor(Strict):
     max_range: float = Field(default=4.5, gt=0, le=WORKSPACE)
     resolution: float = Field(default=0.04, ge=0.001, le=1.0, description="OctoMap voxel edge (m)")
     scan_pan_deg: list[Degrees] = Field(
-        default_factory=lambda: [0.0], min_length=1, max_length=64,
-        description="head scan: pan offsets (deg) about the pan frame's z axis; every (pan, tilt) view is fused into one OctoMap")
+        default_factory=lambda: [0.0],
+        min_length=1,
+        max_length=64,
+        description="head scan: pan offsets (deg) about the pan frame's z axis; every (pan, tilt) view is fused into one OctoMap",
+    )
     scan_tilt_deg: list[Degrees] = Field(
-        default_factory=lambda: [0.0], min_length=1, max_length=64,
-        description="head scan: tilt offsets (deg) about the tilt frame's y axis (negative looks up)")
+        default_factory=lambda: [0.0],
+        min_length=1,
+        max_length=64,
+        description="head scan: tilt offsets (deg) about the tilt frame's y axis (negative looks up)",
+    )
     pan_frame: str = Field(default="head_pan_link", description="frame whose z axis the head pans about")
     tilt_frame: str = Field(default="head_tilt_link", description="frame whose y axis the head tilts about")
 
@@ -210,8 +228,10 @@ class CameraSensor(Strict):
     def _cells_per_ray(cls, resolution: float, info) -> float:
         max_range = info.data.get("max_range")
         if max_range is not None and max_range / resolution > MAX_CELLS_PER_RAY:
-            raise ValueError(f"a reading may cross at most {MAX_CELLS_PER_RAY} cells: max_range / resolution is "
-                             f"{max_range:g} / {resolution:g}; coarsen resolution or shorten max_range")
+            raise ValueError(
+                f"a reading may cross at most {MAX_CELLS_PER_RAY} cells: max_range / resolution is "
+                f"{max_range:g} / {resolution:g}; coarsen resolution or shorten max_range"
+            )
         return resolution
 
 
@@ -248,7 +268,9 @@ class PointCloudSensor(RecordedSensor):
 
     type: Literal["pointcloud"]
     origin: Vec3 = Field(description="the sensor's position when it measured the cloud (base frame)")
-    frame: PoseOrMatrix = Field(default=Pose(), description="the cloud's frame in the base frame (points and origin move with it)")
+    frame: PoseOrMatrix = Field(
+        default=Pose(), description="the cloud's frame in the base frame (points and origin move with it)"
+    )
     max_range: float | None = Field(default=None, gt=0, description="points farther from the origin are dropped")
 
     _frame = field_validator("frame")(_rigid)
@@ -292,9 +314,12 @@ class RegionSpec(Strict):
 
     center: Vec3 | None = Field(default=None, description="centre of the end-effector region (m)")
     configuration: list[Coordinate] | None = Field(
-        default=None, min_length=1, max_length=64,
+        default=None,
+        min_length=1,
+        max_length=64,
         description="planning-joint values (robot.planning_joints order): this very configuration, no IK sampling "
-                    "and no clearance check; it does not move with the scene's variation")
+        "and no clearance check; it does not move with the scene's variation",
+    )
     tolerance: tuple[Extent, Extent, Extent] = (0.1, 0.1, 0.1)
     frame: Literal["scene", "base"] = Field(
         default="scene", description="scene: the region moves with the varied scene; base: fixed"
@@ -327,10 +352,18 @@ class ProblemSpec(Strict):
     orientation_tolerance: float = Field(default=0.0, ge=0, le=3.1416, description="random tilt (rad) allowed")
     ik_attempts: int = Field(default=200, gt=0, le=10_000, description="IK samples before giving up")
     ik_candidates: int = Field(
-        default=1, gt=0, le=100, description="IK solutions per sampled pose; the one farthest from the true obstacles is kept")
+        default=1,
+        gt=0,
+        le=100,
+        description="IK solutions per sampled pose; the one farthest from the true obstacles is kept",
+    )
     scene_draws: int = Field(
-        default=10, gt=0, le=1000, description="scenes drawn (from the problem's seed) until one has room for a start "
-                                               "and a goal within ik_attempts each; then the problem is an error")
+        default=10,
+        gt=0,
+        le=1000,
+        description="scenes drawn (from the problem's seed) until one has room for a start "
+        "and a goal within ik_attempts each; then the problem is an error",
+    )
 
     @model_serializer(mode="wrap")
     def _dump(self, handler):
@@ -341,54 +374,104 @@ class RoadmapSpec(Strict):
     """The task model G (paper Sec. III-A). Defaults are preset ``blind``'s; ``preset: paper``
     changes those marked so (:mod:`blind_cli.presets`)."""
 
-    demos: int = Field(default=80, gt=0, le=10_000, description="demonstrations G is built from, one per training scene "
-                                                               "(blind: 80; paper: 10, which left half the test problems "
-                                                               "without a route that transfers)")
+    demos: int = Field(
+        default=80,
+        gt=0,
+        le=10_000,
+        description="demonstrations G is built from, one per training scene "
+        "(blind: 80; paper: 10, which left half the test problems "
+        "without a route that transfers)",
+    )
     demo_planner: str = Field(default="RRTConnect", description="OMPL geometric planner for demos")
-    demo_checks: int = Field(default=2000, gt=0, le=10_000_000,
-                             description="validity checks (configurations and motions) per OMPL solve of a demo: the "
-                                         "solve stops when they are spent, so a roadmap is the same at any machine load "
-                                         "(PRM and PRMstar: demo_timeout alone)")
-    demo_timeout: float = Field(default=60.0, gt=0, le=3600, description="wall-clock backstop per OMPL solve (s); a demo it "
-                                                                       "stops depends on the machine's load")
+    demo_checks: int = Field(
+        default=2000,
+        gt=0,
+        le=10_000_000,
+        description="validity checks (configurations and motions) per OMPL solve of a demo: the "
+        "solve stops when they are spent, so a roadmap is the same at any machine load "
+        "(PRM and PRMstar: demo_timeout alone)",
+    )
+    demo_timeout: float = Field(
+        default=60.0,
+        gt=0,
+        le=3600,
+        description="wall-clock backstop per OMPL solve (s); a demo it stops depends on the machine's load",
+    )
     demo_retries: int = Field(default=5, ge=0, le=100, description="new problems tried when a demo plan fails")
-    vet: bool = Field(default=True, description="show every demonstration to the critic in its own training scene and build G "
-                                              "from the accepted ones only (blind: true); false: the paper's G, colliding "
-                                              "demos kept (paper)")
-    vet_slots: int = Field(default=800, gt=0, le=100_000, description="with vet: demonstrations planned at most to find `demos` "
-                                                                    "accepted ones (blind: 800; paper: 400, unused)")
+    vet: bool = Field(
+        default=True,
+        description="show every demonstration to the critic in its own training scene and build G "
+        "from the accepted ones only (blind: true); false: the paper's G, colliding "
+        "demos kept (paper)",
+    )
+    vet_slots: int = Field(
+        default=800,
+        gt=0,
+        le=100_000,
+        description="with vet: demonstrations planned at most to find `demos` "
+        "accepted ones (blind: 800; paper: 400, unused)",
+    )
     keyposes: int = Field(default=11, ge=2, le=1000, description="roadmap vertices per demonstration")
     k: int = Field(default=3, ge=0, le=100, description="cross edges per vertex to other demos")
     radius: float = Field(default=0.25, gt=0, le=WORKSPACE, description="cross edge radius (m, end-effector position)")
-    connect_k: int = Field(default=12, gt=0, le=1000, description="edges from start / to goal (blind: 12; paper: 4, with "
-                                                                "which the learners kept re-proposing the same approach)")
-    switch_cost: float = Field(default=0.0, ge=0, le=1e6, description="experimental (tried, not adopted): base cost of a cross "
-                                                           "edge between two demonstrations (m of end-effector length): "
-                                                           "guidance keeps to one demonstrated route unless switching "
-                                                           "saves this much")
-    features: str = Field(default="paper", description="edge feature set: paper (both presets); paper+, paper-path, "
-                                                       "paper+rbf are experimental (tried, not adopted)")
-    register_demos: bool = Field(default=True, description="move each demo's poses by the planar motion between the sensed "
-                                                         "footprint of its training scene and the problem's (blind: true; "
-                                                         "paper: false)")
-    check_resolution: float = Field(default=0.02, ge=1e-3, le=1.0, description="joint-space step for segment checks (rad)")
+    connect_k: int = Field(
+        default=12,
+        gt=0,
+        le=1000,
+        description="edges from start / to goal (blind: 12; paper: 4, with "
+        "which the learners kept re-proposing the same approach)",
+    )
+    switch_cost: float = Field(
+        default=0.0,
+        ge=0,
+        le=1e6,
+        description="experimental (tried, not adopted): base cost of a cross "
+        "edge between two demonstrations (m of end-effector length): "
+        "guidance keeps to one demonstrated route unless switching "
+        "saves this much",
+    )
+    features: str = Field(
+        default="paper",
+        description="edge feature set: paper (both presets); paper+, paper-path, "
+        "paper+rbf are experimental (tried, not adopted)",
+    )
+    register_demos: bool = Field(
+        default=True,
+        description="move each demo's poses by the planar motion between the sensed "
+        "footprint of its training scene and the problem's (blind: true; "
+        "paper: false)",
+    )
+    check_resolution: float = Field(
+        default=0.02, ge=1e-3, le=1.0, description="joint-space step for segment checks (rad)"
+    )
 
 
 class TimingSpec(Strict):
     """How a plan becomes a timed trajectory (``blind_cli/timing.py``)."""
 
     path: Literal["stop", "spline"] = Field(
-        default="stop", description="stop: rest to rest along every certified straight segment; spline: TOPP-RA along a "
-                                    "cubic spline near them, checked, else stop")
+        default="stop",
+        description="stop: rest to rest along every certified straight segment; spline: TOPP-RA along a "
+        "cubic spline near them, checked, else stop",
+    )
     acceleration_limits: float | dict[str, float] = Field(
-        default=1.0, description="rad/s² (m/s² for prismatic joints): one value for every planning joint, or one per joint")
-    velocity_limits: dict[str, float] = Field(default_factory=dict, description="per joint, instead of the URDF's (rad/s, m/s)")
+        default=1.0,
+        description="rad/s² (m/s² for prismatic joints): one value for every planning joint, or one per joint",
+    )
+    velocity_limits: dict[str, float] = Field(
+        default_factory=dict, description="per joint, instead of the URDF's (rad/s, m/s)"
+    )
     velocity_scale: float = Field(default=1.0, gt=0, le=1, description="fraction of the velocity limits used")
     period: float = Field(default=0.05, gt=0, le=1, description="seconds between samples (every waypoint is also one)")
-    max_deviation: float = Field(default=0.002, gt=0, description="spline: largest sphere-centre distance from the "
-                                                                 "certified segments (m)")
-    knot_spacing: float = Field(default=0.05, gt=0, description="spline: joint-space distance between its knots along "
-                                                               "the segments (halved until max_deviation holds)")
+    max_deviation: float = Field(
+        default=0.002, gt=0, description="spline: largest sphere-centre distance from the certified segments (m)"
+    )
+    knot_spacing: float = Field(
+        default=0.05,
+        gt=0,
+        description="spline: joint-space distance between its knots along "
+        "the segments (halved until max_deviation holds)",
+    )
 
     @field_validator("acceleration_limits", "velocity_limits")
     @classmethod
@@ -466,13 +549,18 @@ class Scenario(Strict):
     """A whole run's settings. ``preset`` fills what the file leaves out (:mod:`blind_cli.presets`):
     ``blind`` (the default, the class defaults) or ``paper`` (the paper's protocol)."""
 
-    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$", max_length=100,
-                      description="names the cache and output files: letters, digits, _ . -")
+    name: str = Field(
+        pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",
+        max_length=100,
+        description="names the cache and output files: letters, digits, _ . -",
+    )
     description: str = ""
     preset: Literal[tuple(PRESETS)] = Field(  # type: ignore[valid-type]
-        default=DEFAULT_PRESET, description="blind: the defaults measured best (80 vetted, registered demos; BIRL bound "
-                                            "0.1, contradicted edges raised); paper: the paper's protocol (10 demos as "
-                                            "planned, BIRL bound 1)")
+        default=DEFAULT_PRESET,
+        description="blind: the defaults measured best (80 vetted, registered demos; BIRL bound "
+        "0.1, contradicted edges raised); paper: the paper's protocol (10 demos as "
+        "planned, BIRL bound 1)",
+    )
     robot: RobotSpec = RobotSpec()
     scene: SceneSpec = SceneSpec()
     variation: VariationSpec = VariationSpec()
@@ -506,8 +594,10 @@ class Scenario(Strict):
     @model_validator(mode="after")
     def _camera_needs_a_scene(self) -> Scenario:
         if self.sensor.type == "camera" and not self.scene.objects:
-            raise ValueError("scene.objects: the simulated camera needs at least one object (or give recorded "
-                             "sensor data: sensor.type pointcloud, depth or octomap)")
+            raise ValueError(
+                "scene.objects: the simulated camera needs at least one object (or give recorded "
+                "sensor data: sensor.type pointcloud, depth or octomap)"
+            )
         return self
 
     @field_validator("sensor", mode="before")
@@ -604,8 +694,11 @@ def scenario_errors(path: Path, preset: str | None = None) -> tuple[Scenario | N
     errors: list[str] = []
     from blind_cli import registry  # plugins are looked up only once the core sections are sound
 
-    checks = [("planners", scenario.planner, "planner"), ("critics", scenario.critic, "critic"),
-              ("learners", scenario.learner, "learner")]
+    checks = [
+        ("planners", scenario.planner, "planner"),
+        ("critics", scenario.critic, "critic"),
+        ("learners", scenario.learner, "learner"),
+    ]
     for name in scenario.methods:
         planner, learner = method_sections(scenario, name)
         checks.append(("planners", planner, f"methods.{name}.planner"))
@@ -725,7 +818,9 @@ def load_scenario(path: str | Path, preset: str | None = None) -> Scenario:
     path = Path(path)
     scenario, errors = scenario_errors(path, preset)
     if errors:
-        raise ScenarioError(errors[0] + (f" (and {len(errors) - 1} more; run `blind validate`)" if len(errors) > 1 else ""))
+        raise ScenarioError(
+            errors[0] + (f" (and {len(errors) - 1} more; run `blind validate`)" if len(errors) > 1 else "")
+        )
     assert scenario is not None  # no errors: it validated
     return scenario
 
@@ -750,5 +845,3 @@ def resolve_scenario(name_or_path: str | None) -> Path:
     raise ScenarioError(
         f"{name_or_path}: no such file and no bundled scenario of that name (bundled: {', '.join(bundled) or 'none'})"
     )
-
-

@@ -48,8 +48,9 @@ class Memory:
     routes: list[Route] = field(default_factory=list)
 
     def add(self, guidance: Guidance, labels: Labels, good: np.ndarray) -> None:
-        self.routes.append(Route(np.asarray(guidance.vertices, dtype=np.int64), np.asarray(good, dtype=bool),
-                                 bool(labels.accepted)))
+        self.routes.append(
+            Route(np.asarray(guidance.vertices, dtype=np.int64), np.asarray(good, dtype=bool), bool(labels.accepted))
+        )
 
     def add_rows(self, query_rows: Iterable[dict[str, Any]]) -> None:
         """The evidence of one finished problem, from its stored query rows (what the benchmark
@@ -59,8 +60,9 @@ class Memory:
             vertices = c.get("roadmap_vertices")
             if vertices is None or c.get("unit") != "guidance edge":
                 continue
-            self.routes.append(Route(np.asarray(vertices, dtype=np.int64), np.asarray(c["good"], dtype=bool),
-                                     bool(q["accepted"])))
+            self.routes.append(
+                Route(np.asarray(vertices, dtype=np.int64), np.asarray(c["good"], dtype=bool), bool(q["accepted"]))
+            )
 
     def on(self, g: ConnectedRoadmap) -> list[tuple[np.ndarray, np.ndarray, bool]]:
         """The routes laid onto ``g``: per route (edge ids in g, their labels, accepted), the
@@ -104,7 +106,9 @@ class Carry:
         return cls(evidence, weight)
 
     def text(self) -> str:
-        parts = (["evidence"] if self.evidence else []) + ([f"prior={self.prior_weight:g}"] if self.prior_weight else [])
+        parts = (["evidence"] if self.evidence else []) + (
+            [f"prior={self.prior_weight:g}"] if self.prior_weight else []
+        )
         return ",".join(parts) or "none"
 
 

@@ -65,9 +65,11 @@ def _origin(element: ET.Element | None) -> np.ndarray:
         return pose
     r, p, y = (float(v) for v in element.get("rpy", "0 0 0").split())
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    pose[:3, :3] = [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                    [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                    [-sp, cp * sr, cp * cr]]
+    pose[:3, :3] = [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
     pose[:3, 3] = [float(v) for v in element.get("xyz", "0 0 0").split()]
     return pose
 
@@ -81,7 +83,9 @@ def load_mesh(path: Path, where: str):
     try:
         mesh = trimesh.load(str(path), force="mesh", process=True)
     except Exception as exc:  # trimesh raises many kinds for a file it cannot read
-        raise BlindError(f"{where}: cannot read mesh {path}: {str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}") from None
+        raise BlindError(
+            f"{where}: cannot read mesh {path}: {str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}"
+        ) from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise BlindError(f"{where}: mesh {path} holds no triangles")
     return mesh
@@ -193,7 +197,9 @@ def interior_points(meshes: list, grid: int) -> np.ndarray:
     return points[solid_contains(meshes, points)]
 
 
-def greedy_cover(distance: np.ndarray, depth: np.ndarray, tolerance: float, cover: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def greedy_cover(
+    distance: np.ndarray, depth: np.ndarray, tolerance: float, cover: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Spheres centred at candidates c with radius depth(c) + tolerance that hold every point.
 
     ``distance`` (C, P): candidate to point; ``depth`` (C,): candidate to the mesh surface. A ball
@@ -334,10 +340,14 @@ class Coverage:
 
     def summary(self) -> dict[str, float]:
         p = self.protrusion
-        return {"enclosed": float(self.enclosed), "vertices": int(self.vertices), "spheres": int(len(p)),
-                "protrusion_median": float(np.median(p)) if len(p) else 0.0,
-                "protrusion_p95": float(np.percentile(p, 95)) if len(p) else 0.0,
-                "protrusion_max": float(p.max()) if len(p) else 0.0}
+        return {
+            "enclosed": float(self.enclosed),
+            "vertices": int(self.vertices),
+            "spheres": int(len(p)),
+            "protrusion_median": float(np.median(p)) if len(p) else 0.0,
+            "protrusion_p95": float(np.percentile(p, 95)) if len(p) else 0.0,
+            "protrusion_max": float(p.max()) if len(p) else 0.0,
+        }
 
 
 def coverage(meshes: list, centers: np.ndarray, radii: np.ndarray, directions: int = 200) -> Coverage:
@@ -373,4 +383,3 @@ def coverage(meshes: list, centers: np.ndarray, radii: np.ndarray, directions: i
 
 def link_coverage(meshes: dict[str, list], spheres: dict[str, LinkSpheres]) -> dict[str, Coverage]:
     return {name: coverage(meshes[name], s.centers, s.radii) for name, s in spheres.items()}
-

@@ -20,9 +20,24 @@ import numpy as np
 
 from blind_cli.errors import BlindError
 
-ANSWER_COLUMNS = ["file", "participant", "interface", "scenario", "method", "seed", "query", "accepted",
-                  "decide_s", "total_s", "answers", "bad_segments", "truth_bad_segments", "agreement",
-                  "unsafe_accepted", "shown_at"]
+ANSWER_COLUMNS = [
+    "file",
+    "participant",
+    "interface",
+    "scenario",
+    "method",
+    "seed",
+    "query",
+    "accepted",
+    "decide_s",
+    "total_s",
+    "answers",
+    "bad_segments",
+    "truth_bad_segments",
+    "agreement",
+    "unsafe_accepted",
+    "shown_at",
+]
 
 
 def episode_files(path: Path) -> list[Path]:
@@ -54,18 +69,31 @@ def answer_rows(files: list[Path]) -> tuple[list[dict[str, Any]], int]:
                 continue
             good = q.get("critique", {}).get("good")
             truth = person.get("truth_good")
-            agree = None if truth is None or good is None or len(truth) != len(good) else \
-                float(np.mean(np.asarray(truth) == np.asarray(good)))
-            rows.append({
-                "file": str(f), "participant": person.get("participant", ""), "interface": person.get("interface", ""),
-                "scenario": episode.get("scenario"), "method": episode.get("method"), "seed": episode.get("seed"),
-                "query": q.get("index"), "accepted": bool(q.get("accepted")),
-                "decide_s": person.get("decide_s"), "total_s": person.get("total_s"),
-                "answers": len(person.get("answers", [])), "bad_segments": _bad(good) if not q.get("accepted") else "",
-                "truth_bad_segments": _bad(truth), "agreement": agree,
-                "unsafe_accepted": bool(q.get("accepted")) and truth is not None and not all(truth),
-                "shown_at": person.get("shown_at", ""),
-            })
+            agree = (
+                None
+                if truth is None or good is None or len(truth) != len(good)
+                else float(np.mean(np.asarray(truth) == np.asarray(good)))
+            )
+            rows.append(
+                {
+                    "file": str(f),
+                    "participant": person.get("participant", ""),
+                    "interface": person.get("interface", ""),
+                    "scenario": episode.get("scenario"),
+                    "method": episode.get("method"),
+                    "seed": episode.get("seed"),
+                    "query": q.get("index"),
+                    "accepted": bool(q.get("accepted")),
+                    "decide_s": person.get("decide_s"),
+                    "total_s": person.get("total_s"),
+                    "answers": len(person.get("answers", [])),
+                    "bad_segments": _bad(good) if not q.get("accepted") else "",
+                    "truth_bad_segments": _bad(truth),
+                    "agreement": agree,
+                    "unsafe_accepted": bool(q.get("accepted")) and truth is not None and not all(truth),
+                    "shown_at": person.get("shown_at", ""),
+                }
+            )
     return rows, episodes
 
 
@@ -92,10 +120,20 @@ def summarize(rows: list[dict[str, Any]]) -> list[GroupSummary]:
         decide = [r["decide_s"] for r in rs if r["decide_s"] is not None]
         total = [r["total_s"] for r in rs if r["total_s"] is not None]
         agree = [r["agreement"] for r in rs if r["agreement"] is not None]
-        out.append(GroupSummary(who, method, len({r["file"] for r in rs}), len(rs), sum(r["accepted"] for r in rs),
-                                float(np.median(decide)) if decide else None, float(np.median(total)) if total else None,
-                                float(np.sum(total)), float(np.mean(agree)) if agree else None,
-                                sum(r["unsafe_accepted"] for r in rs)))
+        out.append(
+            GroupSummary(
+                who,
+                method,
+                len({r["file"] for r in rs}),
+                len(rs),
+                sum(r["accepted"] for r in rs),
+                float(np.median(decide)) if decide else None,
+                float(np.median(total)) if total else None,
+                float(np.sum(total)),
+                float(np.mean(agree)) if agree else None,
+                sum(r["unsafe_accepted"] for r in rs),
+            )
+        )
     return out
 
 
@@ -103,19 +141,34 @@ def table(groups: list[GroupSummary], title: str):
     from rich import box
     from rich.table import Table
 
-    t = Table(title=title, box=box.SIMPLE_HEAD, caption_justify="left", collapse_padding=True, pad_edge=False,
-              caption="s/query: median seconds from a proposal on screen to the complete critique; s/verdict: to "
-                      "accept/reject; agree: share of segments labelled as the true scene would (the oracle's "
-                      "verdict, recorded, never shown); unsafe: accepted although a segment collides (or is closer "
-                      "than the critic's margin) in the true scene")
+    t = Table(
+        title=title,
+        box=box.SIMPLE_HEAD,
+        caption_justify="left",
+        collapse_padding=True,
+        pad_edge=False,
+        caption="s/query: median seconds from a proposal on screen to the complete critique; s/verdict: to "
+        "accept/reject; agree: share of segments labelled as the true scene would (the oracle's "
+        "verdict, recorded, never shown); unsafe: accepted although a segment collides (or is closer "
+        "than the critic's margin) in the true scene",
+    )
     for name in ("who", "method", "runs", "queries", "accepted", "s/query", "s/verdict", "agree", "unsafe"):
-        t.add_column(name, justify="left" if name in ("who", "method") else "right", no_wrap=name not in ("who", "method"))
+        t.add_column(
+            name, justify="left" if name in ("who", "method") else "right", no_wrap=name not in ("who", "method")
+        )
     s = lambda v: "—" if v is None else f"{v:.1f} s"
     for g in groups:
-        t.add_row(g.participant or "(none)", g.method, str(g.episodes), str(g.queries), str(g.accepted),
-                  s(g.total_median_s), s(g.decide_median_s),
-                  "—" if g.agreement_mean is None else f"{100 * g.agreement_mean:.0f} %",
-                  f"[red]{g.unsafe_accepted}[/]" if g.unsafe_accepted else "0")
+        t.add_row(
+            g.participant or "(none)",
+            g.method,
+            str(g.episodes),
+            str(g.queries),
+            str(g.accepted),
+            s(g.total_median_s),
+            s(g.decide_median_s),
+            "—" if g.agreement_mean is None else f"{100 * g.agreement_mean:.0f} %",
+            f"[red]{g.unsafe_accepted}[/]" if g.unsafe_accepted else "0",
+        )
     return t
 
 
@@ -130,10 +183,13 @@ def write_study_report(path: Path, console=None) -> dict[str, Any]:
     directory = path if path.is_dir() else path.parent
     total = [r["total_s"] for r in rows if r["total_s"] is not None]
     decide = [r["decide_s"] for r in rows if r["decide_s"] is not None]
-    out = {"episodes": n_episodes, "queries_answered_by_a_person": len(rows),
-           "time_per_query_median_s": float(np.median(total)) if total else None,
-           "decide_median_s": float(np.median(decide)) if decide else None,
-           "groups": [asdict(g) for g in groups]}
+    out = {
+        "episodes": n_episodes,
+        "queries_answered_by_a_person": len(rows),
+        "time_per_query_median_s": float(np.median(total)) if total else None,
+        "decide_median_s": float(np.median(decide)) if decide else None,
+        "groups": [asdict(g) for g in groups],
+    }
     (directory / "study.json").write_text(json.dumps(out, indent=2) + "\n")
     with open(directory / "answers.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=ANSWER_COLUMNS)
@@ -142,9 +198,13 @@ def write_study_report(path: Path, console=None) -> dict[str, Any]:
     if console is not None:
         if rows:
             console.print(table(groups, f"{n_episodes} episode(s) of `blind solve`: the person's answers"))
-            console.print(f"median decision time: {out['time_per_query_median_s']:.1f} s per query "
-                          f"(accept/reject {out['decide_median_s']:.1f} s) over {len(rows)} queries a person answered")
+            console.print(
+                f"median decision time: {out['time_per_query_median_s']:.1f} s per query "
+                f"(accept/reject {out['decide_median_s']:.1f} s) over {len(rows)} queries a person answered"
+            )
         else:
-            console.print(f"{n_episodes} episode(s), none answered by a person (an automatic critic): no decision times")
+            console.print(
+                f"{n_episodes} episode(s), none answered by a person (an automatic critic): no decision times"
+            )
         console.print(f"wrote {directory / 'study.json'}, {directory / 'answers.csv'}")
     return out

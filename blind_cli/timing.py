@@ -78,16 +78,31 @@ class TimedTrajectory:
     def message(self) -> dict:
         """The ``trajectory_msgs/JointTrajectory`` fields, as JSON-ready data."""
         ns = np.round(self.time * 1e9).astype(np.int64)
-        points = [{"positions": p.tolist(), "velocities": v.tolist(), "accelerations": a.tolist(),
-                   "effort": [], "time_from_start": {"sec": int(n // 10**9), "nanosec": int(n % 10**9)}}
-                  for p, v, a, n in zip(self.positions, self.velocities, self.accelerations, ns)]
-        return {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""},
-                "joint_names": list(self.joint_names), "points": points}
+        points = [
+            {
+                "positions": p.tolist(),
+                "velocities": v.tolist(),
+                "accelerations": a.tolist(),
+                "effort": [],
+                "time_from_start": {"sec": int(n // 10**9), "nanosec": int(n % 10**9)},
+            }
+            for p, v, a, n in zip(self.positions, self.velocities, self.accelerations, ns)
+        ]
+        return {
+            "header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""},
+            "joint_names": list(self.joint_names),
+            "points": points,
+        }
 
     def record(self, limits: JointLimits | None = None) -> dict:
         """``trajectory`` (the message) and ``timing`` (how it was made) for plan.json / episode.json."""
-        timing = {"path": self.path, "duration": self.duration, "samples": len(self.time),
-                  "waypoint_times": self.waypoint_times.tolist(), "deviation": float(self.deviation)}
+        timing = {
+            "path": self.path,
+            "duration": self.duration,
+            "samples": len(self.time),
+            "waypoint_times": self.waypoint_times.tolist(),
+            "deviation": float(self.deviation),
+        }
         if self.fallback:
             timing["fallback"] = self.fallback
         if limits is not None:
@@ -104,8 +119,10 @@ class TimedTrajectory:
         elif path.suffix == ".csv":
             with path.open("w", newline="") as f:
                 w = csv.writer(f)
-                w.writerow(["time_from_start"] + [f"{kind}.{j}" for kind in ("position", "velocity", "acceleration")
-                                                  for j in self.joint_names])
+                w.writerow(
+                    ["time_from_start"]
+                    + [f"{kind}.{j}" for kind in ("position", "velocity", "acceleration") for j in self.joint_names]
+                )
                 for row in np.column_stack([self.time, self.positions, self.velocities, self.accelerations]):
                     w.writerow([f"{x:.9g}" for x in row])
         else:
@@ -139,8 +156,11 @@ def _path_parameter(t: np.ndarray, sd: np.ndarray, sdd: np.ndarray, duration: np
     ta = sd / sdd  # time to reach the cruise speed
     tb = duration - ta  # time to start braking
     acc, cruise = t < ta, t <= tb
-    s = np.where(acc, 0.5 * sdd * t**2, np.where(cruise, 0.5 * sdd * ta**2 + sd * (t - ta),
-                                                 1.0 - 0.5 * sdd * (duration - t) ** 2))
+    s = np.where(
+        acc,
+        0.5 * sdd * t**2,
+        np.where(cruise, 0.5 * sdd * ta**2 + sd * (t - ta), 1.0 - 0.5 * sdd * (duration - t) ** 2),
+    )
     v = np.where(acc, sdd * t, np.where(cruise, sd, sdd * (duration - t)))
     a = np.where(acc, sdd, np.where(cruise, 0.0, -sdd))
     return np.clip(s, 0.0, 1.0), np.maximum(v, 0.0), a
@@ -158,8 +178,15 @@ def stop_and_go(Q, limits: JointLimits, period: float, joint_names=()) -> TimedT
     still = duration[seg] == 0
     s, v, a = np.where(still, 1.0, s), np.where(still, 0.0, v), np.where(still, 0.0, a)
     delta = Q[seg + 1] - Q[seg]
-    return TimedTrajectory(tuple(joint_names), t, Q[seg] + s[:, None] * delta, v[:, None] * delta,
-                           a[:, None] * delta, waypoint_times, "stop")
+    return TimedTrajectory(
+        tuple(joint_names),
+        t,
+        Q[seg] + s[:, None] * delta,
+        v[:, None] * delta,
+        a[:, None] * delta,
+        waypoint_times,
+        "stop",
+    )
 
 
 def _sample_times(waypoint_times: np.ndarray, period: float) -> np.ndarray:
@@ -208,9 +235,14 @@ def spline_toppra(knots, limits: JointLimits, period: float, waypoints, joint_na
     # 8 per knot: between grid points the profile's path acceleration is constant and overshoots the
     # joint limits by ~20 % at 2 per knot, <1 % at 8 (then stretched away, below)
     gridpoints = np.union1d(np.linspace(0.0, s[-1], 8 * len(s) + 1), s)
-    instance = algo.TOPPRA([constraint.JointVelocityConstraint(limits.velocity),
-                            constraint.JointAccelerationConstraint(limits.acceleration)],
-                           path, gridpoints=gridpoints)
+    instance = algo.TOPPRA(
+        [
+            constraint.JointVelocityConstraint(limits.velocity),
+            constraint.JointAccelerationConstraint(limits.acceleration),
+        ],
+        path,
+        gridpoints=gridpoints,
+    )
     _, sd, _ = instance.compute_parameterization(0.0, 0.0)
     if sd is None or not np.all(np.isfinite(sd)):
         return None
@@ -226,8 +258,9 @@ def spline_toppra(knots, limits: JointLimits, period: float, waypoints, joint_na
         t = _sample_times(waypoint_times * scale, period)
         u = np.minimum(t / scale, traj.duration)
         over = _overshoot(traj, u, limits, scale)
-    return TimedTrajectory(tuple(joint_names), t, traj(u), traj(u, 1) / scale, traj(u, 2) / scale**2,
-                           waypoint_times * scale, "spline")
+    return TimedTrajectory(
+        tuple(joint_names), t, traj(u), traj(u, 1) / scale, traj(u, 2) / scale**2, waypoint_times * scale, "spline"
+    )
 
 
 def _overshoot(traj, u: np.ndarray, limits: JointLimits, scale: float) -> float:
@@ -252,9 +285,17 @@ def spline_deviation(robot, knots: np.ndarray, samples_per_knot: int = 8) -> flo
 # --- what the commands call ---------------------------------------------------------------------
 
 
-def time_trajectory(robot, Q, limits: JointLimits, path: str = "stop", period: float = 0.05,
-                    max_deviation: float = 0.002, knot_spacing: float = 0.05, sensed_boxes=None,
-                    margin: float = 0.0) -> TimedTrajectory:
+def time_trajectory(
+    robot,
+    Q,
+    limits: JointLimits,
+    path: str = "stop",
+    period: float = 0.05,
+    max_deviation: float = 0.002,
+    knot_spacing: float = 0.05,
+    sensed_boxes=None,
+    margin: float = 0.0,
+) -> TimedTrajectory:
     """Time the waypoints ``Q`` (T+1, d).
 
     ``path="spline"``: knots every ``knot_spacing`` along the segments (halved up to three times
@@ -283,19 +324,38 @@ def time_trajectory(robot, Q, limits: JointLimits, path: str = "stop", period: f
         knot_spacing /= 2
         knots = chord_knots(Q, knot_spacing)
     else:
-        return _fallback(stop, deviation, f"the spline leaves the certified segments by {deviation:.4f} m > {max_deviation} m")
+        return _fallback(
+            stop, deviation, f"the spline leaves the certified segments by {deviation:.4f} m > {max_deviation} m"
+        )
     timed = spline_toppra(knots, limits, period, Q, names)
     if timed is None:
         return _fallback(stop, deviation, "toppra found no parameterisation")
     if sensed_boxes is not None and not path_is_free(robot, timed.positions, sensed_boxes, margin)[0]:
         return _fallback(stop, deviation, "the spline's samples collide with the sensed map")
-    return TimedTrajectory(timed.joint_names, timed.time, timed.positions, timed.velocities, timed.accelerations,
-                           timed.waypoint_times, "spline", deviation)
+    return TimedTrajectory(
+        timed.joint_names,
+        timed.time,
+        timed.positions,
+        timed.velocities,
+        timed.accelerations,
+        timed.waypoint_times,
+        "spline",
+        deviation,
+    )
 
 
 def _fallback(stop: TimedTrajectory, deviation: float, why: str) -> TimedTrajectory:
-    return TimedTrajectory(stop.joint_names, stop.time, stop.positions, stop.velocities, stop.accelerations,
-                           stop.waypoint_times, "stop", deviation, why)
+    return TimedTrajectory(
+        stop.joint_names,
+        stop.time,
+        stop.positions,
+        stop.velocities,
+        stop.accelerations,
+        stop.waypoint_times,
+        "stop",
+        deviation,
+        why,
+    )
 
 
 def joint_limits(robot, acceleration, velocity: dict | None = None, velocity_scale: float = 1.0) -> JointLimits:
@@ -315,8 +375,10 @@ def joint_limits(robot, acceleration, velocity: dict | None = None, velocity_sca
     if isinstance(acceleration, dict):
         unknown = [j for j in acceleration if j not in names]
         if unknown or len(acceleration) != len(names):
-            raise BlindError(f"timing.acceleration_limits: expected one value for each of {', '.join(names)}"
-                             + (f"; not planning joints: {', '.join(unknown)}" if unknown else ""))
+            raise BlindError(
+                f"timing.acceleration_limits: expected one value for each of {', '.join(names)}"
+                + (f"; not planning joints: {', '.join(unknown)}" if unknown else "")
+            )
         a = np.array([acceleration[j] for j in names], dtype=float)
     else:
         a = np.full(len(names), float(acceleration))
@@ -327,8 +389,17 @@ def time_plan(spec, robot, Q, sensed=None, margin: float = 0.0) -> tuple[TimedTr
     """Time a plan as a scenario's ``timing`` section ``spec`` says (see ``TimingSpec``), checking a
     spline against the sensed map ``sensed`` (the planner's view; the true scene is never used here)."""
     limits = joint_limits(robot, spec.acceleration_limits, spec.velocity_limits, spec.velocity_scale)
-    timed = time_trajectory(robot, Q, limits, spec.path, spec.period, spec.max_deviation, spec.knot_spacing,
-                            None if sensed is None else sensed.boxes, margin)
+    timed = time_trajectory(
+        robot,
+        Q,
+        limits,
+        spec.path,
+        spec.period,
+        spec.max_deviation,
+        spec.knot_spacing,
+        None if sensed is None else sensed.boxes,
+        margin,
+    )
     return timed, limits
 
 

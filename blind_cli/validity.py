@@ -65,8 +65,25 @@ def _body_balls(C, order, body_start, body_r, ball):
 
 
 @njit(cache=True)
-def configuration_ok(C, radii, order, body_start, body_r, ball, bc, bR, bh, brad, margin, pairs, pair_r, body_pairs,
-                     pair_start, self_margin, local):
+def configuration_ok(
+    C,
+    radii,
+    order,
+    body_start,
+    body_r,
+    ball,
+    bc,
+    bR,
+    bh,
+    brad,
+    margin,
+    pairs,
+    pair_r,
+    body_pairs,
+    pair_start,
+    self_margin,
+    local,
+):
     """Every sphere keeps ``margin`` from every box and every self pair ``self_margin``; ``ball``
     gets the body balls at C (for the swept check)."""
     _body_balls(C, order, body_start, body_r, ball)
@@ -128,8 +145,32 @@ def swept_ok(C0, C1, radii, order, body_start, ball0, ball1, bc, bR, bh, brad, m
 
 
 @njit(cache=True)
-def batch_ok(Q, parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, radii, order, body_start,
-             body_r, bc, bR, bh, brad, margin, pairs, pair_r, body_pairs, pair_start, self_margin, out):
+def batch_ok(
+    Q,
+    parents,
+    PR,
+    Pp,
+    axis,
+    prismatic,
+    q_index,
+    sphere_joint,
+    sphere_local,
+    radii,
+    order,
+    body_start,
+    body_r,
+    bc,
+    bR,
+    bh,
+    brad,
+    margin,
+    pairs,
+    pair_r,
+    body_pairs,
+    pair_start,
+    self_margin,
+    out,
+):
     """configuration_ok of every row of Q into out (n,) bool."""
     oR, op = np.empty(PR.shape), np.empty(Pp.shape)
     C = np.empty((len(radii), 3))
@@ -137,8 +178,25 @@ def batch_ok(Q, parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_
     local = np.empty(3)
     for k in range(Q.shape[0]):
         sphere_centers_into(Q[k], parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, oR, op, C)
-        out[k] = configuration_ok(C, radii, order, body_start, body_r, ball, bc, bR, bh, brad, margin, pairs,
-                                  pair_r, body_pairs, pair_start, self_margin, local)
+        out[k] = configuration_ok(
+            C,
+            radii,
+            order,
+            body_start,
+            body_r,
+            ball,
+            bc,
+            bR,
+            bh,
+            brad,
+            margin,
+            pairs,
+            pair_r,
+            body_pairs,
+            pair_start,
+            self_margin,
+            local,
+        )
 
 
 @njit(cache=True)
@@ -153,8 +211,34 @@ def motion_pieces(q0, q1, joint_step, bend):
 
 
 @njit(cache=True)
-def motion_ok(q0, q1, joint_step, bend, parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, radii,
-              order, body_start, body_r, bc, bR, bh, brad, margin, pairs, pair_r, body_pairs, pair_start, self_margin):
+def motion_ok(
+    q0,
+    q1,
+    joint_step,
+    bend,
+    parents,
+    PR,
+    Pp,
+    axis,
+    prismatic,
+    q_index,
+    sphere_joint,
+    sphere_local,
+    radii,
+    order,
+    body_start,
+    body_r,
+    bc,
+    bR,
+    bh,
+    brad,
+    margin,
+    pairs,
+    pair_r,
+    body_pairs,
+    pair_start,
+    self_margin,
+):
     """The straight motion q0 → q1, both ends included: every sub-step valid, every chord between
     consecutive sub-steps swept clear (module docstring)."""
     n = motion_pieces(q0, q1, joint_step, bend)
@@ -170,11 +254,31 @@ def motion_ok(q0, q1, joint_step, bend, parents, PR, Pp, axis, prismatic, q_inde
         for j in range(len(q0)):
             q[j] = q0[j] + f * (q1[j] - q0[j])
         sphere_centers_into(q, parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, oR, op, C1)
-        if not configuration_ok(C1, radii, order, body_start, body_r, ball1, bc, bR, bh, brad, margin, pairs, pair_r,
-                                body_pairs, pair_start, self_margin, a):
+        if not configuration_ok(
+            C1,
+            radii,
+            order,
+            body_start,
+            body_r,
+            ball1,
+            bc,
+            bR,
+            bh,
+            brad,
+            margin,
+            pairs,
+            pair_r,
+            body_pairs,
+            pair_start,
+            self_margin,
+            a,
+        ):
             return False
-        if k > 0 and len(bc) and not swept_ok(C0, C1, radii, order, body_start, ball0, ball1, bc, bR, bh, brad, margin,
-                                              a, e, d):
+        if (
+            k > 0
+            and len(bc)
+            and not swept_ok(C0, C1, radii, order, body_start, ball0, ball1, bc, bR, bh, brad, margin, a, e, d)
+        ):
             return False
         C0, C1 = C1, C0
         ball0, ball1 = ball1, ball0
@@ -193,15 +297,27 @@ class CompiledValidity:
     has done: ``roadmap.demo_checks`` bounds demos by it).
     """
 
-    def __init__(self, robot, boxes, margin: float, self_margin: float = 0.0, joint_step: float = 0.02,
-                 bend: float = 0.2):
+    def __init__(
+        self, robot, boxes, margin: float, self_margin: float = 0.0, joint_step: float = 0.02, bend: float = 0.2
+    ):
         self.margin, self.self_margin = float(margin), float(self_margin)
         self.joint_step, self.bend = float(joint_step), float(bend)
         self.checks = 0
         p = robot_pack(robot)
-        self._args = (*robot.chain.args(), p.radii, p.order, p.body_start, p.body_r,
-                      *_packed(boxes.centers, boxes.rotations, boxes.half, np.linalg.norm(boxes.half, axis=1)),
-                      self.margin, p.pairs, p.pair_r, p.body_pairs, p.pair_start, self.self_margin)
+        self._args = (
+            *robot.chain.args(),
+            p.radii,
+            p.order,
+            p.body_start,
+            p.body_r,
+            *_packed(boxes.centers, boxes.rotations, boxes.half, np.linalg.norm(boxes.half, axis=1)),
+            self.margin,
+            p.pairs,
+            p.pair_r,
+            p.body_pairs,
+            p.pair_start,
+            self.self_margin,
+        )
         self._one = np.empty(1, dtype=np.bool_)
 
     def configurations_valid(self, Q) -> np.ndarray:
@@ -221,8 +337,15 @@ class CompiledValidity:
     def motion_valid(self, q0, q1) -> bool:
         """The straight motion q0 → q1 (both ends included) is valid, swept (module docstring)."""
         self.checks += 1
-        return bool(motion_ok(np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(q1, dtype=float),
-                              self.joint_step, self.bend, *self._args))
+        return bool(
+            motion_ok(
+                np.ascontiguousarray(q0, dtype=float),
+                np.ascontiguousarray(q1, dtype=float),
+                self.joint_step,
+                self.bend,
+                *self._args,
+            )
+        )
 
 
 class RobotPack:
@@ -243,7 +366,7 @@ class RobotPack:
         body_start = np.append(np.searchsorted(joints[order], bodies), len(order))
         body_r = np.empty(len(bodies))
         for k in range(len(bodies)):
-            idx = order[body_start[k]: body_start[k + 1]]
+            idx = order[body_start[k] : body_start[k + 1]]
             local = chain.sphere_local[idx]
             body_r[k] = (np.linalg.norm(local - local.mean(axis=0), axis=1) + radii[idx]).max() * (1 + 1e-9) + 1e-12
         pairs = np.asarray(robot.self_pairs, dtype=np.int64).reshape(-1, 2)
@@ -251,9 +374,25 @@ class RobotPack:
         by = np.lexsort((key[:, 1], key[:, 0]))
         pairs, key = pairs[by], key[by]
         body_pairs, pair_start = np.unique(key, axis=0, return_index=True) if len(pairs) else (key, np.zeros(0, int))
-        (self.radii, self.order, self.body_start, self.body_r, self.pairs, self.pair_r, self.body_pairs,
-         self.pair_start) = _packed(radii, order, body_start, body_r, pairs, radii[pairs].sum(axis=1),
-                                    body_pairs.reshape(-1, 2), np.append(pair_start, len(pairs)))
+        (
+            self.radii,
+            self.order,
+            self.body_start,
+            self.body_r,
+            self.pairs,
+            self.pair_r,
+            self.body_pairs,
+            self.pair_start,
+        ) = _packed(
+            radii,
+            order,
+            body_start,
+            body_r,
+            pairs,
+            radii[pairs].sum(axis=1),
+            body_pairs.reshape(-1, 2),
+            np.append(pair_start, len(pairs)),
+        )
 
 
 def robot_pack(robot) -> RobotPack:
@@ -280,8 +419,12 @@ def _swept_self_into(C, first, seg, order, body_start, body_r, pairs, pair_r, bo
             if bound >= out[t]:
                 continue
             for p in range(pair_start[g], pair_start[g + 1]):
-                gap = _closest_approach(C[k, pairs[p, 0]], C[k, pairs[p, 1]], C[k + 1, pairs[p, 0]],
-                                        C[k + 1, pairs[p, 1]]) - pair_r[p]
+                gap = (
+                    _closest_approach(
+                        C[k, pairs[p, 0]], C[k, pairs[p, 1]], C[k + 1, pairs[p, 0]], C[k + 1, pairs[p, 1]]
+                    )
+                    - pair_r[p]
+                )
                 if gap < out[t]:
                     out[t] = gap
 
@@ -304,8 +447,18 @@ def swept_self_clearance(robot, centers, first, segment, T: int) -> np.ndarray:
     out = np.full(T, np.inf)
     p = robot_pack(robot)
     if len(p.pairs):
-        _swept_self_into(np.ascontiguousarray(centers, dtype=float), *_packed(first, segment), p.order, p.body_start,
-                         p.body_r, p.pairs, p.pair_r, p.body_pairs, p.pair_start, out)
+        _swept_self_into(
+            np.ascontiguousarray(centers, dtype=float),
+            *_packed(first, segment),
+            p.order,
+            p.body_start,
+            p.body_r,
+            p.pairs,
+            p.pair_r,
+            p.body_pairs,
+            p.pair_start,
+            out,
+        )
     return out
 
 
@@ -323,8 +476,16 @@ def _load_compiled() -> None:
 
     from blind_cli.collision import Boxes
 
-    chain = Chain(np.array([0, 0]), np.stack([np.eye(3)] * 2), np.zeros((2, 3)), np.array([[0.0, 0, 0], [0, 0, 1.0]]),
-                  np.array([False, False]), np.array([-1, 0]), np.array([0, 1]), np.array([[0.0, 0, 0], [1.0, 0, 0]]))
+    chain = Chain(
+        np.array([0, 0]),
+        np.stack([np.eye(3)] * 2),
+        np.zeros((2, 3)),
+        np.array([[0.0, 0, 0], [0, 0, 1.0]]),
+        np.array([False, False]),
+        np.array([-1, 0]),
+        np.array([0, 1]),
+        np.array([[0.0, 0, 0], [1.0, 0, 0]]),
+    )
     robot = SimpleNamespace(chain=chain, sphere_radii=np.array([0.1, 0.1]), self_pairs=np.array([[0, 1]]))
     check = CompiledValidity(robot, Boxes.aabb([[0.5, 0.5, 0.5]], [[0.6, 0.6, 0.6]]), 0.005)
     check.is_valid(np.zeros(1))

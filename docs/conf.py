@@ -69,8 +69,9 @@ def escape_bars(app, what, name, obj, options, lines):
             else:
                 continue
         if "|" in line:
-            lines[i] = "".join(part if part.startswith("``") else part.replace("|", "\\|")
-                               for part in _LITERAL.split(line))
+            lines[i] = "".join(
+                part if part.startswith("``") else part.replace("|", "\\|") for part in _LITERAL.split(line)
+            )
         if line.rstrip().endswith("::"):
             block_indent = indent
 

@@ -6,8 +6,9 @@ matplotlib.use("Agg")
 # The suite's own roadmap cache, never the user's: a test run must not write into BLIND_CACHE. Roadmaps
 # already built there are copied in (read, not written) so that the suite does not rebuild them.
 USER_CACHE = os.environ.get("BLIND_CACHE")
-TEST_CACHE = os.path.abspath(os.environ.get("BLIND_TEST_CACHE",
-                                            os.path.join(os.path.dirname(__file__), "..", "out", "test-cache")))
+TEST_CACHE = os.path.abspath(
+    os.environ.get("BLIND_TEST_CACHE", os.path.join(os.path.dirname(__file__), "..", "out", "test-cache"))
+)
 os.environ["BLIND_CACHE"] = TEST_CACHE
 if USER_CACHE and os.path.isdir(USER_CACHE) and os.path.realpath(USER_CACHE) != os.path.realpath(TEST_CACHE):
     import shutil

@@ -27,24 +27,44 @@ def bomb(levels: int = 9) -> str:
     text = 'l0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n'
     for i in range(1, levels):
         text += f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 10) + "]\n"
-    return yaml.safe_dump({k: v for k, v in BASE.items() if k != "scene"}) + text + f"scene: {{objects: *l{levels - 1}}}\n"
+    return (
+        yaml.safe_dump({k: v for k, v in BASE.items() if k != "scene"}) + text + f"scene: {{objects: *l{levels - 1}}}\n"
+    )
 
 
 CASES = {  # name: (files to write {name: text or bytes}, args with {tmp}, expected text of the one line)
     "a directory": ({}, ["validate", "{tmp}"], "{tmp}: is a directory, expected a YAML file"),
-    "not UTF-8": ({"s.yaml": b"\xff\xfe\x00name: x\x81"}, ["validate", "{tmp}/s.yaml"],
-                  "{tmp}/s.yaml: cannot read: 'utf-8' codec can't decode byte 0xff in position 0"),
-    "unknown scenario name": ({}, ["solve", "fetch_bx"],
-                              "error: fetch_bx: no such file and no bundled scenario of that name (bundled: fetch_box"),
+    "not UTF-8": (
+        {"s.yaml": b"\xff\xfe\x00name: x\x81"},
+        ["validate", "{tmp}/s.yaml"],
+        "{tmp}/s.yaml: cannot read: 'utf-8' codec can't decode byte 0xff in position 0",
+    ),
+    "unknown scenario name": (
+        {},
+        ["solve", "fetch_bx"],
+        "error: fetch_bx: no such file and no bundled scenario of that name (bundled: fetch_box",
+    ),
     "unknown method": ({}, ["solve", "-m", "nope", "-o", "{tmp}/out"], "error: no method named 'nope'; available: "),
-    "corrupt roadmap": ({"g.npz": b"PK\x03\x04garbage"}, ["plan", "--roadmap", "{tmp}/g.npz", "-o", "{tmp}/out"],
-                        "error: {tmp}/g.npz: corrupt or truncated roadmap file (BadZipFile: File is not a zip file)"),
-    "missing roadmap": ({}, ["plan", "--roadmap", "{tmp}/none.npz", "-o", "{tmp}/out"],
-                        "error: {tmp}/none.npz: file not found, expected a roadmap .npz"),
-    "compare without results": ({}, ["compare", "{tmp}", "--methods", "blind,p-blind"],
-                                "error: {tmp}: no results.sqlite (run `blind benchmark -o {tmp}` first)"),
-    "import-scene of a missing file": ({}, ["import-scene", "{tmp}/none.yaml", "-o", "{tmp}/x.yaml"],
-                                       "error: {tmp}/none.yaml: file not found"),
+    "corrupt roadmap": (
+        {"g.npz": b"PK\x03\x04garbage"},
+        ["plan", "--roadmap", "{tmp}/g.npz", "-o", "{tmp}/out"],
+        "error: {tmp}/g.npz: corrupt or truncated roadmap file (BadZipFile: File is not a zip file)",
+    ),
+    "missing roadmap": (
+        {},
+        ["plan", "--roadmap", "{tmp}/none.npz", "-o", "{tmp}/out"],
+        "error: {tmp}/none.npz: file not found, expected a roadmap .npz",
+    ),
+    "compare without results": (
+        {},
+        ["compare", "{tmp}", "--methods", "blind,p-blind"],
+        "error: {tmp}: no results.sqlite (run `blind benchmark -o {tmp}` first)",
+    ),
+    "import-scene of a missing file": (
+        {},
+        ["import-scene", "{tmp}/none.yaml", "-o", "{tmp}/x.yaml"],
+        "error: {tmp}/none.yaml: file not found",
+    ),
 }
 
 
@@ -58,11 +78,14 @@ def test_bad_input_is_one_line_and_exit_2(monkeypatch, capsys, tmp_path, case):
     assert code == 2 and len(lines) == 1 and lines[0].startswith(expected.format(tmp=tmp_path)), err
 
 
-@pytest.mark.parametrize("change, field, says", [
-    (lambda d: d["sensor"].update(width="wide"), "sensor.width", "Input should be a valid integer"),
-    (lambda d: d.update(planner={"name": "nope"}), "planner.name", "no planner named 'nope'; available: "),
-    (lambda d: d["sensor"].update(widht=10), "sensor.widht", "unknown key"),
-])
+@pytest.mark.parametrize(
+    "change, field, says",
+    [
+        (lambda d: d["sensor"].update(width="wide"), "sensor.width", "Input should be a valid integer"),
+        (lambda d: d.update(planner={"name": "nope"}), "planner.name", "no planner named 'nope'; available: "),
+        (lambda d: d["sensor"].update(widht=10), "sensor.widht", "unknown key"),
+    ],
+)
 def test_a_wrong_setting_is_one_line_naming_file_and_field(monkeypatch, capsys, tmp_path, change, field, says):
     path = scenario(tmp_path, "s", change)
     code, _, err = blind(monkeypatch, capsys, "validate", path)
@@ -86,7 +109,9 @@ def test_a_urdf_element_without_its_name_is_one_line(tmp_path):
     from blind_cli.description import RobotDescription, resolve
     from blind_cli.errors import BlindError
 
-    (tmp_path / "r.urdf").write_text("<robot name='r'><link name='a'/><link name='b'/><joint type='revolute'>"
-                                     "<parent link='a'/><child link='b'/></joint></robot>")
+    (tmp_path / "r.urdf").write_text(
+        "<robot name='r'><link name='a'/><link name='b'/><joint type='revolute'>"
+        "<parent link='a'/><child link='b'/></joint></robot>"
+    )
     with pytest.raises(BlindError, match=r"^robot: <joint> has no name=\.\.\. attribute$"):
         resolve(RobotDescription(urdf=str(tmp_path / "r.urdf"), planning_joints=("j",)))

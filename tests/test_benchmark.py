@@ -89,7 +89,8 @@ def test_benchmark_end_to_end_writes_table_store_and_pictures(uninterrupted):
         rows = store.episodes()
         assert len(rows) == 6 and len({e["seed"] for e in rows}) == 3
         assert sorted((e["seed"], e["method"]) for e in rows) == sorted(
-            (s, m) for s in {e["seed"] for e in rows} for m in ("p-trajopt", "blind"))
+            (s, m) for s in {e["seed"] for e in rows} for m in ("p-trajopt", "blind")
+        )
         for e in rows:
             assert e["error"] is None, e["error"]
             assert 1 <= e["queries"] <= 2
@@ -123,8 +124,21 @@ def test_interrupted_then_resumed_equals_uninterrupted_with_one_worker(tiny, uni
     """Ctrl-C part-way through 2 problems, finish them, then extend to 3 — with ONE worker — gives
     exactly the episodes of the uninterrupted 2-worker run: none missing, none repeated, same results."""
     out = tmp_path / "resumed"
-    cmd = [sys.executable, "-m", "blind_cli.cli", "benchmark", str(tiny), "--methods", METHODS, "--problems", "2",
-           "--jobs", "1", "-o", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "blind_cli.cli",
+        "benchmark",
+        str(tiny),
+        "--methods",
+        METHODS,
+        "--problems",
+        "2",
+        "--jobs",
+        "1",
+        "-o",
+        str(out),
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     db = out / "results.sqlite"
     deadline = time.monotonic() + 120
@@ -216,8 +230,9 @@ def test_report_refuses_what_is_not_a_results_store(tmp_path):
         ResultsStore.create(fresh, "other_box")
 
     # as the user meets it: one line on stderr, exit code 2
-    done = subprocess.run([sys.executable, "-m", "blind_cli.cli", "report", str(foreign)], capture_output=True,
-                          text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "blind_cli.cli", "report", str(foreign)], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 2
     assert done.stderr.strip().count("\n") == 0 and "not a blind results database" in done.stderr
 
@@ -227,9 +242,18 @@ def test_store_replaces_crashed_rows_and_summary_counts_failures_at_the_cap(tmp_
     with ResultsStore.create(tmp_path, "s") as store:
         store.set_meta("last_run", {"methods": ["a"], "configs": {"a": "h"}, "seeds": [0, 1, 2, 3]})
         base = {"scenario": "s", "method": "a", "config_hash": "h", "max_queries": 10, "total_time": 1.0}
-        store.insert({**base, "seed": 0, "success": True, "queries": 2,
-                      "query_rows": [{"index": 1, "accepted": False, "timings": {"plan": 1.0}},
-                                     {"index": 2, "accepted": True, "timings": {"plan": 3.0}}]})
+        store.insert(
+            {
+                **base,
+                "seed": 0,
+                "success": True,
+                "queries": 2,
+                "query_rows": [
+                    {"index": 1, "accepted": False, "timings": {"plan": 1.0}},
+                    {"index": 2, "accepted": True, "timings": {"plan": 3.0}},
+                ],
+            }
+        )
         store.insert({**base, "seed": 1, "success": False, "queries": 10})
         store.insert({**base, "seed": 2, "success": True, "queries": 4})
         store.insert({**base, "seed": 3, "success": False, "queries": 0, "error": "RuntimeError: x"})
@@ -258,14 +282,20 @@ def test_episode_streams_depend_on_seed_and_method_only_and_the_planner_on_the_s
     assert not np.array_equal(p, le)
     # the same in a fresh interpreter (no per-process string hashing)
     code = "from blind_cli.benchmark.runner import stable_hash; print(stable_hash('blind'))"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
-                         env={**os.environ, "PYTHONHASHSEED": "123"})
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, "PYTHONHASHSEED": "123"},
+    )
     assert int(out.stdout) == stable_hash("blind")
 
 
 def test_ray_executor_without_ray_says_how_to_install(scenario):
     try:
         import ray  # noqa: F401
+
         pytest.skip("ray is installed")
     except ImportError:
         pass
@@ -279,8 +309,19 @@ def test_ray_executor_gives_the_process_pools_episodes(tiny, uninterrupted, tmp_
     """With the optional ray extra installed: a local Ray cluster runs the same jobs to the same episodes."""
     pytest.importorskip("ray")
     out = tmp_path / "ray"
-    result = _invoke(str(tiny), "--methods", METHODS, "--executor", "ray", "--jobs", "2",
-                     "--roadmap", str(uninterrupted / "roadmap.npz"), "-o", str(out))
+    result = _invoke(
+        str(tiny),
+        "--methods",
+        METHODS,
+        "--executor",
+        "ray",
+        "--jobs",
+        "2",
+        "--roadmap",
+        str(uninterrupted / "roadmap.npz"),
+        "-o",
+        str(out),
+    )
     assert result.exit_code == 0, result.output
     assert _outcome(_episodes(out)) == _outcome(_episodes(uninterrupted))
 
@@ -288,8 +329,13 @@ def test_ray_executor_gives_the_process_pools_episodes(tiny, uninterrupted, tmp_
 def test_a_later_run_on_the_same_problems_adds_its_methods_to_the_report():
     from blind_cli.benchmark.runner import merged_run
 
-    first = {"methods": ["p-trajopt", "blind"], "configs": {"p-trajopt": "a", "blind": "b"},
-             "seeds": [0, 1], "max_queries": 10, "critic": "oracle"}
+    first = {
+        "methods": ["p-trajopt", "blind"],
+        "configs": {"p-trajopt": "a", "blind": "b"},
+        "seeds": [0, 1],
+        "max_queries": 10,
+        "critic": "oracle",
+    }
     more = {**first, "methods": ["blind+", "blind"], "configs": {"blind+": "c", "blind": "b2"}}
     merged = merged_run(first, more)
     assert merged["methods"] == ["p-trajopt", "blind+", "blind"]  # earlier ones first, then this run's order
@@ -307,7 +353,9 @@ def test_a_changed_plugin_default_changes_the_resume_key():
     scenario = load_scenario(resolve_scenario("fetch_box"))
     before = resolved_options(scenario, "blind")
     assert before["learners"]["options"]["estimate"] == BIRL.Options().estimate  # defaults are spelled out
-    other = scenario.model_copy(update={"learner": scenario.learner.model_copy(update={"options": {"estimate": "mean"}})})
+    other = scenario.model_copy(
+        update={"learner": scenario.learner.model_copy(update={"options": {"estimate": "mean"}})}
+    )
     assert (resolved_options(other, "blind") == before) == (BIRL.Options().estimate == "mean")
     assert resolved_options(scenario, "p-trajopt").get("learners") is None
 

@@ -30,24 +30,37 @@ def with_value(tmp_path, path: str, value, base=None):
     return f
 
 
-@pytest.mark.parametrize("path, value, field, says", [
-    ("variation.x", [math.nan, 0.1], "variation.x[0]", "finite"),                  # was an OverflowError traceback
-    ("variation.yaw_deg", [-15.0, math.inf], "variation.yaw_deg[1]", "finite"),
-    ("variation.x", [-1e300, 1e300], "variation.x[0]", "greater than or equal to -100"),
-    ("sensor.width", 100_000_000, "sensor.width", "less than or equal to 8192"),  # was an 89 GiB allocation
-    ("roadmap.demos", 100_000_000_000, "roadmap.demos", "less than or equal to 10000"),  # was 7.5 GB, then a failure
-    ("sensor.resolution", 1e-9, "sensor.resolution", "greater than or equal to 0.001"),  # was 16 000 warnings
-    ("sensor.resolution", 0.002, "sensor.resolution", "at most 1000 cells"),      # was 90 s and more per problem
-    ("seeds.test", -5, "seeds.test", "greater than or equal to 0"),               # was a traceback
-    ("scene.objects.3.pose.position", [1e12, 0.0, 0.7], "scene.objects[3].pose.position[0]", "less than or equal to 100"),
-    ("problems.goal.orientation_rpy", [0.0, 1e20, 0.0], "problems.goal.orientation_rpy[1]", "6.2832"),
-    ("problems.ik_attempts", 10**9, "problems.ik_attempts", "less than or equal to 10000"),
-    ("sensor.scan_pan_deg", list(range(100)), "sensor.scan_pan_deg", "at most 64"),
-    ("planner.waypoints", 10**6, "planner.waypoints", "less than or equal to 1000"),
-    ("learner.options.step", math.nan, "learner.options.step", "finite"),         # plugin options too
-    ("name", "../../elsewhere", "name", "pattern"),                              # names the cache file
-    ("learner.options", {"new\x1eline": 1}, "learner.options['new\\x1eline']", "unknown key"),
-])
+@pytest.mark.parametrize(
+    "path, value, field, says",
+    [
+        ("variation.x", [math.nan, 0.1], "variation.x[0]", "finite"),  # was an OverflowError traceback
+        ("variation.yaw_deg", [-15.0, math.inf], "variation.yaw_deg[1]", "finite"),
+        ("variation.x", [-1e300, 1e300], "variation.x[0]", "greater than or equal to -100"),
+        ("sensor.width", 100_000_000, "sensor.width", "less than or equal to 8192"),  # was an 89 GiB allocation
+        (
+            "roadmap.demos",
+            100_000_000_000,
+            "roadmap.demos",
+            "less than or equal to 10000",
+        ),  # was 7.5 GB, then a failure
+        ("sensor.resolution", 1e-9, "sensor.resolution", "greater than or equal to 0.001"),  # was 16 000 warnings
+        ("sensor.resolution", 0.002, "sensor.resolution", "at most 1000 cells"),  # was 90 s and more per problem
+        ("seeds.test", -5, "seeds.test", "greater than or equal to 0"),  # was a traceback
+        (
+            "scene.objects.3.pose.position",
+            [1e12, 0.0, 0.7],
+            "scene.objects[3].pose.position[0]",
+            "less than or equal to 100",
+        ),
+        ("problems.goal.orientation_rpy", [0.0, 1e20, 0.0], "problems.goal.orientation_rpy[1]", "6.2832"),
+        ("problems.ik_attempts", 10**9, "problems.ik_attempts", "less than or equal to 10000"),
+        ("sensor.scan_pan_deg", list(range(100)), "sensor.scan_pan_deg", "at most 64"),
+        ("planner.waypoints", 10**6, "planner.waypoints", "less than or equal to 1000"),
+        ("learner.options.step", math.nan, "learner.options.step", "finite"),  # plugin options too
+        ("name", "../../elsewhere", "name", "pattern"),  # names the cache file
+        ("learner.options", {"new\x1eline": 1}, "learner.options['new\\x1eline']", "unknown key"),
+    ],
+)
 def test_a_value_that_could_not_run_fails_validation_in_one_line_naming_its_field(tmp_path, path, value, field, says):
     f = with_value(tmp_path, path, value)
     _, errors = scenario_errors(f)
@@ -65,17 +78,24 @@ def test_the_bundled_scenarios_are_within_every_bound():
 def test_a_nan_fails_blind_validate_with_exit_2_and_no_traceback(tmp_path):
     f = with_value(tmp_path, "variation.x", [math.nan, 0.1])
     for command in ("validate", "inspect"):
-        proc = subprocess.run([sys.executable, "-m", "blind_cli", command, str(f)], capture_output=True, text=True,
-                              timeout=120)
+        proc = subprocess.run(
+            [sys.executable, "-m", "blind_cli", command, str(f)], capture_output=True, text=True, timeout=120
+        )
         assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
         assert "variation.x[0]" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
 # ------------------------------------------------------------------------------------- memory estimates
 
+
 def test_memory_limit_reads_sizes_with_units(monkeypatch):
-    for text, expected in (("512M", 512 * 2**20), ("8G", 8 * 2**30), ("1.5g", int(1.5 * 2**30)), ("1024", 1024),
-                           ("2GiB", 2 * 2**30)):
+    for text, expected in (
+        ("512M", 512 * 2**20),
+        ("8G", 8 * 2**30),
+        ("1.5g", int(1.5 * 2**30)),
+        ("1024", 1024),
+        ("2GiB", 2 * 2**30),
+    ):
         monkeypatch.setenv(resources.ENV, text)
         assert resources.memory_limit() == expected
     monkeypatch.delenv(resources.ENV)
@@ -85,13 +105,17 @@ def test_memory_limit_reads_sizes_with_units(monkeypatch):
         resources.memory_limit()
 
 
-def test_a_depth_image_too_large_for_the_memory_limit_fails_validation_and_the_limit_can_be_raised(tmp_path, monkeypatch):
+def test_a_depth_image_too_large_for_the_memory_limit_fails_validation_and_the_limit_can_be_raised(
+    tmp_path, monkeypatch
+):
     doc = copy.deepcopy(BASE)
     doc["sensor"].update(width=8000, height=8000)
     f = with_value(tmp_path, "sensor.fov_deg", 60.0, doc)
     monkeypatch.delenv(resources.ENV, raising=False)
     _, errors = scenario_errors(f)
-    assert len(errors) == 1 and errors[0].startswith(f"{f}: sensor.width, sensor.height: casting a 8000 × 8000 depth image")
+    assert len(errors) == 1 and errors[0].startswith(
+        f"{f}: sensor.width, sensor.height: casting a 8000 × 8000 depth image"
+    )
     assert "above the limit of 4.0 GiB" in errors[0] and "BLIND_MEMORY_LIMIT" in errors[0]
     monkeypatch.setenv(resources.ENV, "64G")
     assert scenario_errors(f)[1] == []
@@ -153,6 +177,7 @@ def test_memory_estimates_bound_the_measured_peak(what):
 
 
 # ------------------------------------------------------------------------------------- scene variation
+
 
 def test_inspect_reports_the_sampled_offset_without_the_pivot_rotation(scenario):
     from blind_cli.world.scene import sample_scene

@@ -13,8 +13,16 @@ from blind_cli.app import app
 from blind_cli.roadmap import Roadmap
 
 N_DEMOS = 2
-SUMMARY_KEYS = {"n_demos", "n_vertices", "n_edges", "demos_colliding_with_truth", "seconds", "demos",
-                "median_solve_seconds", "collision_check_share"}
+SUMMARY_KEYS = {
+    "n_demos",
+    "n_vertices",
+    "n_edges",
+    "demos_colliding_with_truth",
+    "seconds",
+    "demos",
+    "median_solve_seconds",
+    "collision_check_share",
+}
 
 
 def with_roadmap(scenario, **changes):
@@ -39,8 +47,9 @@ def paper_scenario_file(tmp_path_factory):
 def built(tmp_path_factory, paper_scenario_file):
     """One CLI run, 2 demos, one worker: the files and the roadmap it wrote."""
     out = tmp_path_factory.mktemp("roadmap") / "box.roadmap.npz"
-    result = CliRunner().invoke(app, ["build-roadmap", str(paper_scenario_file), "-o", str(out), "--demos", str(N_DEMOS),
-                                      "--jobs", "1"])
+    result = CliRunner().invoke(
+        app, ["build-roadmap", str(paper_scenario_file), "-o", str(out), "--demos", str(N_DEMOS), "--jobs", "1"]
+    )
     assert result.exit_code == 0, result.output + repr(result.exception)
     return out, result.output
 
@@ -96,8 +105,9 @@ def test_the_same_roadmap_file_at_any_jobs_and_load(built, paper_scenario_file, 
     hogs = [subprocess.Popen([sys.executable, "-c", hog]) for _ in range(2)]
     try:
         out = tmp_path / "loaded.roadmap.npz"
-        result = CliRunner().invoke(app, ["build-roadmap", str(paper_scenario_file), "-o", str(out), "--demos",
-                                          str(N_DEMOS), "--jobs", "2"])
+        result = CliRunner().invoke(
+            app, ["build-roadmap", str(paper_scenario_file), "-o", str(out), "--demos", str(N_DEMOS), "--jobs", "2"]
+        )
         assert result.exit_code == 0, result.output + repr(result.exception)
     finally:
         for p in hogs:
@@ -115,8 +125,9 @@ def test_a_threaded_planner_is_never_given_a_python_termination_condition():
     assert not any(work_bounded(p, 10) for p in THREADED_PLANNERS) and work_bounded("RRTConnect", 10)
     assert not work_bounded("RRTConnect", None)
 
-    plan = solve_joint_path([-1] * 2, [1] * 2, [-0.9, 0], [0.9, 0], lambda q: True, planner="PRM", timeout=0.2,
-                            max_checks=5)
+    plan = solve_joint_path(
+        [-1] * 2, [1] * 2, [-0.9, 0], [0.9, 0], lambda q: True, planner="PRM", timeout=0.2, max_checks=5
+    )
     assert plan.status == "exact"
 
 
@@ -124,7 +135,9 @@ def test_another_seed_gives_another_roadmap(built, scenario):
     from blind_cli.demos import build_roadmap
     from blind_cli.world.problems import load_robot
 
-    other, _ = build_roadmap(with_roadmap(scenario, vet=False), load_robot(scenario), 1, scenario.seeds.train + 7, jobs=1)
+    other, _ = build_roadmap(
+        with_roadmap(scenario, vet=False), load_robot(scenario), 1, scenario.seeds.train + 7, jobs=1
+    )
     assert not np.allclose(other.configurations, Roadmap.load(built[0]).configurations[: len(other.t)])
 
 
@@ -143,7 +156,9 @@ def test_failed_demos_are_retried_with_new_problems_and_reported(scenario):
     from blind_cli.world.problems import load_robot
 
     # not vetted: with roadmap.vet every one of the vet_slots slots would be tried (800 on fetch_box)
-    one_try = hopeless.model_copy(update={"roadmap": hopeless.roadmap.model_copy(update={"demo_retries": 0, "vet": False})})
+    one_try = hopeless.model_copy(
+        update={"roadmap": hopeless.roadmap.model_copy(update={"demo_retries": 0, "vet": False})}
+    )
     with pytest.raises(BlindError, match="no demonstration could be planned"):
         build_roadmap(one_try, load_robot(scenario), 1, scenario.seeds.train, jobs=1)
 
@@ -164,8 +179,15 @@ def test_demos_are_checked_against_every_kind_of_true_obstacle(tmp_path, robot):
 
     data = yaml.safe_load(resolve_scenario("fetch_box").read_text())
     data["scene"]["objects"] += [
-        {"name": "post", "type": "cylinder", "size": [0.05, 0.6], "pose": {"position": [0.6, -0.6, 0.3]}, "sensed": False},
-        {"name": "ball", "type": "sphere", "size": [0.08], "pose": {"position": [0.3, -0.6, 1.5]}, "sensed": False}]
+        {
+            "name": "post",
+            "type": "cylinder",
+            "size": [0.05, 0.6],
+            "pose": {"position": [0.6, -0.6, 0.3]},
+            "sensed": False,
+        },
+        {"name": "ball", "type": "sphere", "size": [0.08], "pose": {"position": [0.3, -0.6, 1.5]}, "sensed": False},
+    ]
     path = tmp_path / "mixed.yaml"
     path.write_text(yaml.safe_dump(data))
     sc = load_scenario(path)

@@ -23,10 +23,17 @@ import bundled_roadmap  # noqa: E402  tools/bundled_roadmap.py
 def small_roadmap(metadata: dict) -> Roadmap:
     """Two demonstrations of two keyposes each: a roadmap small enough to write in a test."""
     q = np.zeros((4, 7))
-    return Roadmap(positions=np.arange(12.0).reshape(4, 3), quaternions=np.tile([0.0, 0.0, 0.0, 1.0], (4, 1)),
-                   t=np.array([0.0, 1.0, 0.0, 1.0]), demo=np.array([0, 0, 1, 1]), index=np.array([0, 1, 0, 1]),
-                   configurations=q, edges=np.array([[0, 1], [2, 3]]), joint_names=[f"j{i}" for i in range(7)],
-                   metadata=metadata)
+    return Roadmap(
+        positions=np.arange(12.0).reshape(4, 3),
+        quaternions=np.tile([0.0, 0.0, 0.0, 1.0], (4, 1)),
+        t=np.array([0.0, 1.0, 0.0, 1.0]),
+        demo=np.array([0, 0, 1, 1]),
+        index=np.array([0, 1, 0, 1]),
+        configurations=q,
+        edges=np.array([[0, 1], [2, 3]]),
+        joint_names=[f"j{i}" for i in range(7)],
+        metadata=metadata,
+    )
 
 
 def test_a_shipped_roadmap_is_loaded_when_the_cache_has_none(scenario, tmp_path, monkeypatch):

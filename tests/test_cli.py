@@ -19,7 +19,17 @@ def blind(*args: str) -> subprocess.CompletedProcess:
 def test_help_lists_every_command():
     result = runner.invoke(app, ["--help"])
     assert result.exit_code == 0
-    for command in ("validate", "scenarios", "plugins", "inspect", "build-roadmap", "plan", "solve", "benchmark", "report"):
+    for command in (
+        "validate",
+        "scenarios",
+        "plugins",
+        "inspect",
+        "build-roadmap",
+        "plan",
+        "solve",
+        "benchmark",
+        "report",
+    ):
         assert command in result.output
 
 

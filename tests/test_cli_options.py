@@ -33,23 +33,26 @@ def blind(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
     return exit_.value.code, out.out, out.err
 
 
-@pytest.mark.parametrize("args, option", [
-    (["solve", "--seed", "-1"], "--seed"),            # was a traceback
-    (["plan", "--seed", "-1"], "--seed"),             # was a traceback
-    (["inspect", "--seed", "-1"], "--seed"),          # was a traceback
-    (["build-roadmap", "--seed", "-1"], "--seed"),
-    (["benchmark", "--seed", "-1"], "--seed"),
-    (["solve", "--max-queries", "0"], "--max-queries"),  # silently ran 10 queries
-    (["solve", "-q", "-1"], "--max-queries"),            # exited 0
-    (["benchmark", "--max-queries", "0"], "--max-queries"),
-    (["solve", "--demos", "0"], "--demos"),
-    (["build-roadmap", "--demos", "100000"], "--demos"),
-    (["benchmark", "--demos", "0"], "--demos"),
-    (["benchmark", "--problems", "0"], "--problems"),
-    (["build-roadmap", "--jobs", "0"], "--jobs"),
-    (["benchmark", "--jobs", "100000"], "--jobs"),
-    (["solve", "--no-such-option"], "--no-such-option"),
-])
+@pytest.mark.parametrize(
+    "args, option",
+    [
+        (["solve", "--seed", "-1"], "--seed"),  # was a traceback
+        (["plan", "--seed", "-1"], "--seed"),  # was a traceback
+        (["inspect", "--seed", "-1"], "--seed"),  # was a traceback
+        (["build-roadmap", "--seed", "-1"], "--seed"),
+        (["benchmark", "--seed", "-1"], "--seed"),
+        (["solve", "--max-queries", "0"], "--max-queries"),  # silently ran 10 queries
+        (["solve", "-q", "-1"], "--max-queries"),  # exited 0
+        (["benchmark", "--max-queries", "0"], "--max-queries"),
+        (["solve", "--demos", "0"], "--demos"),
+        (["build-roadmap", "--demos", "100000"], "--demos"),
+        (["benchmark", "--demos", "0"], "--demos"),
+        (["benchmark", "--problems", "0"], "--problems"),
+        (["build-roadmap", "--jobs", "0"], "--jobs"),
+        (["benchmark", "--jobs", "100000"], "--jobs"),
+        (["solve", "--no-such-option"], "--no-such-option"),
+    ],
+)
 def test_an_option_out_of_range_is_one_line_and_exit_2(monkeypatch, capsys, args, option):
     code, _, err = blind(monkeypatch, capsys, *args)
     assert code == 2, err
@@ -62,7 +65,10 @@ def test_an_output_directory_that_is_a_file_is_one_line(monkeypatch, capsys, tmp
     taken = tmp_path / "taken"
     taken.write_text("mine")
     code, _, err = blind(monkeypatch, capsys, command, "fetch_box", "-o", str(taken))
-    assert code == 2 and err.strip() == f"error: --out {taken}: is a file, expected a directory (or a path that does not exist yet)"
+    assert (
+        code == 2
+        and err.strip() == f"error: --out {taken}: is a file, expected a directory (or a path that does not exist yet)"
+    )
     assert taken.read_text() == "mine"
 
 
@@ -75,7 +81,9 @@ def test_an_output_directory_that_cannot_be_made_is_one_line_before_any_work(mon
     option = "--output" if command == "benchmark" else "--out"
     code, stdout, err = blind(monkeypatch, capsys, command, "fetch_box", "-o", out)
     where = "/proc/blind-cannot" if command == "build-roadmap" else out
-    assert code == 2 and err.strip() == f"error: {option} {where}: cannot create the directory: No such file or directory"
+    assert (
+        code == 2 and err.strip() == f"error: {option} {where}: cannot create the directory: No such file or directory"
+    )
     assert "roadmap" not in stdout and "problem" not in stdout  # nothing was done first
 
 
@@ -85,7 +93,9 @@ def test_benchmark_and_build_roadmap_refuse_an_output_of_the_wrong_kind(monkeypa
     code, _, err = blind(monkeypatch, capsys, "benchmark", "fetch_box", "-o", str(taken))
     assert code == 2 and err.startswith(f"error: --output {taken}: is a file") and len(err.strip().splitlines()) == 1
     code, _, err = blind(monkeypatch, capsys, "build-roadmap", "fetch_box", "-o", str(tmp_path))
-    assert code == 2 and err.startswith(f"error: --out {tmp_path}: is a directory") and len(err.strip().splitlines()) == 1
+    assert (
+        code == 2 and err.startswith(f"error: --out {tmp_path}: is a directory") and len(err.strip().splitlines()) == 1
+    )
 
 
 def test_demos_overrides_the_scenario_and_the_roadmap_cache_key(scenario):
@@ -100,7 +110,10 @@ def test_solve_help_states_its_exit_status():
     result = runner.invoke(app, ["solve", "--help"], terminal_width=200)
     assert result.exit_code == 0
     text = " ".join(result.output.split())
-    assert "Exit status: 0 if the critic accepted a trajectory, 1 if it accepted none in --max-queries, 2 on bad input" in text
+    assert (
+        "Exit status: 0 if the critic accepted a trajectory, 1 if it accepted none in --max-queries, 2 on bad input"
+        in text
+    )
 
 
 def test_version_and_python_m():
@@ -139,8 +152,13 @@ def test_plugins_reports_a_missing_extra_instead_of_ok():
     assert (registry.status(panda) == "ok") == installed
     # an entry point whose extra (here: ray) is not installed is reported as such, with the command
     if registry.missing_requirements("blind", ["ray"]):
-        fake = registry.Plugin("robots", "panda-on-ray", "blind_cli.robot:load_panda", "blind",
-                               EntryPoint("panda-on-ray", "blind_cli.robot:load_panda [ray]", "blind.robots"))
+        fake = registry.Plugin(
+            "robots",
+            "panda-on-ray",
+            "blind_cli.robot:load_panda",
+            "blind",
+            EntryPoint("panda-on-ray", "blind_cli.robot:load_panda [ray]", "blind.robots"),
+        )
         assert registry.status(fake).startswith("needs ray") and "pip install 'blind[ray]'" in registry.status(fake)
 
 

@@ -11,8 +11,9 @@ from blind_cli.collision import Boxes, path_clearance, path_is_free, robot_clear
 
 
 def random_boxes(rng, n=6):
-    return Boxes(rng.uniform(-0.3, 0.3, (n, 3)), Rotation.random(n, random_state=rng).as_matrix(),
-                 rng.uniform(0.01, 0.3, (n, 3)))
+    return Boxes(
+        rng.uniform(-0.3, 0.3, (n, 3)), Rotation.random(n, random_state=rng).as_matrix(), rng.uniform(0.01, 0.3, (n, 3))
+    )
 
 
 def coal_sd(center, radius, boxes, j):
@@ -48,8 +49,13 @@ def test_sphere_box_gradient_matches_finite_differences():
     r = np.full(200, 0.05)
     sd, normal = sphere_box_sd(centers, r, boxes)
     eps = 1e-6
-    fd = np.stack([(sphere_box_sd(centers + eps * e, r, boxes)[0] - sphere_box_sd(centers - eps * e, r, boxes)[0])
-                   / (2 * eps) for e in np.eye(3)], axis=-1)
+    fd = np.stack(
+        [
+            (sphere_box_sd(centers + eps * e, r, boxes)[0] - sphere_box_sd(centers - eps * e, r, boxes)[0]) / (2 * eps)
+            for e in np.eye(3)
+        ],
+        axis=-1,
+    )
     # the SDF has kinks only on the box's medial surface (inside), a set of measure zero
     close = np.abs(fd - normal).max(axis=-1) < 1e-5
     assert close.mean() > 0.98
@@ -68,8 +74,9 @@ def test_swept_sd_is_the_minimum_along_the_segment():
     dense = sphere_box_sd(pts.reshape(-1, 3), np.repeat(r, len(ss)), boxes)[0].reshape(120, len(ss), -1)
     assert np.all(sd <= dense.min(axis=1) + 1e-12)  # never above any sampled point
     assert np.all(dense.min(axis=1) - sd < 5e-4)  # and no lower than the true minimum
-    at_s = sphere_box_sd((c0[:, None] + s[..., None] * (c1 - c0)[:, None]).reshape(-1, 3),
-                         np.repeat(r, len(boxes)), boxes)[0].reshape(120, len(boxes), len(boxes))
+    at_s = sphere_box_sd(
+        (c0[:, None] + s[..., None] * (c1 - c0)[:, None]).reshape(-1, 3), np.repeat(r, len(boxes)), boxes
+    )[0].reshape(120, len(boxes), len(boxes))
     np.testing.assert_allclose(np.einsum("nbb->nb", at_s), sd, atol=1e-9)  # s locates the minimum
     assert (sd < 0).sum() > 50 and (sd > 0).sum() > 50
 
@@ -134,7 +141,9 @@ def test_path_is_free_catches_a_thin_wall_between_waypoints(fetch):
     # a 2 mm wall through the middle of the end effector's arc, perpendicular to its motion
     direction = (ee1 - ee0) / np.linalg.norm(ee1 - ee0)
     assert abs(direction[1]) > 0.9
-    wall = Boxes.aabb([[mid[0] - 0.05, mid[1] - 0.001, mid[2] - 0.05]], [[mid[0] + 0.05, mid[1] + 0.001, mid[2] + 0.05]])
+    wall = Boxes.aabb(
+        [[mid[0] - 0.05, mid[1] - 0.001, mid[2] - 0.05]], [[mid[0] + 0.05, mid[1] + 0.001, mid[2] + 0.05]]
+    )
     Q = np.stack([q0, q1])
     assert robot_clearance(fetch, Q, wall).min() > 0  # both waypoints are free ...
     ok, seg = path_is_free(fetch, Q, wall, margin=0.0, max_joint_step=0.05, max_point_step=0.05)
@@ -151,10 +160,16 @@ def test_point_signed_distance_matches_coal_for_every_primitive():
     from blind_cli.world.scene import Obstacle, pose_matrix
 
     rng = np.random.default_rng(7)
-    obstacles = [Obstacle("b", "box", (0.3, 0.2, 0.1), pose_matrix((0.1, 0.0, 0.2), (0.3, -0.2, 0.5)), True),
-                 Obstacle("c", "cylinder", (0.1, 0.4), pose_matrix((-0.2, 0.1, 0.0), (0.4, 0.1, 0.0)), True),
-                 Obstacle("s", "sphere", (0.15,), pose_matrix((0.0, -0.3, 0.1), (0.0, 0.0, 0.0)), True)]
-    shapes = {"box": lambda s: coal.Box(*s), "cylinder": lambda s: coal.Cylinder(*s), "sphere": lambda s: coal.Sphere(*s)}
+    obstacles = [
+        Obstacle("b", "box", (0.3, 0.2, 0.1), pose_matrix((0.1, 0.0, 0.2), (0.3, -0.2, 0.5)), True),
+        Obstacle("c", "cylinder", (0.1, 0.4), pose_matrix((-0.2, 0.1, 0.0), (0.4, 0.1, 0.0)), True),
+        Obstacle("s", "sphere", (0.15,), pose_matrix((0.0, -0.3, 0.1), (0.0, 0.0, 0.0)), True),
+    ]
+    shapes = {
+        "box": lambda s: coal.Box(*s),
+        "cylinder": lambda s: coal.Cylinder(*s),
+        "sphere": lambda s: coal.Sphere(*s),
+    }
     points = rng.uniform(-0.5, 0.5, (40, 3))
     r = 0.05  # a sphere of radius r: its signed distance is the centre's minus r, penetration included
     got = point_signed_distance(points, obstacles) - r

@@ -52,8 +52,22 @@ def stores(tmp_path_factory) -> tuple[Path, Path]:
     first, second = root / "first", root / "second"
     result = _invoke("benchmark", str(scenario), "-m", ",".join(METHODS), "--jobs", "2", "-o", str(first))
     assert result.exit_code == 0, result.output
-    result = _invoke("benchmark", str(scenario), "-m", ",".join(METHODS), "--seed", "2", "--problems", "2",
-                     "--jobs", "2", "--roadmap", str(first / "roadmap.npz"), "-o", str(second))
+    result = _invoke(
+        "benchmark",
+        str(scenario),
+        "-m",
+        ",".join(METHODS),
+        "--seed",
+        "2",
+        "--problems",
+        "2",
+        "--jobs",
+        "2",
+        "--roadmap",
+        str(first / "roadmap.npz"),
+        "-o",
+        str(second),
+    )
     assert result.exit_code == 0, result.output
     return first, second
 
@@ -64,7 +78,8 @@ def _rows(*directories: Path) -> dict[tuple[str, int], tuple[bool, float]]:
     for d in directories:
         with sqlite3.connect(d / "results.sqlite") as conn:
             for method, seed, success, queries, cap in conn.execute(
-                    "SELECT method, seed, success, queries, max_queries FROM episodes WHERE error IS NULL ORDER BY id"):
+                "SELECT method, seed, success, queries, max_queries FROM episodes WHERE error IS NULL ORDER BY id"
+            ):
                 out.setdefault((method, seed), (bool(success), float(queries if success else cap)))
     return out
 

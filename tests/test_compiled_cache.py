@@ -15,7 +15,11 @@ PACKAGE = Path(__file__).resolve().parents[1] / "blind_cli"
 
 
 def test_every_cached_kernel_module_is_hashed():
-    cached = {str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py") if "from numba import" in p.read_text() and "cache=True" in p.read_text()}
+    cached = {
+        str(p.relative_to(PACKAGE))
+        for p in PACKAGE.rglob("*.py")
+        if "from numba import" in p.read_text() and "cache=True" in p.read_text()
+    }
     assert cached == set(KERNEL_MODULES)
 
 
@@ -34,8 +38,10 @@ def test_a_change_in_a_callee_file_is_another_cache(tmp_path):
 def test_kernels_compile_into_the_blind_cache(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["BLIND_CACHE"] = str(tmp_path)
-    code = ("import os, numpy as np; from blind_cli.box_distance import box_sd_values; "
-            "print(box_sd_values(np.zeros((2, 3)), np.ones(3))); print(os.environ['NUMBA_CACHE_DIR'])")
+    code = (
+        "import os, numpy as np; from blind_cli.box_distance import box_sd_values; "
+        "print(box_sd_values(np.zeros((2, 3)), np.ones(3))); print(os.environ['NUMBA_CACHE_DIR'])"
+    )
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     directory = Path(out.stdout.strip().splitlines()[-1])
     assert directory.parent == tmp_path / "numba"

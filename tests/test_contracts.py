@@ -23,16 +23,28 @@ def test_nothing_reachable_from_the_planners_view_is_the_true_scene(scenario, ro
 
     Spy(io.BytesIO()).dump(problem.planning)
     assert found == []
-    assert {f.name for f in fields(PlanningProblem)} == {"robot", "start", "goal", "sensed", "waypoints",
-                                                         "safe_distance", "seed"}
+    assert {f.name for f in fields(PlanningProblem)} == {
+        "robot",
+        "start",
+        "goal",
+        "sensed",
+        "waypoints",
+        "safe_distance",
+        "seed",
+    }
     # the Problem does carry it, for the critic
     Spy(io.BytesIO()).dump(problem)
     assert found
 
 
 def test_edge_is_bad_if_any_of_its_segments_is():
-    g = Guidance(vertices=np.arange(4), edges=np.array([10, 11, 12]), timesteps=np.array([0, 2, 5, 6]),
-                 poses=np.tile(np.eye(4), (4, 1, 1)), configurations=np.zeros((4, 2)))
+    g = Guidance(
+        vertices=np.arange(4),
+        edges=np.array([10, 11, 12]),
+        timesteps=np.array([0, 2, 5, 6]),
+        poses=np.tile(np.eye(4), (4, 1, 1)),
+        configurations=np.zeros((4, 2)),
+    )
     labels = np.ones(6, dtype=bool)
     labels[3] = False  # segment 3 lies in guidance edge 1 (timesteps 2..5)
     assert edge_labels(g, Critique(False, labels)).tolist() == [True, False, True]
@@ -50,10 +62,16 @@ def test_no_learner_can_reach_what_the_critic_measured_or_the_training_truth(sce
 
     problem = sample_problem(scenario, robot, 3)
     demo = np.linspace(problem.start, problem.goal, 12)
-    truth = {"demo_collides_with_truth": [True, False], "demo_truth_clearance": [-0.05, 0.2],
-             "demos_colliding_with_truth": 1, "demo_seeds": [7, 8], "scenario": scenario.name}
-    roadmap = Roadmap.from_demos([demo, demo + 0.01], robot, RoadmapSpec(keyposes=5, k=1),
-                                 metadata={"demo_frames": [None, None], **truth})
+    truth = {
+        "demo_collides_with_truth": [True, False],
+        "demo_truth_clearance": [-0.05, 0.2],
+        "demos_colliding_with_truth": 1,
+        "demo_seeds": [7, 8],
+        "scenario": scenario.name,
+    }
+    roadmap = Roadmap.from_demos(
+        [demo, demo + 0.01], robot, RoadmapSpec(keyposes=5, k=1), metadata={"demo_frames": [None, None], **truth}
+    )
     oracle = build_critic(scenario)
 
     class Rejecting:  # the oracle's critique, always a rejection: the learner is asked every query
@@ -73,8 +91,16 @@ def test_no_learner_can_reach_what_the_critic_measured_or_the_training_truth(sce
             given.extend([g, guidance, labels])
             return base_costs(g)
 
-    episode = solve(problem, TrajOpt(TrajOpt.Options(restarts=0, max_iterations=5)), Rejecting(), 2,
-                    EpisodeStreams.of(3, "spy"), roadmap=roadmap, learner=Spy(), roadmap_spec=scenario.roadmap)
+    episode = solve(
+        problem,
+        TrajOpt(TrajOpt.Options(restarts=0, max_iterations=5)),
+        Rejecting(),
+        2,
+        EpisodeStreams.of(3, "spy"),
+        roadmap=roadmap,
+        learner=Spy(),
+        roadmap_spec=scenario.roadmap,
+    )
     assert len(episode.queries) == 2 and episode.queries[0].critique.clearance is not None
     labels = [x for x in given if isinstance(x, Labels)]
     assert len(labels) == 2 and {f.name for f in fields(Labels)} == {"accepted", "segment_labels"}

@@ -52,7 +52,9 @@ def test_oracle_sees_a_thin_wall_between_two_free_waypoints(scenario, robot):
     Q = np.stack([arm_out(robot, -0.35), arm_out(robot, 0.35), arm_out(robot, 0.55)])
     ee = robot.fk_many(Q)[:, :3, 3]
     assert ee[0, 1] < -0.2 and ee[1, 1] > 0.2  # the end effector crosses the plane y = 0 in segment 0
-    wall = Obstacle("glass", "box", (0.45, 0.004, 0.25), pose_matrix((ee[:2, 0].mean(), 0.0, ee[:2, 2].mean())), sensed=False)
+    wall = Obstacle(
+        "glass", "box", (0.45, 0.004, 0.25), pose_matrix((ee[:2, 0].mean(), 0.0, ee[:2, 2].mean())), sensed=False
+    )
     problem = problem_in(scenario, robot, [wall], Q)
     oracle = Oracle(Oracle.Options())
     assert all(static_clearance(oracle, problem, q) > 0.05 for q in Q)  # every waypoint is free
@@ -64,9 +66,11 @@ def test_oracle_sees_a_thin_wall_between_two_free_waypoints(scenario, robot):
 
 def test_oracle_accepts_a_trajectory_far_from_everything(scenario, robot):
     Q = np.stack([arm_out(robot, a) for a in np.linspace(-0.5, 0.5, 6)])
-    far = [Obstacle("far_box", "box", (0.3, 0.3, 0.3), pose_matrix((3.0, 3.0, 0.5))),
-           Obstacle("far_post", "cylinder", (0.1, 1.0), pose_matrix((-3.0, 0.0, 0.5))),
-           Obstacle("far_ball", "sphere", (0.2,), pose_matrix((0.0, -3.0, 1.0)))]
+    far = [
+        Obstacle("far_box", "box", (0.3, 0.3, 0.3), pose_matrix((3.0, 3.0, 0.5))),
+        Obstacle("far_post", "cylinder", (0.1, 1.0), pose_matrix((-3.0, 0.0, 0.5))),
+        Obstacle("far_ball", "sphere", (0.2,), pose_matrix((0.0, -3.0, 1.0))),
+    ]
     oracle, problem = Oracle(Oracle.Options()), problem_in(scenario, robot, far, Q)
     critique = oracle.review(problem, Q, None)
     assert critique.accepted and critique.segment_labels.all()
@@ -79,14 +83,17 @@ def test_oracle_safety_margin_and_every_primitive_type(scenario, robot):
     Q = np.stack([arm_out(robot, -0.2), arm_out(robot, 0.2)])
     ee = robot.fk_many(Q)[:, :3, 3]
     top = ee[:, 2].max()
-    for ob in (Obstacle("ball", "sphere", (0.05,), pose_matrix((ee[0, 0], 0.0, top + 0.2))),
-               Obstacle("post", "cylinder", (0.05, 0.3), pose_matrix((ee[0, 0], 0.0, top + 0.35)))):
+    for ob in (
+        Obstacle("ball", "sphere", (0.05,), pose_matrix((ee[0, 0], 0.0, top + 0.2))),
+        Obstacle("post", "cylinder", (0.05, 0.3), pose_matrix((ee[0, 0], 0.0, top + 0.35))),
+    ):
         problem = problem_in(scenario, robot, [ob], Q)
         loose = Oracle(Oracle.Options()).review(problem, Q, None)
         strict = Oracle(Oracle.Options(safety_margin=0.5)).review(problem, Q, None)
         # a scenario's critic.safety_margin is the oracle's option
-        from_scenario = build_critic(scenario.model_copy(update={"critic": scenario.critic.model_copy(
-            update={"safety_margin": 0.5})})).review(problem, Q, None)
+        from_scenario = build_critic(
+            scenario.model_copy(update={"critic": scenario.critic.model_copy(update={"safety_margin": 0.5})})
+        ).review(problem, Q, None)
         assert from_scenario.accepted == strict.accepted
         assert loose.accepted and 0 < loose.clearance[0] < 0.5
         assert not strict.accepted and np.allclose(strict.clearance, loose.clearance)
@@ -120,11 +127,15 @@ def test_oracle_agrees_with_the_numpy_swept_check_in_fetch_box(scenario, robot):
     for seed in (0, 1):
         problem = sample_problem(scenario, robot, seed)
         boxes = Boxes.from_obstacles(problem.scene.obstacles)
-        for Q in (np.linspace(problem.start, problem.goal, 11),
-                  np.linspace(problem.start, robot.random_configuration(rng), 9),
-                  np.linspace(robot.random_configuration(rng), problem.goal, 9)):
+        for Q in (
+            np.linspace(problem.start, problem.goal, 11),
+            np.linspace(problem.start, robot.random_configuration(rng), 9),
+            np.linspace(robot.random_configuration(rng), problem.goal, 9),
+        ):
             ours.append(oracle.clearances(problem, Q).scene)
-            theirs.append(path_clearance(robot, Q, boxes, oracle.options.max_joint_step, oracle.options.max_point_step)[0])
+            theirs.append(
+                path_clearance(robot, Q, boxes, oracle.options.max_joint_step, oracle.options.max_point_step)[0]
+            )
     ours, theirs = np.concatenate(ours), np.concatenate(theirs)
     assert np.any(ours < 0) and np.any(ours > 0.02)  # both collisions and free segments were compared
     # free: both are the exact distance of the swept spheres; penetrating: coal's EPA gives the
@@ -177,8 +188,11 @@ def test_terminal_asks_per_guidance_edge(scenario, robot, problem):
     ts = np.array([0, 2, 5, 6])
     guidance = Guidance(np.arange(4), np.arange(3), ts, robot.fk_many(Q[ts]), Q[ts])
     out = io.StringIO()
-    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=True),
-                            stdin=io.StringIO("n\ny\nn\ny\n"), console=Console(file=out, width=120))
+    critic = TerminalCritic(
+        TerminalCritic.Options(html=False, png=False, assume_tty=True),
+        stdin=io.StringIO("n\ny\nn\ny\n"),
+        console=Console(file=out, width=120),
+    )
     critique = critic.review(problem, Q, guidance)
     assert critique.segment_labels.tolist() == [True, True, False, False, False, True]
     text = out.getvalue()
@@ -188,8 +202,11 @@ def test_terminal_asks_per_guidance_edge(scenario, robot, problem):
 
 def test_terminal_asks_again_after_an_invalid_answer(scenario, problem):
     out = io.StringIO()
-    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=True),
-                            stdin=io.StringIO("maybe\nn\nbad: 9\nbad 2\nn\nbad: 2-3\nn\n"), console=Console(file=out, width=120))
+    critic = TerminalCritic(
+        TerminalCritic.Options(html=False, png=False, assume_tty=True),
+        stdin=io.StringIO("maybe\nn\nbad: 9\nbad 2\nn\nbad: 2-3\nn\n"),
+        console=Console(file=out, width=120),
+    )
     critique = critic.review(problem, five_waypoints(problem), None)
     assert critique.segment_labels.tolist() == [False, False, False, False]
     assert out.getvalue().count("not understood") == 3

@@ -23,8 +23,24 @@ if not os.environ.get("CI"):  # in CI the test extra is installed and the build 
 def test_docs_and_api_reference_build_offline(tmp_path):
     out, warnings = tmp_path / "html", tmp_path / "warnings.txt"
     result = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-b", "html", "-q", "-d", str(tmp_path / "doctrees"), "-w", str(warnings),
-         str(DOCS), str(out)], capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"})
+        [
+            sys.executable,
+            "-m",
+            "sphinx",
+            "-b",
+            "html",
+            "-q",
+            "-d",
+            str(tmp_path / "doctrees"),
+            "-w",
+            str(warnings),
+            str(DOCS),
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+    )
     assert result.returncode == 0, result.stderr
     log = warnings.read_text()
     assert "failed to import" not in log and "Traceback" not in log, log

@@ -21,7 +21,8 @@ def test_own_robot_and_point_cloud(tmp_path):
     assert (tmp_path / "arm4_trajectory.json").exists() and (tmp_path / "arm4_trajectory.csv").exists()
 
 
-@pytest.mark.parametrize("script, expect", [("custom_critic.py", "query 1: "),
-                                            ("custom_learner.py", "nearby-penalty (ours): ")])
+@pytest.mark.parametrize(
+    "script, expect", [("custom_critic.py", "query 1: "), ("custom_learner.py", "nearby-penalty (ours): ")]
+)
 def test_custom_critic_and_learner(script, expect):
     assert expect in run(script)

@@ -39,7 +39,9 @@ def test_scan_poses_turn_the_camera_about_the_head_axes(scenarios):
         # a pan keeps the camera's height along and distance from the pan axis
         rel, rel0 = pose[:3, 3] - origin, untilted[t][:3, 3] - origin
         np.testing.assert_allclose(rel @ axis, rel0 @ axis, atol=1e-12)
-        np.testing.assert_allclose(np.linalg.norm(np.cross(rel, axis)), np.linalg.norm(np.cross(rel0, axis)), atol=1e-12)
+        np.testing.assert_allclose(
+            np.linalg.norm(np.cross(rel, axis)), np.linalg.norm(np.cross(rel0, axis)), atol=1e-12
+        )
         if p:  # and turns the optical axis by the pan angle about it
             flat = lambda v: v - (v @ axis) * axis  # noqa: E731
             a, b = flat(pose[:3, 0]), flat(untilted[t][:3, 0])

@@ -100,8 +100,23 @@ def tiny(tmp_path_factory) -> Path:
 
 
 def _benchmark(tiny: Path, out: Path, problems: int) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "blind_cli", "benchmark", str(tiny), "-m", "p-trajopt", "-n", str(problems), "-q", "2",
-           "--jobs", "2", "-o", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "blind_cli",
+        "benchmark",
+        str(tiny),
+        "-m",
+        "p-trajopt",
+        "-n",
+        str(problems),
+        "-q",
+        "2",
+        "--jobs",
+        "2",
+        "-o",
+        str(out),
+    ]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
 
 
@@ -151,8 +166,11 @@ def test_a_benchmark_worker_killed_with_sigkill_is_an_error_row_and_the_run_goes
     out = tmp_path / "run"
     proc = _benchmark(tiny, out, 4)
     _wait_for_episodes(proc, out)
-    workers = [p for p in _descendants(proc.pid)
-               if "spawn_main" in Path(f"/proc/{p}/cmdline").read_bytes().decode(errors="replace")]
+    workers = [
+        p
+        for p in _descendants(proc.pid)
+        if "spawn_main" in Path(f"/proc/{p}/cmdline").read_bytes().decode(errors="replace")
+    ]
     assert workers
     os.kill(workers[0], signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=600)

@@ -17,15 +17,39 @@ ROOT = Path(__file__).resolve().parents[1] / "blind_cli"
 # Below the edge: what runs a planning problem, an episode, a learner, a critic. The schema
 # (blind_cli.scenario) is read by the modules that turn a scenario into these (world.problems,
 # world.scene, methods, demos, benchmark, commands, roadmap_cache).
-CORE = ("blind_cli.contracts", "blind_cli.errors", "blind_cli.loop", "blind_cli.collision", "blind_cli.features",
-        "blind_cli.registration", "blind_cli.registry", "blind_cli.record", "blind_cli.roadmap",
-        "blind_cli.planners", "blind_cli.learners", "blind_cli.critics", "blind_cli.viz",
-        "blind_cli.robot", "blind_cli.kinematics", "blind_cli.validity", "blind_cli.box_distance", "blind_cli.description", "blind_cli.timing", "blind_cli.world.cloud_files")
+CORE = (
+    "blind_cli.contracts",
+    "blind_cli.errors",
+    "blind_cli.loop",
+    "blind_cli.collision",
+    "blind_cli.features",
+    "blind_cli.registration",
+    "blind_cli.registry",
+    "blind_cli.record",
+    "blind_cli.roadmap",
+    "blind_cli.planners",
+    "blind_cli.learners",
+    "blind_cli.critics",
+    "blind_cli.viz",
+    "blind_cli.robot",
+    "blind_cli.kinematics",
+    "blind_cli.validity",
+    "blind_cli.box_distance",
+    "blind_cli.description",
+    "blind_cli.timing",
+    "blind_cli.world.cloud_files",
+)
 CORE += ("blind_cli.session",)  # a session's memory wraps the learners (blind_cli.session)
 CORE += ("blind_cli.spherize",)  # blind spherize: meshes to spheres, below the robot description
 # What the planners and learners must never import: the true scene, and whoever holds it.
-TRUTH = ("blind_cli.world.scene", "blind_cli.world.problems", "blind_cli.critics", "blind_cli.demos",
-         "blind_cli.scenario", "blind_cli.benchmark")
+TRUTH = (
+    "blind_cli.world.scene",
+    "blind_cli.world.problems",
+    "blind_cli.critics",
+    "blind_cli.demos",
+    "blind_cli.scenario",
+    "blind_cli.benchmark",
+)
 
 
 def module_name(path: Path) -> str:
@@ -39,7 +63,8 @@ MODULES = {module_name(p): p for p in sorted(ROOT.rglob("*.py"))}
 def _type_checking(node: ast.If) -> bool:
     test = node.test
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
 
 
 def runtime_imports(path: Path) -> set[str]:
@@ -53,7 +78,9 @@ def runtime_imports(path: Path) -> set[str]:
             return
         if isinstance(node, ast.Import):
             found.update(a.name for a in node.names if a.name.startswith("blind_cli"))
-        elif isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("blind_cli") and not node.level:
+        elif (
+            isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("blind_cli") and not node.level
+        ):
             for alias in node.names:
                 sub = f"{node.module}.{alias.name}"
                 found.add(sub if sub in MODULES else node.module)
@@ -121,8 +148,9 @@ def test_the_core_does_not_read_the_scenario_schema(name):
     assert "blind_cli.scenario" not in GRAPH[name]
 
 
-@pytest.mark.parametrize("name", sorted(n for n in MODULES if within(n, ("blind_cli.planners", "blind_cli.learners",
-                                                                         "blind_cli.session"))))
+@pytest.mark.parametrize(
+    "name", sorted(n for n in MODULES if within(n, ("blind_cli.planners", "blind_cli.learners", "blind_cli.session")))
+)
 def test_planners_and_learners_import_nothing_that_holds_the_truth(name):
     assert not {m for m in GRAPH[name] if within(m, TRUTH)}
 
@@ -136,7 +164,13 @@ def test_only_the_commands_import_the_cli():
 def test_no_library_module_picks_the_matplotlib_backend():
     """Only the command line chooses Agg (in ``cli.main``): a library user keeps their own backend."""
     for name, path in MODULES.items():
-        calls = [n for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.Call)
-                 and isinstance(n.func, ast.Attribute) and n.func.attr == "use"
-                 and isinstance(n.func.value, ast.Name) and n.func.value.id == "matplotlib"]
+        calls = [
+            n
+            for n in ast.walk(ast.parse(path.read_text()))
+            if isinstance(n, ast.Call)
+            and isinstance(n.func, ast.Attribute)
+            and n.func.attr == "use"
+            and isinstance(n.func.value, ast.Name)
+            and n.func.value.id == "matplotlib"
+        ]
         assert not calls or name == "blind_cli.cli", name

@@ -32,8 +32,12 @@ def routes():
     x = np.linspace(0, 1, 11)
     A = np.stack([x, np.zeros(11), np.ones(11)], 1)
     B = np.stack([x, 0.2 * np.sin(np.pi * x), np.ones(11)], 1)
-    rm = Roadmap.from_poses([np.array([pose(p) for p in A]), np.array([pose(p) for p in B])],
-                            [np.zeros((11, 2)), np.ones((11, 2))], k=3, radius=0.3)
+    rm = Roadmap.from_poses(
+        [np.array([pose(p) for p in A]), np.array([pose(p) for p in B])],
+        [np.zeros((11, 2)), np.ones((11, 2))],
+        k=3,
+        radius=0.3,
+    )
     sensed = grid_map(0.02, [-0.5, -0.5, 0.5], [1.5, 0.5, 1.5], [0.3, -0.05, 0.9], [0.7, 0.05, 1.1])
     return connect_poses(rm, pose([-0.05, 0, 1]), pose([1.05, 0, 1]), np.zeros(2), np.ones(2), sensed, connect_k=2)
 
@@ -47,9 +51,16 @@ def truthful_critique(g, guidance):
 def route_b_guidance(g):
     demo_b = np.flatnonzero(g.demo == 1)
     vertices = np.concatenate([[g.start], demo_b, [g.goal]])
-    edges = np.array([np.flatnonzero((g.edges[:, 0] == a) & (g.edges[:, 1] == b))[0] for a, b in zip(vertices[:-1], vertices[1:])])
-    return Guidance(vertices, edges, np.round(np.linspace(0, T, len(vertices))).astype(int), g.poses(vertices),
-                    g.configurations[vertices])
+    edges = np.array(
+        [np.flatnonzero((g.edges[:, 0] == a) & (g.edges[:, 1] == b))[0] for a, b in zip(vertices[:-1], vertices[1:])]
+    )
+    return Guidance(
+        vertices,
+        edges,
+        np.round(np.linspace(0, T, len(vertices))).astype(int),
+        g.poses(vertices),
+        g.configurations[vertices],
+    )
 
 
 # ------------------------------------------------------------------------- BIRL

@@ -53,16 +53,34 @@ def test_ros_message_layout_object_pose_and_fixed_frames(tmp_path):
     """Mappings for vectors, numeric primitive types, an object pose composed with its primitive poses,
     a frame placed by fixed_frame_transforms."""
     turn = Rotation.from_euler("z", 90, degrees=True).as_quat()
-    scene = {"robot_model_name": "fetch",
-             "fixed_frame_transforms": [{"header": {"frame_id": "base_link"}, "child_frame_id": "table",
-                                         "transform": {"translation": {"x": 1.0, "y": 0.0, "z": 0.5},
-                                                       "rotation": dict(zip("xyzw", turn.tolist()))}}],
-             "world": {"collision_objects": [
-                 {"id": "ball", "header": {"frame_id": "table"},
-                  "pose": {"position": {"x": 0.1, "y": 0.0, "z": 0.0}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
-                  "primitives": [{"type": 2, "dimensions": [0.05]}],
-                  "primitive_poses": [{"position": [0.0, 0.2, 0.0], "orientation": [0, 0, 0, 1]}]},
-                 {"id": "gone", "operation": 1, "header": {"frame_id": "base_link"}}]}}
+    scene = {
+        "robot_model_name": "fetch",
+        "fixed_frame_transforms": [
+            {
+                "header": {"frame_id": "base_link"},
+                "child_frame_id": "table",
+                "transform": {
+                    "translation": {"x": 1.0, "y": 0.0, "z": 0.5},
+                    "rotation": dict(zip("xyzw", turn.tolist())),
+                },
+            }
+        ],
+        "world": {
+            "collision_objects": [
+                {
+                    "id": "ball",
+                    "header": {"frame_id": "table"},
+                    "pose": {
+                        "position": {"x": 0.1, "y": 0.0, "z": 0.0},
+                        "orientation": {"x": 0, "y": 0, "z": 0, "w": 1},
+                    },
+                    "primitives": [{"type": 2, "dimensions": [0.05]}],
+                    "primitive_poses": [{"position": [0.0, 0.2, 0.0], "orientation": [0, 0, 0, 1]}],
+                },
+                {"id": "gone", "operation": 1, "header": {"frame_id": "base_link"}},
+            ]
+        },
+    }
     imported = read_planning_scene(write(tmp_path / "s.yaml", scene))
     (ball,) = imported.obstacles
     assert ball.type == "sphere" and ball.size == (0.05,)
@@ -72,9 +90,22 @@ def test_ros_message_layout_object_pose_and_fixed_frames(tmp_path):
 
 
 def test_mesh_is_one_clear_error_or_its_bounding_box(tmp_path):
-    mesh = {"vertices": [[0, 0, 0], [0.2, 0, 0], [0, 0.1, 0], [0, 0, 0.4]], "triangles": [{"vertex_indices": [0, 1, 2]}]}
-    scene = {"world": {"collision_objects": [{"id": "mug", "header": {"frame_id": "base_link"}, "meshes": [mesh],
-                                              "mesh_poses": [{"position": [1, 0, 0], "orientation": [0, 0, 0, 1]}]}]}}
+    mesh = {
+        "vertices": [[0, 0, 0], [0.2, 0, 0], [0, 0.1, 0], [0, 0, 0.4]],
+        "triangles": [{"vertex_indices": [0, 1, 2]}],
+    }
+    scene = {
+        "world": {
+            "collision_objects": [
+                {
+                    "id": "mug",
+                    "header": {"frame_id": "base_link"},
+                    "meshes": [mesh],
+                    "mesh_poses": [{"position": [1, 0, 0], "orientation": [0, 0, 0, 1]}],
+                }
+            ]
+        }
+    }
     path = write(tmp_path / "mesh.yaml", scene)
     with pytest.raises(MoveItError) as err:
         read_planning_scene(path)
@@ -86,12 +117,15 @@ def test_mesh_is_one_clear_error_or_its_bounding_box(tmp_path):
     assert "bounding box" in read_planning_scene(path, mesh_boxes=True).notes[0]
 
 
-@pytest.mark.parametrize("change, where", [
-    (lambda o: o["header"].update(frame_id="odom"), "header.frame_id: unknown frame 'odom'"),
-    (lambda o: o["primitives"][0].update(dimensions=[1.0, 2.0]), "primitives[0].dimensions: expected 3 numbers"),
-    (lambda o: o["primitives"][0].update(type="torus"), "primitives[0].type: unknown primitive type"),
-    (lambda o: o["primitive_poses"][0].update(orientation=[0, 0, 0, 0]), "quaternion of zero length"),
-])
+@pytest.mark.parametrize(
+    "change, where",
+    [
+        (lambda o: o["header"].update(frame_id="odom"), "header.frame_id: unknown frame 'odom'"),
+        (lambda o: o["primitives"][0].update(dimensions=[1.0, 2.0]), "primitives[0].dimensions: expected 3 numbers"),
+        (lambda o: o["primitives"][0].update(type="torus"), "primitives[0].type: unknown primitive type"),
+        (lambda o: o["primitive_poses"][0].update(orientation=[0, 0, 0, 0]), "quaternion of zero length"),
+    ],
+)
 def test_bad_scene_is_one_line_naming_the_field(tmp_path, change, where):
     data = yaml.safe_load(BOX_SCENE.read_text())
     change(data["world"]["collision_objects"][1])
@@ -104,8 +138,9 @@ def test_request_start_goal_group():
     req = read_motion_plan_request(BOX_REQUEST)
     raw = yaml.safe_load(BOX_REQUEST.read_text())
     assert req.group == "arm_with_torso" and len(req.goal) == 8
-    assert req.goal["torso_lift_joint"] == next(c["position"] for c in raw["goal_constraints"][0]["joint_constraints"]
-                                                if c["joint_name"] == "torso_lift_joint")
+    assert req.goal["torso_lift_joint"] == next(
+        c["position"] for c in raw["goal_constraints"][0]["joint_constraints"] if c["joint_name"] == "torso_lift_joint"
+    )
     assert req.start["shoulder_pan_joint"] == 1.32 and req.start["head_tilt_joint"] == 0.0
 
 
@@ -124,16 +159,28 @@ def test_import_scene_writes_a_valid_scenario_with_the_request(tmp_path):
     from blind_cli.world.problems import load_robot, sample_problem
 
     out = tmp_path / "box5.yaml"
-    proc = blind("import-scene", str(BOX_SCENE), "--request", str(BOX_REQUEST), "--hidden", "side_back,Can1", "-o", str(out))
+    proc = blind(
+        "import-scene", str(BOX_SCENE), "--request", str(BOX_REQUEST), "--hidden", "side_back,Can1", "-o", str(out)
+    )
     assert proc.returncode == 0, proc.stderr
     assert blind("validate", str(out)).returncode == 0
     sc = load_scenario(out)
-    assert {o.name: o.sensed for o in sc.scene.objects} == {"Can1": False, "base": True, "side_back": False,
-                                                          "side_cap": True, "side_front": True, "side_left": True,
-                                                          "side_right": True}
+    assert {o.name: o.sensed for o in sc.scene.objects} == {
+        "Can1": False,
+        "base": True,
+        "side_back": False,
+        "side_cap": True,
+        "side_front": True,
+        "side_left": True,
+        "side_right": True,
+    }
     assert sc.robot.name == "fetch" and sc.robot.planning_joints is None  # arm_with_torso is Fetch's default group
-    assert sc.robot.fixed_joints == {"head_pan_joint": 0.0, "head_tilt_joint": 0.0, "l_gripper_finger_joint": 0.05,
-                                     "r_gripper_finger_joint": 0.05}
+    assert sc.robot.fixed_joints == {
+        "head_pan_joint": 0.0,
+        "head_tilt_joint": 0.0,
+        "l_gripper_finger_joint": 0.05,
+        "r_gripper_finger_joint": 0.05,
+    }
     req = read_motion_plan_request(BOX_REQUEST)
     robot = load_robot(sc)
     problem = sample_problem(sc, robot, 0)  # the camera still senses from the given start
@@ -149,11 +196,14 @@ def test_import_scene_writes_a_valid_scenario_with_the_request(tmp_path):
 
 def test_import_scene_bad_input_is_one_line_exit_2(tmp_path):
     mesh = tmp_path / "mesh.yaml"
-    write(mesh, {"world": {"collision_objects": [{"id": "m", "meshes": [{"vertices": [[0, 0, 0]]}],
-                                                  "mesh_poses": [{}]}]}})
-    for args in (["import-scene", str(mesh), "-o", str(tmp_path / "o.yaml")],
-                 ["import-scene", str(BOX_SCENE), "-r", str(BOX_SCENE), "-o", str(tmp_path / "o.yaml")],
-                 ["import-scene", str(BOX_SCENE), "--hidden", "nope", "-o", str(tmp_path / "o.yaml")]):
+    write(
+        mesh, {"world": {"collision_objects": [{"id": "m", "meshes": [{"vertices": [[0, 0, 0]]}], "mesh_poses": [{}]}]}}
+    )
+    for args in (
+        ["import-scene", str(mesh), "-o", str(tmp_path / "o.yaml")],
+        ["import-scene", str(BOX_SCENE), "-r", str(BOX_SCENE), "-o", str(tmp_path / "o.yaml")],
+        ["import-scene", str(BOX_SCENE), "--hidden", "nope", "-o", str(tmp_path / "o.yaml")],
+    ):
         proc = blind(*args)
         assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
         assert proc.stderr.strip().count("\n") == 0, proc.stderr
@@ -172,7 +222,7 @@ def test_full_map_holds_the_true_boxes_and_encloses_the_cylinders():
     rng = np.random.default_rng(0)
     for i, o in enumerate(obstacles):
         pts = o.surface_points(200, rng)
-        one = Boxes(boxes.centers[i:i + 1], boxes.rotations[i:i + 1], boxes.half[i:i + 1])
+        one = Boxes(boxes.centers[i : i + 1], boxes.rotations[i : i + 1], boxes.half[i : i + 1])
         local = one.to_local(pts)[:, 0]
         assert np.all(np.abs(local) <= one.half[0] + 1e-9), o.name  # every primitive inside its box
         if o.type == "box":
@@ -201,9 +251,14 @@ def problems(tmp_path_factory):
     robot = load_robot(load_scenario(resolve_scenario("fetch_box")))
     gripper = robot.fk(np.array([req.goal[j] for j in robot.joint_names]))[:3, 3]
     scene = yaml.safe_load(BOX_SCENE.read_text())
-    scene["world"]["collision_objects"].append({"id": "block", "header": {"frame_id": "base_link"},
-                                                "primitives": [{"type": "box", "dimensions": [0.1, 0.1, 0.1]}],
-                                                "primitive_poses": [{"position": gripper.tolist(), "orientation": [0, 0, 0, 1]}]})
+    scene["world"]["collision_objects"].append(
+        {
+            "id": "block",
+            "header": {"frame_id": "base_link"},
+            "primitives": [{"type": "box", "dimensions": [0.1, 0.1, 0.1]}],
+            "primitive_poses": [{"position": gripper.tolist(), "orientation": [0, 0, 0, 1]}],
+        }
+    )
     write(root / "box_fetch" / "scene0099.yaml", scene)
     shutil.copy(BOX_REQUEST, root / "box_fetch" / "request0099.yaml")
     return root
@@ -215,8 +270,10 @@ def test_plan_benchmark_rows_summary_resume_and_coal_recheck(problems, tmp_path)
     proc = blind(*args)
     assert proc.returncode == 0, proc.stderr
     conn = sqlite3.connect(out / "results.sqlite")
-    rows = {(s, p, n): (ok, reason) for s, p, n, ok, reason in
-            conn.execute("SELECT problem_set, problem, planner, success, reason FROM plans")}
+    rows = {
+        (s, p, n): (ok, reason)
+        for s, p, n, ok, reason in conn.execute("SELECT problem_set, problem, planner, success, reason FROM plans")
+    }
     assert len(rows) == 6
     assert rows[("box_fetch", "0099", "trajopt")] == (0, "goal invalid") == rows[("box_fetch", "0099", "ompl")]
     assert rows[("table_pick_fetch", "0006", "trajopt")][0] == 1  # converges in well under a second when idle
@@ -252,8 +309,12 @@ def test_plan_benchmark_rows_summary_resume_and_coal_recheck(problems, tmp_path)
 
 
 def test_plan_benchmark_bad_options_are_one_line(problems, tmp_path):
-    for extra in (["--planners", "nope"], ["--set", "trajopt.bogus=1"], ["--set", "ompl.timeout=-1"],
-                  ["--sets", "kitchen"]):
+    for extra in (
+        ["--planners", "nope"],
+        ["--set", "trajopt.bogus=1"],
+        ["--set", "ompl.timeout=-1"],
+        ["--sets", "kitchen"],
+    ):
         proc = blind("plan-benchmark", str(problems), "-o", str(tmp_path / "x"), *extra)
         assert proc.returncode == 2 and "Traceback" not in proc.stderr, (extra, proc.stderr)
         assert proc.stderr.strip().count("\n") == 0, proc.stderr

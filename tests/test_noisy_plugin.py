@@ -67,8 +67,11 @@ def test_reviews_flip_the_oracles_labels_at_the_rate_seeded(scenario, problem):
     truth = Oracle(Oracle.Options(**COARSE)).review(problem, Q, None)
     assert not truth.segment_labels.all() and truth.segment_labels.any()
     p, n = 0.2, 12
-    a, b, c = build(scenario, flip_probability=p, seed=5), build(scenario, flip_probability=p, seed=5), \
-        build(scenario, flip_probability=p, seed=6)
+    a, b, c = (
+        build(scenario, flip_probability=p, seed=5),
+        build(scenario, flip_probability=p, seed=5),
+        build(scenario, flip_probability=p, seed=6),
+    )
     runs = [[critic.review(problem, Q, None) for _ in range(k)] for critic, k in ((a, n), (b, n), (c, 3))]
     labels = [np.array([r.segment_labels for r in run]) for run in runs]
     assert np.array_equal(labels[0], labels[1])  # same seed, same person

@@ -68,8 +68,17 @@ def test_resample_keeps_every_vertex_and_spaces_evenly():
 @pytest.mark.parametrize("with_segments", [False, True])
 def test_callable_plan_goes_through_the_opening(with_segments):
     seg = (lambda a, b: all(slit_valid(q) for q in subdivide(a, b, 0.01)[1:])) if with_segments else None
-    r = solve_joint_path([-1] * 3, [1] * 3, [-0.9, 0, 0], [0.9, 0, 0], slit_valid, n_waypoints=15, seed=3,
-                         check_resolution=0.01, segment_valid=seg)
+    r = solve_joint_path(
+        [-1] * 3,
+        [1] * 3,
+        [-0.9, 0, 0],
+        [0.9, 0, 0],
+        slit_valid,
+        n_waypoints=15,
+        seed=3,
+        check_resolution=0.01,
+        segment_valid=seg,
+    )
     assert r.status == "exact" and r.path.shape == (15, 3)
     assert np.allclose(r.path[0], [-0.9, 0, 0]) and np.allclose(r.path[-1], [0.9, 0, 0])
     # the straight line is blocked; the path must be valid at a resolution finer than the planner's
@@ -109,8 +118,9 @@ def demo(world):
     assert blocked, "every sampled problem is solved by a straight line: the test would prove nothing"
     planning = blocked[0]
     validity = SensedValidity(robot, planning.sensed.boxes, 0.0, scenario.roadmap.check_resolution)
-    plan = plan_on_sensed_map(planning, planning.start, planning.goal, scenario.planner.waypoints, validity,
-                              timeout=5.0, seed=planning.seed)
+    plan = plan_on_sensed_map(
+        planning, planning.start, planning.goal, scenario.planner.waypoints, validity, timeout=5.0, seed=planning.seed
+    )
     return planning, plan, validity
 
 
@@ -131,8 +141,13 @@ def test_demo_is_free_on_the_sensed_map_at_a_finer_resolution(world, demo):
 
 def guidance_from(robot, W: np.ndarray, timesteps) -> Guidance:
     tau = np.asarray(timesteps)
-    return Guidance(vertices=np.arange(len(tau)), edges=np.arange(len(tau) - 1), timesteps=tau,
-                    poses=robot.fk_many(W[tau]), configurations=W[tau])
+    return Guidance(
+        vertices=np.arange(len(tau)),
+        edges=np.arange(len(tau) - 1),
+        timesteps=tau,
+        poses=robot.fk_many(W[tau]),
+        configurations=W[tau],
+    )
 
 
 def test_guided_ompl_reaches_the_guidance_poses_on_the_sensed_map(world, demo):

@@ -48,8 +48,9 @@ def orientation_error(robot, Q, Fa: np.ndarray, Fb: np.ndarray) -> np.ndarray:
     a, u = Fa[:3, 3], Fb[:3, 3] - Fa[:3, 3]
     s = np.clip((F[:, :3, 3] - a) @ u / (u @ u), 0.0, 1.0)
     omega = pin.log3(Fa[:3, :3].T @ Fb[:3, :3])
-    return np.array([np.linalg.norm(pin.log3((Fa[:3, :3] @ pin.exp3(si * omega)).T @ f[:3, :3]))
-                     for si, f in zip(s, F)])
+    return np.array(
+        [np.linalg.norm(pin.log3((Fa[:3, :3] @ pin.exp3(si * omega)).T @ f[:3, :3])) for si, f in zip(s, F)]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -74,13 +75,17 @@ def test_jacobian_matches_finite_differences(robot, free_leg, orientation):
     qa, qb, Fa, Fb = free_leg
     tube = TubeConstraint(robot, Fa, Fb, 0.03, orientation)
     rng = np.random.default_rng(0)
-    for q in [0.5 * (qa + qb), qa + 0.3 * (qb - qa) + rng.normal(0, 0.05, robot.dof),
-              qb + 0.5 * (qb - qa)]:  # inside the segment, and beyond its end (s clipped)
+    for q in [
+        0.5 * (qa + qb),
+        qa + 0.3 * (qb - qa) + rng.normal(0, 0.05, robot.dof),
+        qb + 0.5 * (qb - qa),
+    ]:  # inside the segment, and beyond its end (s clipped)
         f, J = tube.evaluate(q)
         assert f.shape == (tube.getCoDimension(),) and J.shape == (tube.getCoDimension(), robot.dof)
         h = 1e-6
-        numeric = np.column_stack([(tube.evaluate(q + h * e)[0] - tube.evaluate(q - h * e)[0]) / (2 * h)
-                                   for e in np.eye(robot.dof)])
+        numeric = np.column_stack(
+            [(tube.evaluate(q + h * e)[0] - tube.evaluate(q - h * e)[0]) / (2 * h) for e in np.eye(robot.dof)]
+        )
         assert np.abs(J - numeric).max() < 1e-6
 
 
@@ -113,9 +118,21 @@ def test_every_state_of_a_leg_is_in_its_tube(robot, free_leg, space):
     orientation, the combined residual and each of its parts."""
     qa, qb, Fa, Fb = free_leg
     radius, angle = 0.02, 0.2
-    leg = plan_tube_leg(robot, qa, qb[None], Fb, 9, free_validity(robot), radius=radius,
-                        orientation_tolerance=angle, space=space, work=20000, direct_first=False,
-                        margin=0.5, seed=3)
+    leg = plan_tube_leg(
+        robot,
+        qa,
+        qb[None],
+        Fb,
+        9,
+        free_validity(robot),
+        radius=radius,
+        orientation_tolerance=angle,
+        space=space,
+        work=20000,
+        direct_first=False,
+        margin=0.5,
+        seed=3,
+    )
     assert leg.mode == "constrained" and leg.status == "exact", leg
     W = leg.path
     assert W.shape == (9, robot.dof) and np.allclose(W[0], qa) and np.allclose(W[-1], qb)
@@ -135,8 +152,20 @@ def test_a_straight_tube_in_free_space_gives_a_straight_end_effector_path(robot,
     it, at the waypoints and between them (joint-space straight lines, every 5 mrad)."""
     qa, qb, Fa, Fb = free_leg
     validity = free_validity(robot)
-    leg = plan_tube_leg(robot, qa, qb[None], Fb, 11, validity, radius=0.01, orientation_tolerance=None,
-                        work=20000, direct_first=False, margin=0.5, seed=5)
+    leg = plan_tube_leg(
+        robot,
+        qa,
+        qb[None],
+        Fb,
+        11,
+        validity,
+        radius=0.01,
+        orientation_tolerance=None,
+        work=20000,
+        direct_first=False,
+        margin=0.5,
+        seed=5,
+    )
     assert leg.mode == "constrained", leg
     a, b = Fa[:3, 3], Fb[:3, 3]
     dense = np.vstack([subdivide(x, y, 0.005) for x, y in zip(leg.path[:-1], leg.path[1:])])
@@ -158,8 +187,22 @@ KINDS = ["RRTstar", "KPIECE1", "FMT", "PRM"]
 def test_planners_of_every_kind_plan_a_leg(robot, free_leg, planner):
     assert planner in GEOMETRIC_PLANNERS and planner not in UNSUPPORTED
     qa, qb, Fa, Fb = free_leg
-    leg = plan_tube_leg(robot, qa, qb[None], Fb, 5, free_validity(robot), radius=0.03, orientation_tolerance=0.3,
-                        planner=planner, work=20000, timeout=3.0, direct_first=False, margin=0.5, seed=7)
+    leg = plan_tube_leg(
+        robot,
+        qa,
+        qb[None],
+        Fb,
+        5,
+        free_validity(robot),
+        radius=0.03,
+        orientation_tolerance=0.3,
+        planner=planner,
+        work=20000,
+        timeout=3.0,
+        direct_first=False,
+        margin=0.5,
+        seed=7,
+    )
     assert leg.mode == "constrained", (planner, leg)
     assert tube_distance(robot, leg.path, Fa[:3, 3], Fb[:3, 3]).max() <= 0.03 + 1e-9
     assert leg.work > 0  # counted for PRM too, though its solve is bounded by wall time (THREADED)
@@ -206,8 +249,9 @@ def test_same_seed_same_leg_at_any_load_whatever_the_process_planned_before():
     runs = [subprocess.run([sys.executable, "-c", LEG_SCRIPT, "1"], capture_output=True, text=True, timeout=300)]
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:
-        runs.append(subprocess.run([sys.executable, "-c", LEG_SCRIPT, "2"], capture_output=True, text=True,
-                                   timeout=300))
+        runs.append(
+            subprocess.run([sys.executable, "-c", LEG_SCRIPT, "2"], capture_output=True, text=True, timeout=300)
+        )
     finally:
         for hog in hogs:
             hog.kill()
@@ -236,13 +280,15 @@ def test_a_leg_its_tube_cannot_hold_falls_back_as_the_options_say(scenario, robo
     twin = next(t for t in robot.equivalent_configurations(planning.start)[1:] if validity.is_valid(t))
     end_pose = robot.fk(twin)
     for fallback, mode in (("none", "failed"), ("relax", "failed"), ("unconstrained", "unconstrained")):
-        planner = ConstrainedOMPL(ConstrainedOMPL.Options(tube_radius=0.01, fallback=fallback, relax_factor=1.5,
-                                                          work_per_leg=2000))
+        planner = ConstrainedOMPL(
+            ConstrainedOMPL.Options(tube_radius=0.01, fallback=fallback, relax_factor=1.5, work_per_leg=2000)
+        )
         planner.ee = EndEffector(robot)
         leg = planner.leg(planning, planning.start, twin[None], end_pose, 5, validity, np.random.default_rng(0))
         assert leg.mode == mode, (fallback, leg.tries)
-        assert [r for r, _, _ in leg.tries] == {"none": [0.01], "relax": [0.01, 0.015],
-                                                "unconstrained": [0.01, None]}[fallback]
+        assert [r for r, _, _ in leg.tries] == {"none": [0.01], "relax": [0.01, 0.015], "unconstrained": [0.01, None]}[
+            fallback
+        ]
         if mode == "unconstrained":
             assert np.allclose(leg.path[[0, -1]], [planning.start, twin])
 
@@ -259,12 +305,18 @@ def guided(scenario, robot, world):
         if not collision.path_is_free(robot, line, planning.sensed.boxes, 0.0, FINE, FINE)[0]:
             break
     validity = SensedValidity(robot, planning.sensed.boxes)
-    demo = plan_on_sensed_map(planning, planning.start, planning.goal, planning.waypoints, validity,
-                              timeout=5.0, seed=planning.seed).path  # found long before: the same at any load
+    demo = plan_on_sensed_map(
+        planning, planning.start, planning.goal, planning.waypoints, validity, timeout=5.0, seed=planning.seed
+    ).path  # found long before: the same at any load
     T = planning.waypoints - 1
     tau = np.array([0, T // 4, T // 2, (3 * T) // 4, T])
-    guidance = Guidance(vertices=np.arange(len(tau)), edges=np.arange(len(tau) - 1), timesteps=tau,
-                        poses=robot.fk_many(demo[tau]), configurations=demo[tau])
+    guidance = Guidance(
+        vertices=np.arange(len(tau)),
+        edges=np.arange(len(tau) - 1),
+        timesteps=tau,
+        poses=robot.fk_many(demo[tau]),
+        configurations=demo[tau],
+    )
     return planning, guidance
 
 
@@ -277,7 +329,9 @@ def test_guided_plan_follows_the_guidance_in_tubes_on_the_sensed_map(scenario, r
     W = result.waypoints
     assert W.shape == (planning.waypoints, robot.dof)
     assert np.allclose(W[[0, -1]], [planning.start, planning.goal])
-    assert np.all(W >= robot.lower - 1e-9) and np.all(W <= robot.upper + 1e-9) and result.violations["joint_limits"] == 0
+    assert (
+        np.all(W >= robot.lower - 1e-9) and np.all(W <= robot.upper + 1e-9) and result.violations["joint_limits"] == 0
+    )
     assert collision.path_is_free(robot, W, planning.sensed.boxes, 0.0, FINE, FINE)[0]
     legs = result.details["legs"]
     planned = [leg for leg in legs if leg["mode"] != "failed"]
@@ -291,13 +345,23 @@ def test_guided_plan_follows_the_guidance_in_tubes_on_the_sensed_map(scenario, r
     for leg in planned:  # every waypoint of a leg planned in a tube is in it, by our own FK
         if leg["mode"] in ("direct", "constrained", "relaxed"):
             a, b = W[leg["from"]], W[leg["to"]]
-            Q = W[leg["from"]: leg["to"] + 1]
+            Q = W[leg["from"] : leg["to"] + 1]
             assert tube_distance(robot, Q, robot.fk(a)[:3, 3], robot.fk(b)[:3, 3]).max() <= leg["radius"] + 2e-3
     assert result.timings["total"] > 0 and "tube" in result.violations
     # the same seed, the same plan, after another plan in this process (OMPL is re-seeded per solve)
     qa, qb, _, Fb = free_leg
-    plan_tube_leg(robot, qa, qb[None], Fb, 5, free_validity(robot), radius=0.03, orientation_tolerance=None,
-                  direct_first=False, seed=99)
+    plan_tube_leg(
+        robot,
+        qa,
+        qb[None],
+        Fb,
+        5,
+        free_validity(robot),
+        radius=0.03,
+        orientation_tolerance=None,
+        direct_first=False,
+        seed=99,
+    )
     again = ConstrainedOMPL(planner.options).plan(planning, guidance, np.random.default_rng(0))
     untimed = lambda legs: [{k: v for k, v in leg.items() if k not in ("seconds", "tries")} for leg in legs]  # noqa: E731
     assert np.array_equal(again.waypoints, W) and untimed(again.details["legs"]) == untimed(legs)

@@ -42,8 +42,11 @@ def drawn_numbers(ax) -> list[int]:
 def test_one_numbering_in_table_prompts_pictures_html_and_record(scenario, problem, proposal, tmp_path):
     Q, guidance = proposal
     out = io.StringIO()
-    critic = TerminalCritic(TerminalCritic.Options(html=True, png=False, assume_tty=True, output_dir=str(tmp_path)),
-                            stdin=io.StringIO("n\nbad: 3-5,7-9\ny\ny\ny\n"), console=Console(file=out, width=160))
+    critic = TerminalCritic(
+        TerminalCritic.Options(html=True, png=False, assume_tty=True, output_dir=str(tmp_path)),
+        stdin=io.StringIO("n\nbad: 3-5,7-9\ny\ny\ny\n"),
+        console=Console(file=out, width=160),
+    )
     critique = critic.review(problem, Q, guidance)
     text = out.getvalue()
 
@@ -104,8 +107,9 @@ def straight_map() -> "SensedMap":
     from blind_cli.world.sensor import FREE, SensedMap
 
     res, origin = 0.1, np.array([-10, -10, 0])
-    return SensedMap(res, np.zeros((0, 3)), Boxes.empty(), np.eye(4), origin, np.full((30, 30, 20), FREE, np.uint8),
-                     np.zeros((0, 3)))
+    return SensedMap(
+        res, np.zeros((0, 3)), Boxes.empty(), np.eye(4), origin, np.full((30, 30, 20), FREE, np.uint8), np.zeros((0, 3))
+    )
 
 
 @pytest.fixture(scope="module")
@@ -120,9 +124,12 @@ def two_routes():
 
     x = np.linspace(0, 1, 6)
     demos = [np.stack([x, np.zeros(6), np.ones(6)], 1), np.stack([x, 0.3 * np.sin(np.pi * x), np.ones(6)], 1)]
-    rm = Roadmap.from_poses([np.array([pose(p) for p in d]) for d in demos], [np.zeros((6, 2)), np.ones((6, 2))],
-                            k=3, radius=0.35)  # cross edges both ways between the two demos
-    return connect_poses(rm, pose([-0.05, 0, 1]), pose([1.05, 0, 1]), np.zeros(2), np.ones(2), straight_map(), connect_k=2)
+    rm = Roadmap.from_poses(
+        [np.array([pose(p) for p in d]) for d in demos], [np.zeros((6, 2)), np.ones((6, 2))], k=3, radius=0.35
+    )  # cross edges both ways between the two demos
+    return connect_poses(
+        rm, pose([-0.05, 0, 1]), pose([1.05, 0, 1]), np.zeros(2), np.ones(2), straight_map(), connect_k=2
+    )
 
 
 def test_what_changed_says_which_costs_moved_and_where_the_guidance_goes(two_routes):
@@ -186,7 +193,9 @@ class ScriptedPerson:
                 clock.note("verdict", "y" if accepted else "n", decision=True)
                 if not accepted:
                     clock.note("labels", str(labels))
-                return Answer(accepted, np.asarray(labels, dtype=bool), clock.response(self.interface, "s1", proposal.truth_good))
+                return Answer(
+                    accepted, np.asarray(labels, dtype=bool), clock.response(self.interface, "s1", proposal.truth_good)
+                )
 
             def tell(self, text):
                 self.told.append(text)
@@ -214,7 +223,9 @@ def test_a_repeated_bad_edge_is_pointed_out_and_times_and_truth_are_recorded(sce
     assert critique.response.decide_s <= critique.response.total_s
 
     critic.learned(Learned(Query(1, guidance, PlanResult(Q, PlanResult.CONVERGED), critique), None, None, None))
-    assert critic.told == ["What changed: nothing is learned without a task model; the next proposal is planned afresh."]
+    assert critic.told == [
+        "What changed: nothing is learned without a task model; the next proposal is planned afresh."
+    ]
     critic.review(problem, Q, guidance)  # the same guidance again
     again = critic.shown[1]
     assert again.query == 2 and "you called it bad in proposal 1 (segment 3 there)" in again.facts[2].remarks
@@ -225,8 +236,11 @@ def test_the_terminal_asks_again_before_accepting_a_trajectory_through_the_sense
     problem = sample_problem(scenario, robot, 2)
     Q = np.linspace(problem.start, problem.goal, 6)
     out = io.StringIO()
-    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=True),
-                            stdin=io.StringIO("y\nn\nbad: 3-5\ny\ny\n"), console=Console(file=out, width=200))
+    critic = TerminalCritic(
+        TerminalCritic.Options(html=False, png=False, assume_tty=True),
+        stdin=io.StringIO("y\nn\nbad: 3-5\ny\ny\n"),
+        console=Console(file=out, width=200),
+    )
     critique = critic.review(problem, Q, None)
     text = out.getvalue()
     assert "Accept anyway? [y/n]" in text and not critique.accepted
@@ -235,8 +249,11 @@ def test_the_terminal_asks_again_before_accepting_a_trajectory_through_the_sense
     assert answers == ["y", "n", "bad: 3-5", "y", "y"] and critique.response.decide_s == critique.response.answers[0][0]
     assert "What the robot knew" in text and "clearance" in text
 
-    critic = TerminalCritic(TerminalCritic.Options(html=False, png=False, assume_tty=True),
-                            stdin=io.StringIO("y\ny\n"), console=Console(file=io.StringIO(), width=200))
+    critic = TerminalCritic(
+        TerminalCritic.Options(html=False, png=False, assume_tty=True),
+        stdin=io.StringIO("y\ny\n"),
+        console=Console(file=io.StringIO(), width=200),
+    )
     assert critic.review(problem, Q, None).accepted  # confirmed
 
 
@@ -274,14 +291,26 @@ def test_the_critique_picture_shows_the_arm_panels_not_triple_lines_and_a_legend
     for ax in (view3, top):
         arms = [line for line in ax.lines if line.get_gid() == "arm"]
         assert len(arms) == poses  # a few arm poses per segment, each through every joint and the hand
-        assert all(len(line.get_xydata() if ax is top else line.get_data_3d()[0]) == problem.robot.dof + 1 for line in arms)
+        assert all(
+            len(line.get_xydata() if ax is top else line.get_data_3d()[0]) == problem.robot.dof + 1 for line in arms
+        )
         for ob in problem.scene.obstacles:
             drawn = [line for line in ax.lines if line.get_gid() == f"scene:{ob.name}"]
             thin = min(ob.size) <= THIN * max(ob.size)
             assert len(drawn) == (1 if thin else 12), ob.name  # a wall is one outline, not two faces' edges
     legend = {t.get_text() for t in fig.legends[0].get_texts()}
-    for mark in ("true scene, sensed", "true scene, unseen", "sensed voxels", "good segment", "bad segment",
-                 "arm (joints) at a segment's start and middle", "waypoint", "guidance pose", "start", "goal"):
+    for mark in (
+        "true scene, sensed",
+        "true scene, unseen",
+        "sensed voxels",
+        "good segment",
+        "bad segment",
+        "arm (joints) at a segment's start and middle",
+        "waypoint",
+        "guidance pose",
+        "start",
+        "goal",
+    ):
         assert mark in legend
     plt.close(fig)
 
@@ -297,9 +326,20 @@ def test_the_html_view_draws_the_arm_and_names_every_mark(problem, proposal, tmp
     walls = [o for o, ob in zip(data["obstacles"], problem.scene.obstacles) if ob.name.endswith("wall")]
     assert walls and all(len(o["faces"]) == 1 and len(o["lines"]) == 1 for o in walls)
     html = page(data)
-    for mark in ("true scene, seen by the camera", "true scene, not seen", "sensed voxels", "robot at the slider",
-                 "its arm, in the colour of the segment", "where that segment starts and ends", "good segment",
-                 "waypoint", "guidance pose", "start", "goal", "hand at the slider"):
+    for mark in (
+        "true scene, seen by the camera",
+        "true scene, not seen",
+        "sensed voxels",
+        "robot at the slider",
+        "its arm, in the colour of the segment",
+        "where that segment starts and ends",
+        "good segment",
+        "waypoint",
+        "guidance pose",
+        "start",
+        "goal",
+        "hand at the slider",
+    ):
         assert mark in html
 
 
@@ -345,8 +385,11 @@ def test_a_session_stopped_midway_keeps_every_answer_given(tmp_path):
     scenario = tmp_path / "person.yaml"
     scenario.write_text(yaml.safe_dump(data))
     out = tmp_path / "run"
-    result = CliRunner().invoke(app, ["solve", str(scenario), "-m", "p-trajopt", "--seed", "1", "-q", "3",
-                                      "--participant", "p9", "-o", str(out)], input="n\nbad: 1-3\ngood: 4-20\n")
+    result = CliRunner().invoke(
+        app,
+        ["solve", str(scenario), "-m", "p-trajopt", "--seed", "1", "-q", "3", "--participant", "p9", "-o", str(out)],
+        input="n\nbad: 1-3\ngood: 4-20\n",
+    )
     assert result.exit_code != 0 and "input ended" in str(result.exception)
     record = json.loads((out / "episode.json").read_text())
     assert record["finished"] is False and record["n_queries"] == 1

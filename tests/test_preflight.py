@@ -28,13 +28,21 @@ def scenario_file(tmp_path, name="case", **sections):
 
 
 def test_validate_deep_finds_a_region_no_ik_reaches(tmp_path):
-    far = scenario_file(tmp_path, problems={**BASE["problems"], "ik_attempts": 20,
-                                            "goal": {**BASE["problems"]["goal"], "center": [5.0, 0.0, 1.0]}})
+    far = scenario_file(
+        tmp_path,
+        problems={
+            **BASE["problems"],
+            "ik_attempts": 20,
+            "goal": {**BASE["problems"]["goal"], "center": [5.0, 0.0, 1.0]},
+        },
+    )
     assert runner.invoke(app, ["validate", str(far)]).exit_code == 0  # the schema cannot know
     result = runner.invoke(app, ["validate", "--deep", str(far)])
     assert result.exit_code == 2
     lines = result.output.strip().splitlines()
-    assert len(lines) == 2 and all(line.startswith(f"{far}: problems.goal: no collision-free IK solution") for line in lines)
+    assert len(lines) == 2 and all(
+        line.startswith(f"{far}: problems.goal: no collision-free IK solution") for line in lines
+    )
     assert "every one of test problems 0, 1, 2" in lines[0] and "training problems" in lines[1]
 
 
@@ -53,21 +61,35 @@ def test_validate_deep_passes_the_bundled_scenario():
 def test_a_roadmap_build_with_an_impossible_region_fails_at_once_saying_why(tmp_path, robot):
     from blind_cli.demos import build_roadmap
 
-    sc = load_scenario(scenario_file(tmp_path, problems={**BASE["problems"], "ik_attempts": 20,
-                                                         "start": {**BASE["problems"]["start"], "center": [0.4, 5.0, 1.4]}}))
-    with pytest.raises(BlindError, match=r"problems\.start: no collision-free IK solution .* \(every one of training "
-                                         r"problems 1000000, 1000001, 1000002\)"):
+    sc = load_scenario(
+        scenario_file(
+            tmp_path,
+            problems={
+                **BASE["problems"],
+                "ik_attempts": 20,
+                "start": {**BASE["problems"]["start"], "center": [0.4, 5.0, 1.4]},
+            },
+        )
+    )
+    with pytest.raises(
+        BlindError,
+        match=r"problems\.start: no collision-free IK solution .* \(every one of training "
+        r"problems 1000000, 1000001, 1000002\)",
+    ):
         build_roadmap(sc, robot, sc.roadmap.demos, sc.seeds.train, jobs=1)  # used to run 800 slots × 6 attempts
 
 
 def test_a_vetted_roadmap_short_of_demos_warns_and_counts_accepted_and_rejected(tmp_path):
     doc = copy.deepcopy(BASE)
-    doc.setdefault("roadmap", {}).update(demos=4, vet_slots=8, keyposes=5)  # fetch_box's critic accepts about 1 demo in 3 here
+    doc.setdefault("roadmap", {}).update(
+        demos=4, vet_slots=8, keyposes=5
+    )  # fetch_box's critic accepts about 1 demo in 3 here
     path = tmp_path / "short.yaml"
     path.write_text(yaml.safe_dump(doc))
     out = tmp_path / "short.roadmap.npz"
-    result = runner.invoke(app, ["build-roadmap", str(path), "-o", str(out), "--no-plot", "--jobs", "2"],
-                           terminal_width=400)
+    result = runner.invoke(
+        app, ["build-roadmap", str(path), "-o", str(out), "--no-plot", "--jobs", "2"], terminal_width=400
+    )
     assert result.exit_code == 0, result.output
     from blind_cli.roadmap import Roadmap
 
@@ -75,9 +97,11 @@ def test_a_vetted_roadmap_short_of_demos_warns_and_counts_accepted_and_rejected(
     assert meta["demos_requested"] == 4 and meta["vet_slots"] == 8 and meta["demos_planned"] == 8
     assert meta["demos_accepted"] + meta["demos_rejected"] == 8 and meta["demos"] == meta["demos_accepted"] < 4
     text = " ".join(result.output.split())
-    assert (f"warning: the task model holds {meta['demos']} demonstrations, not the 4 asked for (roadmap.demos): "
-            f"the critic accepted {meta['demos_accepted']} of the 8 planned ({meta['demos_rejected']} rejected) in "
-            f"roadmap.vet_slots = 8 slots; raise roadmap.vet_slots") in text
+    assert (
+        f"warning: the task model holds {meta['demos']} demonstrations, not the 4 asked for (roadmap.demos): "
+        f"the critic accepted {meta['demos_accepted']} of the 8 planned ({meta['demos_rejected']} rejected) in "
+        f"roadmap.vet_slots = 8 slots; raise roadmap.vet_slots"
+    ) in text
 
 
 def test_validate_deep_on_recorded_octomap_data_says_ok_without_a_camera(tmp_path):

@@ -50,8 +50,9 @@ def test_a_roadmap_build_through_a_pipe_prints_progress_lines(tmp_path):
     doc.setdefault("roadmap", {}).update(demos=1, vet=False, keyposes=5)
     path = tmp_path / "one.yaml"
     path.write_text(yaml.safe_dump(doc))
-    result = CliRunner().invoke(app, ["build-roadmap", str(path), "-o", str(tmp_path / "one.npz"), "--no-plot"],
-                                terminal_width=400)
+    result = CliRunner().invoke(
+        app, ["build-roadmap", str(path), "-o", str(tmp_path / "one.npz"), "--no-plot"], terminal_width=400
+    )
     assert result.exit_code == 0, result.output
     lines = result.output.splitlines()
     assert any(line.startswith("demos 0/1 (0%) · ") for line in lines)

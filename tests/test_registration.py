@@ -93,7 +93,9 @@ def test_sensed_maps_of_real_problems_give_the_true_relative_motion(scenario, ro
     problems = [sample_problem(scenario, robot, s) for s in test_seeds(scenario, 3)]
     first = problems[0]
     for other in problems[1:]:
-        T = planar_transform(footprint_frame(first.planning.sensed.occupied), footprint_frame(other.planning.sensed.occupied))
+        T = planar_transform(
+            footprint_frame(first.planning.sensed.occupied), footprint_frame(other.planning.sensed.occupied)
+        )
         truth = other.scene.transform @ np.linalg.inv(first.scene.transform)
         edge = apply(first.scene.transform, [[0.45, 0.35, 1.15], [0.45, -0.35, 1.15], [1.15, 0.35, 1.15]])
         error = np.abs(apply(T, edge) - apply(truth, edge)).max()

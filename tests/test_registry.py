@@ -9,8 +9,12 @@ from blind_cli.registry import Plugin, PluginError
 
 
 def test_builtins_register_through_entry_points():
-    for kind, names in {"planners": {"trajopt", "ompl"}, "critics": {"oracle", "terminal"},
-                        "learners": {"birl", "penalty", "random"}, "robots": {"fetch", "panda"}}.items():
+    for kind, names in {
+        "planners": {"trajopt", "ompl"},
+        "critics": {"oracle", "terminal"},
+        "learners": {"birl", "penalty", "random"},
+        "robots": {"fetch", "panda"},
+    }.items():
         found = registry.scan(kind)
         assert names <= set(found)
         assert all(p[0].distribution == "blind" for n, p in found.items() if n in names)
@@ -64,19 +68,43 @@ real_scan = registry.scan
 
 def test_a_plugin_is_checked_against_its_protocol_at_creation(monkeypatch):
     fakes = {"planners": {"noplan": NoPlan, "old": OldPlanner}, "learners": {"half": HalfLearner}}
-    monkeypatch.setattr(registry, "scan", lambda kind: {**real_scan(kind), **{
-        name: [Plugin(kind, name, f"test_registry:{cls.__name__}", "thirdparty",
-                      EntryPoint(name=name, value=f"test_registry:{cls.__name__}", group=f"blind.{kind}"))]
-        for name, cls in fakes.get(kind, {}).items()}})
-    with pytest.raises(PluginError, match=r"planner 'noplan' \(test_registry:NoPlan\) has no method "
-                                          r"plan\(problem, guidance, rng, budget\)"):
+    monkeypatch.setattr(
+        registry,
+        "scan",
+        lambda kind: {
+            **real_scan(kind),
+            **{
+                name: [
+                    Plugin(
+                        kind,
+                        name,
+                        f"test_registry:{cls.__name__}",
+                        "thirdparty",
+                        EntryPoint(name=name, value=f"test_registry:{cls.__name__}", group=f"blind.{kind}"),
+                    )
+                ]
+                for name, cls in fakes.get(kind, {}).items()
+            },
+        },
+    )
+    with pytest.raises(
+        PluginError,
+        match=r"planner 'noplan' \(test_registry:NoPlan\) has no method "
+        r"plan\(problem, guidance, rng, budget\)",
+    ):
         registry.create("planners", "noplan")
     with pytest.raises(PluginError, match="planner 'old'.*plan cannot be called as plan"):
         registry.create("planners", "old")
     with pytest.raises(PluginError, match=r"learner 'half'.*has no method update\(roadmap, guidance, labels\)"):
         registry.create("learners", "half")
-    for kind, name in (("planners", "trajopt"), ("planners", "ompl"), ("critics", "oracle"), ("learners", "birl"),
-                       ("learners", "penalty"), ("learners", "random")):
+    for kind, name in (
+        ("planners", "trajopt"),
+        ("planners", "ompl"),
+        ("critics", "oracle"),
+        ("learners", "birl"),
+        ("learners", "penalty"),
+        ("learners", "random"),
+    ):
         registry.check(kind, name, registry.get(kind, name))  # the built-ins pass
 
 
@@ -95,8 +123,10 @@ def test_a_broken_plugin_is_one_line_and_exit_2_on_the_command_line():
         "registry.scan = lambda kind: {**real(kind), **(fake if kind == 'planners' else {})}\n"
         "from blind_cli.cli import main\n"
         "sys.argv = ['blind', 'plan', 'fetch_box', '--planner', 'noplan']\n"
-        "main()\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                          cwd=Path(__file__).parent)
+        "main()\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=Path(__file__).parent
+    )
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.strip().count("\n") == 0 and "has no method plan(" in proc.stderr, proc.stderr

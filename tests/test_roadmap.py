@@ -66,8 +66,9 @@ SENSED = grid_map(0.05, [-1, -1, 0], [2, 2, 2], [0.3, -1, 0], [0.6, 1, 2])
 
 
 def connected(rm, rng, connect_k=4):
-    return connect_poses(rm, pose([0, 0.5, 1]), pose([0.8, 0, 0.7]), rng.normal(size=3), rng.normal(size=3),
-                         SENSED, connect_k=connect_k)
+    return connect_poses(
+        rm, pose([0, 0.5, 1]), pose([0.8, 0, 0.7]), rng.normal(size=3), rng.normal(size=3), SENSED, connect_k=connect_k
+    )
 
 
 # ------------------------------------------------------------------------- structure
@@ -131,7 +132,9 @@ def test_from_demos_and_connect_with_the_real_robot(fetch):
     assert rm.n_vertices == 18 and rm.joint_names == list(fetch.joint_names)
     assert rm.metadata["note"] == "test" and rm.metadata["keyposes"] == 6
     assert np.allclose(rm.poses(), fetch.fk_many(rm.configurations), atol=1e-9)
-    assert np.allclose(rm.configurations[::6], [d[0] for d in demos]) and np.allclose(rm.configurations[5::6], [d[-1] for d in demos])
+    assert np.allclose(rm.configurations[::6], [d[0] for d in demos]) and np.allclose(
+        rm.configurations[5::6], [d[-1] for d in demos]
+    )
     problem = PlanningProblem(fetch, demos[0][0], demos[1][-1], SENSED, waypoints=21, safe_distance=0.02)
     g = connect(rm, problem, spec)
     assert np.allclose(g.poses([g.start, g.goal]), [fetch.fk(demos[0][0]), fetch.fk(demos[1][-1])])
@@ -139,7 +142,9 @@ def test_from_demos_and_connect_with_the_real_robot(fetch):
     gd = guidance_search(g, base_costs(g), 21)
     assert gd.vertices[0] == g.start and gd.vertices[-1] == g.goal
     with pytest.raises(RoadmapError, match="joints"):
-        connect(Roadmap.from_poses([rm.poses()[:6]], [rm.configurations[:6]], joint_names=list("abcdefgh")), problem, spec)
+        connect(
+            Roadmap.from_poses([rm.poses()[:6]], [rm.configurations[:6]], joint_names=list("abcdefgh")), problem, spec
+        )
 
 
 # ------------------------------------------------------------------------- connecting, DP, search
@@ -173,8 +178,15 @@ def test_switch_cost_is_paid_on_every_edge_between_two_demonstrations_only():
     rng = np.random.default_rng(5)
     rm = Roadmap.from_poses(*random_demos(rng, 6, 11), k=3, radius=0.3)
     free = connected(rm, np.random.default_rng(1))
-    keep = connect_poses(rm, pose([0, 0.5, 1]), pose([0.8, 0, 0.7]), free.configurations[free.start],
-                         free.configurations[free.goal], SENSED, switch_cost=10.0)
+    keep = connect_poses(
+        rm,
+        pose([0, 0.5, 1]),
+        pose([0.8, 0, 0.7]),
+        free.configurations[free.start],
+        free.configurations[free.goal],
+        SENSED,
+        switch_cost=10.0,
+    )
     a, b = keep.demo[keep.edges[:, 0]], keep.demo[keep.edges[:, 1]]
     switch = (a != b) & (a >= 0) & (b >= 0)
     assert switch.any() and (~switch).any()
@@ -198,14 +210,20 @@ def _all_paths(g):
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 10_000), n_demos=st.integers(1, 4), n_keys=st.integers(2, 5),
-       k=st.integers(0, 3), shift=st.floats(-1.5, 0.5))
+@given(
+    seed=st.integers(0, 10_000),
+    n_demos=st.integers(1, 4),
+    n_keys=st.integers(2, 5),
+    k=st.integers(0, 3),
+    shift=st.floats(-1.5, 0.5),
+)
 def test_guidance_is_the_true_optimum_also_with_negative_costs(seed, n_demos, n_keys, k, shift):
     rng = np.random.default_rng(seed)
     rm = Roadmap.from_poses(*random_demos(rng, n_demos, n_keys, spread=0.3), k=k, radius=0.5)
     try:
-        g = connect_poses(rm, pose([0, 0.5, 1]), pose([0.8, 0, 0.7]), np.zeros(3), np.zeros(3), SENSED,
-                          connect_k=2, window=0.5)
+        g = connect_poses(
+            rm, pose([0, 0.5, 1]), pose([0.8, 0, 0.7]), np.zeros(3), np.zeros(3), SENSED, connect_k=2, window=0.5
+        )
     except RoadmapError:
         return  # start and goal not joined by this random roadmap
     costs = rng.normal(size=g.n_edges) + shift  # many negative
@@ -286,8 +304,13 @@ def test_unknown_feature_set_lists_the_available_ones():
 
 def _roadmap(seed=4):
     rng = np.random.default_rng(seed)
-    return Roadmap.from_poses(*random_demos(rng, 3, 5), k=2, radius=0.3, joint_names=["j1", "j2", "j3"],
-                              metadata={"robot": "test", "seed": seed, "nested": {"x": [1.5, 2]}})
+    return Roadmap.from_poses(
+        *random_demos(rng, 3, 5),
+        k=2,
+        radius=0.3,
+        joint_names=["j1", "j2", "j3"],
+        metadata={"robot": "test", "seed": seed, "nested": {"x": [1.5, 2]}},
+    )
 
 
 def test_save_load_round_trip_is_exact(tmp_path):

@@ -19,8 +19,12 @@ from blind_cli.errors import BlindError
 from blind_cli.robot import FETCH_DIR, FETCH_TUCK, load_fetch, load_panda
 from blind_cli.scenario import RobotSpec
 
-SCENARIO_FIXED = {"head_pan_joint": 0.0, "head_tilt_joint": 0.75,
-                  "l_gripper_finger_joint": 0.05, "r_gripper_finger_joint": 0.05}
+SCENARIO_FIXED = {
+    "head_pan_joint": 0.0,
+    "head_tilt_joint": 0.75,
+    "l_gripper_finger_joint": 0.05,
+    "r_gripper_finger_joint": 0.05,
+}
 
 # The fetch_ros joint table (docs/fetch.md), written out again here so the test does not trust
 # our URDF: (origin xyz in the parent, axis, kind) with kind R(evolute), P(rismatic), F(ixed).
@@ -89,8 +93,16 @@ def test_fetch_model_shape(fetch):
     assert fetch.geometry.ngeoms == S
     assert all(isinstance(g.geometry, coal.Sphere) for g in fetch.geometry.geometryObjects)
     assert np.allclose([g.geometry.radius for g in fetch.geometry.geometryObjects], fetch.sphere_radii)
-    for link in ("base_link", "torso_lift_link", "head_pan_link", "head_tilt_link", "gripper_link",
-                 "l_gripper_finger_link", "r_gripper_finger_link", "upperarm_roll_link"):
+    for link in (
+        "base_link",
+        "torso_lift_link",
+        "head_pan_link",
+        "head_tilt_link",
+        "gripper_link",
+        "l_gripper_finger_link",
+        "r_gripper_finger_link",
+        "upperarm_roll_link",
+    ):
         assert link in fetch.sphere_links
 
 
@@ -173,8 +185,13 @@ def test_sphere_jacobians_match_finite_differences(fetch, configs):
     assert np.allclose(c, fetch.sphere_centers(configs))
     eps = 1e-6
     for n, q in enumerate(configs[:4]):
-        fd = np.stack([(fetch.sphere_centers(q + eps * e)[0] - fetch.sphere_centers(q - eps * e)[0]) / (2 * eps)
-                       for e in np.eye(fetch.dof)], axis=-1)
+        fd = np.stack(
+            [
+                (fetch.sphere_centers(q + eps * e)[0] - fetch.sphere_centers(q - eps * e)[0]) / (2 * eps)
+                for e in np.eye(fetch.dof)
+            ],
+            axis=-1,
+        )
         assert np.allclose(J[n], fd, atol=1e-7)
     base = [s for s, link in enumerate(fetch.sphere_links) if link == "base_link"]
     assert np.allclose(J[:, base], 0.0)  # nothing moves the base
@@ -207,7 +224,11 @@ def test_self_pairs_exclude_adjacent_and_same_links(fetch):
     assert not pairs & adjacent
     assert (fetch.self_pairs[:, 0] < fetch.self_pairs[:, 1]).all()
     # the arm can hit the torso, the base and the head: those pairs are checked
-    for a, b in (("torso_lift_link", "gripper_link"), ("base_link", "wrist_flex_link"), ("head_pan_link", "forearm_roll_link")):
+    for a, b in (
+        ("torso_lift_link", "gripper_link"),
+        ("base_link", "wrist_flex_link"),
+        ("head_pan_link", "forearm_roll_link"),
+    ):
         assert frozenset((a, b)) in pairs
     assert frozenset(("shoulder_pan_link", "shoulder_lift_link")) not in pairs
 
@@ -239,8 +260,15 @@ def test_bad_specs_are_one_line_errors():
 
 
 def test_planning_joints_subset_and_order():
-    arm = ["wrist_roll_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
-           "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint"]
+    arm = [
+        "wrist_roll_joint",
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "upperarm_roll_joint",
+        "elbow_flex_joint",
+        "forearm_roll_joint",
+        "wrist_flex_joint",
+    ]
     robot = load_fetch(RobotSpec(planning_joints=arm, fixed_joints={"torso_lift_joint": 0.2}))
     assert robot.dof == 7 and robot.joint_names == arm
     q = np.array([0.3, 0.1, -0.2, 0.4, 0.5, -0.6, 0.7])
@@ -260,6 +288,7 @@ def test_robot_pickles_as_its_spec(fetch):
 
 
 # ----- against the real Fetch meshes (rtb-data wheel, CC BY-NC-SA: never committed) ------------
+
 
 def _rtb_fetch() -> Path | None:
     spec = importlib.util.find_spec("rtbdata")
@@ -289,7 +318,10 @@ def _collision_meshes(urdf: Path) -> dict[str, tuple[Path, pin.SE3]]:
 
 @needs_rtb
 def test_spheres_enclose_the_real_meshes(fetch):
-    meshes = {**_collision_meshes(RTB / "robots" / "fetch.urdf"), **_collision_meshes(RTB / "robots" / "fetch_camera.urdf")}
+    meshes = {
+        **_collision_meshes(RTB / "robots" / "fetch.urdf"),
+        **_collision_meshes(RTB / "robots" / "fetch_camera.urdf"),
+    }
     q = FETCH_TUCK
     centers = fetch.sphere_centers(q)[0]
     loader = coal.MeshLoader()
@@ -300,7 +332,9 @@ def test_spheres_enclose_the_real_meshes(fetch):
         world = pin.SE3(fetch.fk(q, link)) * origin
         v = vertices @ world.rotation.T + world.translation
         idx = [s for s, name in enumerate(fetch.sphere_links) if name == link]
-        inside = (np.linalg.norm(v[:, None] - centers[idx][None], axis=-1) <= fetch.sphere_radii[idx] + 1e-6).any(axis=1)
+        inside = (np.linalg.norm(v[:, None] - centers[idx][None], axis=-1) <= fetch.sphere_radii[idx] + 1e-6).any(
+            axis=1
+        )
         assert inside.mean() >= 0.99, f"{link}: {100 * inside.mean():.1f} % of its mesh vertices inside its spheres"
         checked += 1
     assert checked == 15
@@ -314,7 +348,7 @@ def test_fk_matches_the_fetch_ros_urdf(fetch, configs):
         qa = pin.neutral(arm)
         for name, v in zip(fetch.joint_names, q):
             j = arm.joints[arm.getJointId(name)]
-            qa[j.idx_q:j.idx_q + j.nq] = [np.cos(v), np.sin(v)] if j.nq == 2 else [v]
+            qa[j.idx_q : j.idx_q + j.nq] = [np.cos(v), np.sin(v)] if j.nq == 2 else [v]
         data = arm.createData()
         pin.framesForwardKinematics(arm, data, qa)
         for link in ("gripper_link", "wrist_flex_link", "r_gripper_finger_link", "torso_fixed_link"):
@@ -322,16 +356,21 @@ def test_fk_matches_the_fetch_ros_urdf(fetch, configs):
             ours = fetch.fk(q, link)
             if link.endswith("finger_link"):  # theirs is welded shut, ours open by 5 cm along +y
                 ours[:3, 3] -= ours[:3, 1] * SCENARIO_FIXED["r_gripper_finger_joint"]
-            assert np.allclose(ours[:3, 3], theirs[:3, 3], atol=1e-3) and np.allclose(ours[:3, :3], theirs[:3, :3], atol=1e-3)
+            assert np.allclose(ours[:3, 3], theirs[:3, 3], atol=1e-3) and np.allclose(
+                ours[:3, :3], theirs[:3, :3], atol=1e-3
+            )
         qh = pin.neutral(head)
         qh[head.joints[head.getJointId("torso_lift_joint")].idx_q] = q[0]
         qh[head.joints[head.getJointId("head_tilt_joint")].idx_q] = SCENARIO_FIXED["head_tilt_joint"]
         hdata = head.createData()
         pin.framesForwardKinematics(head, hdata, qh)
-        assert np.allclose(fetch.fk(q, "head_camera_link"), hdata.oMf[head.getFrameId("head_camera_link")].homogeneous, atol=1e-3)
+        assert np.allclose(
+            fetch.fk(q, "head_camera_link"), hdata.oMf[head.getFrameId("head_camera_link")].homogeneous, atol=1e-3
+        )
 
 
 # ----- Panda (example-robot-data wheel) ----------------------------------------------------------
+
 
 def _have_panda() -> bool:
     try:
@@ -356,7 +395,9 @@ def test_panda():
     assert q is not None and np.linalg.norm(panda.fk(q)[:3, 3] - target[:3, 3]) <= 1e-3
     c, J = panda.sphere_centers_and_jacobians(ready)
     e = np.eye(7)[3] * 1e-6
-    assert np.allclose(J[0, :, :, 3], (panda.sphere_centers(ready + e)[0] - panda.sphere_centers(ready - e)[0]) / 2e-6, atol=1e-7)
+    assert np.allclose(
+        J[0, :, :, 3], (panda.sphere_centers(ready + e)[0] - panda.sphere_centers(ready - e)[0]) / 2e-6, atol=1e-7
+    )
     # the chains of spheres enclose the capsules of the URDF
     urdf, _ = robot_module.panda_files()
     model = pin.buildModelFromUrdf(str(urdf))
@@ -397,7 +438,8 @@ def test_fetch_twins_share_the_end_effector_pose_and_lie_in_the_limits():
     # upper-arm roll / elbow flex / forearm roll and forearm roll / wrist flex / wrist roll
     assert [tuple(names[i] for i in t) for t in robot.wrist_flips] == [
         ("upperarm_roll_joint", "elbow_flex_joint", "forearm_roll_joint"),
-        ("forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")]
+        ("forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint"),
+    ]
     rng = np.random.default_rng(4)
     for _ in range(5):
         q = robot.random_configuration(rng)

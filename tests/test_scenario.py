@@ -120,12 +120,22 @@ def test_the_defaults_are_preset_blind_and_preset_paper_is_the_papers_protocol(t
 
     blind = load_scenario(FETCH)  # fetch_box writes none of them: the defaults are what it was tuned to
     assert blind.preset == "blind" and blind.roadmap == RoadmapSpec()
-    assert (blind.roadmap.demos, blind.roadmap.vet, blind.roadmap.register_demos, blind.roadmap.connect_k) == (80, True, True, 12)
+    assert (blind.roadmap.demos, blind.roadmap.vet, blind.roadmap.register_demos, blind.roadmap.connect_k) == (
+        80,
+        True,
+        True,
+        12,
+    )
     assert (BIRL.Options().bound, BIRL.Options().step, BIRL.Options().contradicted_cost) == (0.1, 0.02, 100.0)
     assert TrajOpt.Options().init_ik == "chain"
 
     paper = load_scenario(FETCH, preset="paper")
-    assert (paper.roadmap.demos, paper.roadmap.vet, paper.roadmap.register_demos, paper.roadmap.connect_k) == (10, False, False, 4)
+    assert (paper.roadmap.demos, paper.roadmap.vet, paper.roadmap.register_demos, paper.roadmap.connect_k) == (
+        10,
+        False,
+        False,
+        4,
+    )
     birl = resolved_options(paper, "blind")["learners"]["options"]
     assert (birl["bound"], birl["step"], birl["contradicted_cost"]) == (1.0, 0.2, 0.0)
     assert resolved_options(paper, "blind+")["learners"]["options"]["bad_edge_cost"] == 100.0  # the method's own
@@ -133,7 +143,12 @@ def test_the_defaults_are_preset_blind_and_preset_paper_is_the_papers_protocol(t
     assert resolved_options(blind, "blind")["learners"]["options"]["bound"] == 0.1
 
     # what the file writes wins over the preset; a dump read back is the same scenario
-    data = {**fetch_data(), "preset": "paper", "roadmap": {"demos": 20}, "learner": {"name": "birl", "options": {"bound": 0.5}}}
+    data = {
+        **fetch_data(),
+        "preset": "paper",
+        "roadmap": {"demos": 20},
+        "learner": {"name": "birl", "options": {"bound": 0.5}},
+    }
     own = load_scenario(write(tmp_path, data))
     assert own.roadmap.demos == 20 and own.roadmap.vet is False
     assert resolved_options(own, "blind")["learners"]["options"]["bound"] == 0.5
@@ -146,8 +161,12 @@ def test_an_unknown_preset_is_one_line(tmp_path):
     import subprocess
     import sys
 
-    result = subprocess.run([sys.executable, "-m", "blind_cli.cli", "solve", "fetch_box", "--preset", "fast"],
-                            capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-m", "blind_cli.cli", "solve", "fetch_box", "--preset", "fast"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 2 and result.stderr == "error: --preset fast: not a preset (presets: blind, paper)\n"
     _, errors = scenario_errors(write(tmp_path, {**fetch_data(), "preset": "fast"}))
     assert len(errors) == 1 and errors[0].endswith("preset: Input should be 'blind' or 'paper' (got 'fast')")

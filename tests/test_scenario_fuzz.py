@@ -42,9 +42,11 @@ ODD_NUMBERS = [math.nan, math.inf, -math.inf, 0.0, -0.0, 1e-300, -1e-300, 1e-9, 
 ODD_INTEGERS = [0, -1, 1, 2**31, 2**63, -(2**63), 10**30]
 ODD_STRINGS = ["", " ", "../../x", "a" * 300, "nul\x00byte", "ünïcode", "[red]markup[/]", "1e3", "null"]
 json_scalars = st.one_of(st.none(), st.booleans(), st.integers(), st.floats(), st.text(max_size=12))
-any_json = st.recursive(json_scalars, lambda inner: st.one_of(st.lists(inner, max_size=4),
-                                                             st.dictionaries(st.text(max_size=8), inner, max_size=3)),
-                        max_leaves=8)
+any_json = st.recursive(
+    json_scalars,
+    lambda inner: st.one_of(st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=8), inner, max_size=3)),
+    max_leaves=8,
+)
 
 
 def resolve(node: dict, defs: dict) -> dict:
@@ -78,22 +80,41 @@ def values(node: dict, defs: dict, wild: bool = True, depth: int = 0) -> st.Sear
     if kind == "number":
         lo = node.get("minimum", node.get("exclusiveMinimum"))
         hi = node.get("maximum", node.get("exclusiveMaximum"))
-        inside = st.floats(min_value=lo, max_value=hi, allow_nan=False, allow_infinity=False,
-                           exclude_min="exclusiveMinimum" in node, exclude_max="exclusiveMaximum" in node)
+        inside = st.floats(
+            min_value=lo,
+            max_value=hi,
+            allow_nan=False,
+            allow_infinity=False,
+            exclude_min="exclusiveMinimum" in node,
+            exclude_max="exclusiveMaximum" in node,
+        )
         on = [b for b in (node.get("minimum"), node.get("maximum")) if b is not None]
-        typed = st.one_of(inside, st.sampled_from(edges(node, False) + ODD_NUMBERS), st.floats()) if wild else \
-            st.one_of(inside, *([st.sampled_from(on)] if on else []))
+        typed = (
+            st.one_of(inside, st.sampled_from(edges(node, False) + ODD_NUMBERS), st.floats())
+            if wild
+            else st.one_of(inside, *([st.sampled_from(on)] if on else []))
+        )
     elif kind == "integer":
         lo = node.get("minimum", node["exclusiveMinimum"] + 1 if "exclusiveMinimum" in node else None)
         hi = node.get("maximum", node["exclusiveMaximum"] - 1 if "exclusiveMaximum" in node else None)
         inside = st.integers(min_value=lo, max_value=hi)
         on = [b for b in (lo, hi) if b is not None]
-        typed = st.one_of(inside, st.sampled_from(edges(node, True) + ODD_INTEGERS),
-                          st.sampled_from([float(v) for v in edges(node, True)] or [1.0])) if wild else \
-            st.one_of(inside, *([st.sampled_from(on)] if on else []))
+        typed = (
+            st.one_of(
+                inside,
+                st.sampled_from(edges(node, True) + ODD_INTEGERS),
+                st.sampled_from([float(v) for v in edges(node, True)] or [1.0]),
+            )
+            if wild
+            else st.one_of(inside, *([st.sampled_from(on)] if on else []))
+        )
     elif kind == "string":
         pattern = [st.from_regex(node["pattern"], fullmatch=True)] if "pattern" in node else []
-        typed = st.one_of(st.text(max_size=20), st.sampled_from(ODD_STRINGS), *pattern) if wild or not pattern else pattern[0]
+        typed = (
+            st.one_of(st.text(max_size=20), st.sampled_from(ODD_STRINGS), *pattern)
+            if wild or not pattern
+            else pattern[0]
+        )
     elif kind == "boolean":
         typed = st.one_of(st.booleans(), st.sampled_from([0, 1, "yes", "maybe"])) if wild else st.booleans()
     elif kind == "array":
@@ -121,6 +142,7 @@ def values(node: dict, defs: dict, wild: bool = True, depth: int = 0) -> st.Sear
 
 
 # ---------------------------------------------------------------------------- where values go
+
 
 def leaves(node: dict, defs: dict, doc, path: tuple = ()) -> list[tuple[tuple, dict, dict]]:
     """(path, schema node, defs) of every setting, descending into the sections and into the
@@ -177,6 +199,7 @@ def scenario_documents(draw):
 
 # ---------------------------------------------------------------------------- the worker under a cap
 
+
 class Worker:
     def __init__(self):
         self.proc = None
@@ -186,9 +209,14 @@ class Worker:
             resource.setrlimit(resource.RLIMIT_AS, (ADDRESS_SPACE, ADDRESS_SPACE))
 
         env = {**os.environ, "BLIND_MEMORY_LIMIT": MEMORY_LIMIT, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
-        self.proc = subprocess.Popen([sys.executable, str(Path(__file__).with_name("scenario_fuzz_worker.py"))],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
-                                     preexec_fn=cap)
+        self.proc = subprocess.Popen(
+            [sys.executable, str(Path(__file__).with_name("scenario_fuzz_worker.py"))],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            env=env,
+            preexec_fn=cap,
+        )
 
     def ask(self, path: Path, out: Path) -> dict | None:
         """The worker's answer, or None if it took longer than DEADLINE (the worker is then replaced)."""
@@ -231,8 +259,13 @@ def check_command(name: str, result: dict, path: Path, changed) -> None:
     assert "Traceback" not in result["stderr"], f"{where}: {result['stderr']}"
 
 
-@settings(max_examples=EXAMPLES, deadline=None, derandomize=not os.environ.get("BLIND_FUZZ_RANDOM"), database=None,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    derandomize=not os.environ.get("BLIND_FUZZ_RANDOM"),
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
+)
 @given(case=scenario_documents())
 def test_any_scenario_file_validates_and_inspects_or_fails_in_one_line(case, worker, tmp_path_factory):
     doc, changed = case

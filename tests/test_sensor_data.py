@@ -18,9 +18,13 @@ from blind_cli.world.sensor import BODY_TO_OPTICAL, SensedMap, camera_rays, dept
 
 
 def same_map(a: SensedMap, b: SensedMap) -> bool:
-    return (a.resolution == b.resolution and np.array_equal(a.grid_origin, b.grid_origin)
-            and np.array_equal(a.grid, b.grid) and np.allclose(a.boxes.centers, b.boxes.centers)
-            and np.allclose(a.boxes.half, b.boxes.half))
+    return (
+        a.resolution == b.resolution
+        and np.array_equal(a.grid_origin, b.grid_origin)
+        and np.array_equal(a.grid, b.grid)
+        and np.allclose(a.boxes.centers, b.boxes.centers)
+        and np.allclose(a.boxes.half, b.boxes.half)
+    )
 
 
 @pytest.fixture(scope="module")
@@ -64,8 +68,17 @@ def test_a_depth_image_with_intrinsics_and_pose_gives_sense_s_map(scenario, view
 
     mm = np.where(np.isfinite(depth), np.round(depth * 1000), 0).astype(np.uint16)
     Image.fromarray(mm).save(tmp_path / "depth.png")
-    sc = _scenario_with(tmp_path, {"type": "depth", "file": "depth.png", "depth_scale": 0.001, "intrinsics": list(K),
-                                   "camera_pose": optical.tolist(), "resolution": 0.04})
+    sc = _scenario_with(
+        tmp_path,
+        {
+            "type": "depth",
+            "file": "depth.png",
+            "depth_scale": 0.001,
+            "intrinsics": list(K),
+            "camera_pose": optical.tolist(),
+            "resolution": 0.04,
+        },
+    )
     from blind_cli.world.sensor import recorded_map
 
     png = recorded_map(sc)
@@ -74,8 +87,10 @@ def test_a_depth_image_with_intrinsics_and_pose_gives_sense_s_map(scenario, view
 
 
 def write_ply(path, points, binary: bool):
-    header = f"ply\nformat {'binary_little_endian' if binary else 'ascii'} 1.0\nelement vertex {len(points)}\n" \
-             "property float x\nproperty float y\nproperty float z\nproperty uchar intensity\nend_header\n"
+    header = (
+        f"ply\nformat {'binary_little_endian' if binary else 'ascii'} 1.0\nelement vertex {len(points)}\n"
+        "property float x\nproperty float y\nproperty float z\nproperty uchar intensity\nend_header\n"
+    )
     with open(path, "wb") as f:
         f.write(header.encode())
         if binary:
@@ -87,9 +102,11 @@ def write_ply(path, points, binary: bool):
 
 
 def write_pcd(path, points, binary: bool):
-    header = (f"# .PCD v0.7\nVERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
-              f"WIDTH {len(points)}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {len(points)}\n"
-              f"DATA {'binary' if binary else 'ascii'}\n")
+    header = (
+        f"# .PCD v0.7\nVERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
+        f"WIDTH {len(points)}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {len(points)}\n"
+        f"DATA {'binary' if binary else 'ascii'}\n"
+    )
     with open(path, "wb") as f:
         f.write(header.encode())
         if binary:
@@ -126,8 +143,9 @@ def test_a_scenario_plans_on_a_recorded_point_cloud(scenario, robot, view, tmp_p
     scene, pose, sensed = view
     points = depth_readings(scenario.sensor, pose, scene.sensed)
     write_ply(tmp_path / "cloud.ply", points, binary=True)
-    sc = _scenario_with(tmp_path, {"type": "pointcloud", "file": "cloud.ply", "origin": pose[:3, 3].tolist()},
-                        variation={})
+    sc = _scenario_with(
+        tmp_path, {"type": "pointcloud", "file": "cloud.ply", "origin": pose[:3, 3].tolist()}, variation={}
+    )
     problem = sample_problem(sc, robot, 0)
     assert np.sum(problem.planning.sensed.is_occupied(sensed.occupied)) >= 0.99 * len(sensed.occupied)
     assert sample_problem(sc, robot, 1).planning.sensed is problem.planning.sensed  # read once
@@ -138,7 +156,11 @@ def test_octomap_files_round_trip(tmp_path, view):
     tree = octomap.OcTree(sensed.resolution)
     tree.insertPointCloud(np.ascontiguousarray(sensed.hits), pose[:3, 3].copy(), maxrange=-1.0)
     for name in ("map.bt", "map.ot"):
-        ok = tree.writeBinary(str(tmp_path / name).encode()) if name.endswith(".bt") else tree.write(str(tmp_path / name).encode())
+        ok = (
+            tree.writeBinary(str(tmp_path / name).encode())
+            if name.endswith(".bt")
+            else tree.write(str(tmp_path / name).encode())
+        )
         assert ok
         assert same_map(SensedMap.from_octree(tmp_path / name), sensed)
 
@@ -165,12 +187,16 @@ def test_bad_data_is_one_error_line(tmp_path):
     (tmp_path / "junk.bt").write_text("junk")
     with pytest.raises(BlindError, match="not an OctoMap"):
         SensedMap.from_octree(tmp_path / "junk.bt")
-    (tmp_path / "short.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 9\n"
-                                         b"property float x\nproperty float y\nproperty float z\nend_header\n\0\0")
+    (tmp_path / "short.ply").write_bytes(
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 9\n"
+        b"property float x\nproperty float y\nproperty float z\nend_header\n\0\0"
+    )
     with pytest.raises(BlindError, match="truncated"):
         read_points(tmp_path / "short.ply")
-    (tmp_path / "odd.ply").write_text("ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\n"
-                                      "property float y\nproperty float z\nend_header\n1 2 3\n")
+    (tmp_path / "odd.ply").write_text(
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\n"
+        "property float y\nproperty float z\nend_header\n1 2 3\n"
+    )
     with pytest.raises(BlindError, match="PLY property 'x' has type 'float128'; expected one of char"):
         read_points(tmp_path / "odd.ply")  # was "cannot read the point cloud: 'float128'"
     (tmp_path / "nosize.pcd").write_text("FIELDS x y z\nTYPE F F F\nPOINTS 1\nDATA ascii\n1 2 3\n")
@@ -178,12 +204,22 @@ def test_bad_data_is_one_error_line(tmp_path):
         read_points(tmp_path / "nosize.pcd")  # was "cannot read the point cloud: 'SIZE'"
 
 
-@pytest.mark.parametrize("sensor, message", [
-    ({"type": "pointcloud", "file": "nan.npy", "origin": [0, 0, 1]}, "points are NaN or infinite"),
-    ({"type": "pointcloud", "file": "missing.ply", "origin": [0, 0, 1]}, "not found"),
-    ({"type": "depth", "file": "d.npy", "intrinsics": [100, 100, 2, 2],
-      "camera_pose": [[1, 0.2, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}, "sensor.camera_pose"),
-])
+@pytest.mark.parametrize(
+    "sensor, message",
+    [
+        ({"type": "pointcloud", "file": "nan.npy", "origin": [0, 0, 1]}, "points are NaN or infinite"),
+        ({"type": "pointcloud", "file": "missing.ply", "origin": [0, 0, 1]}, "not found"),
+        (
+            {
+                "type": "depth",
+                "file": "d.npy",
+                "intrinsics": [100, 100, 2, 2],
+                "camera_pose": [[1, 0.2, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+            },
+            "sensor.camera_pose",
+        ),
+    ],
+)
 def test_bad_sensor_data_through_the_cli_is_one_line_and_exit_2(tmp_path, sensor, message):
     cloud = np.ones((5, 3))
     cloud[2] = np.nan
@@ -192,7 +228,11 @@ def test_bad_sensor_data_through_the_cli_is_one_line_and_exit_2(tmp_path, sensor
     _write = yaml.safe_load(resolve_scenario("fetch_box").read_text())
     _write["sensor"] = sensor
     (tmp_path / "s.yaml").write_text(yaml.safe_dump(_write))
-    proc = subprocess.run([sys.executable, "-m", "blind_cli.cli", "inspect", str(tmp_path / "s.yaml"), "-o", str(tmp_path)],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "blind_cli.cli", "inspect", str(tmp_path / "s.yaml"), "-o", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr and proc.stderr.strip().count("\n") == 0 and "Traceback" not in proc.stderr

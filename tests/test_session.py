@@ -45,8 +45,17 @@ def problem_with_rejection(tiny):
     for seed in test_seeds(sc, 8):
         problem = sample_problem(sc, robot, int(seed))
         m = build_method(sc, "p-blind")
-        episode = solve(problem, m.planner, build_critic(sc), 3, EpisodeStreams.of(seed, "p-blind"), roadmap=roadmap,
-                        learner=m.learner, roadmap_spec=sc.roadmap, method="p-blind")
+        episode = solve(
+            problem,
+            m.planner,
+            build_critic(sc),
+            3,
+            EpisodeStreams.of(seed, "p-blind"),
+            roadmap=roadmap,
+            learner=m.learner,
+            roadmap_spec=sc.roadmap,
+            method="p-blind",
+        )
         if len(episode.queries) >= 2:
             return sc, roadmap, problem, episode
     pytest.skip("no test problem among the first 8 rejected its first query")
@@ -92,8 +101,9 @@ def test_birl_recalls_the_evidence(problem_with_rejection):
     costs = learner.reset(g, np.random.default_rng(0))
     assert learner.recalled == len(episode.queries)
     edges = np.concatenate([q.guidance.edges for q in episode.queries])
-    good = np.concatenate([upstream_blame(g, q.guidance.edges, edge_labels(q.guidance, q.critique.labels()))
-                           for q in episode.queries])
+    good = np.concatenate(
+        [upstream_blame(g, q.guidance.edges, edge_labels(q.guidance, q.critique.labels())) for q in episode.queries]
+    )
     evidence = Evidence.build(g, edges, good)
     assert inner.stats["labels"] == int(evidence.counts.sum()) > 0
     assert not optimal_bad_actions(g, costs[g.dp.perm][:, None], evidence).any()
@@ -138,8 +148,12 @@ def _outcomes(directory: Path) -> dict:
     out = {}
     for m in METHODS.split(","):
         for row in _journal(directory, m):
-            out[(m, row["seed"])] = (row["success"], row["queries"], row["error"],
-                                     [(q["accepted"], q["labels"], q["critique"]["roadmap_vertices"]) for q in row["query_rows"]])
+            out[(m, row["seed"])] = (
+                row["success"],
+                row["queries"],
+                row["error"],
+                [(q["accepted"], q["labels"], q["critique"]["roadmap_vertices"]) for q in row["query_rows"]],
+            )
     return out
 
 
@@ -197,7 +211,7 @@ def test_edge_prior_prefers_edges_labelled_good(problem_with_rejection):
     sc, roadmap, problem, episode = problem_with_rejection
     g = connect(roadmap, problem.planning, sc.roadmap)
     memory = _memory(episode.queries[:1])
-    (edges, good, _), = memory.on(g)
+    ((edges, good, _),) = memory.on(g)
     prior = edge_prior(g, memory.on(g), 0.5)
     assert np.allclose(np.delete(prior, edges), 0.5 * np.log(2.0))
     np.testing.assert_allclose(prior[edges], np.where(good, -0.5 * np.log(2 / 3), -0.5 * np.log(1 / 3)))
@@ -206,8 +220,10 @@ def test_edge_prior_prefers_edges_labelled_good(problem_with_rejection):
     np.testing.assert_allclose(base_costs(g), g.edge_lengths + prior)
 
 
-@pytest.mark.parametrize("text, expected", [("evidence", "evidence"), ("prior=0.5", "prior=0.5"), ("none", "none"),
-                                            ("evidence, prior=1", "evidence,prior=1")])
+@pytest.mark.parametrize(
+    "text, expected",
+    [("evidence", "evidence"), ("prior=0.5", "prior=0.5"), ("none", "none"), ("evidence, prior=1", "evidence,prior=1")],
+)
 def test_carry_options(text, expected):
     from blind_cli.session import Carry
 

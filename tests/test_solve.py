@@ -28,7 +28,17 @@ def run_solve(tmp_path, *args):
 
 def check_record(record, max_queries):
     assert 1 <= record["n_queries"] == len(record["queries"]) <= max_queries
-    for key in ("scenario", "method", "seed", "success", "joint_names", "true_scene", "start", "goal", "final_trajectory"):
+    for key in (
+        "scenario",
+        "method",
+        "seed",
+        "success",
+        "joint_names",
+        "true_scene",
+        "start",
+        "goal",
+        "final_trajectory",
+    ):
         assert key in record
     assert {"type", "size", "position", "quaternion_xyzw"} <= set(record["true_scene"][0])
     for i, q in enumerate(record["queries"]):
@@ -51,8 +61,9 @@ def test_solve_blind_with_the_oracle_writes_the_episode_and_repeats_itself(tmp_p
 
 
 def test_solve_with_a_third_party_critic(tmp_path):
-    _, record = run_solve(tmp_path, "fetch_box", "--critic", "noisy-oracle", "--method", "p-trajopt",
-                          "--seed", "1", "--max-queries", "2")
+    _, record = run_solve(
+        tmp_path, "fetch_box", "--critic", "noisy-oracle", "--method", "p-trajopt", "--seed", "1", "--max-queries", "2"
+    )
     assert 1 <= record["n_queries"] <= 2 and record["queries"][0]["guidance"] is None
 
 
@@ -72,13 +83,15 @@ def test_accepted_trajectory_is_free_of_the_true_scene(open_scene, robot):
     accepted = 0
     for seed in (0, 1, 2):
         problem = sample_problem(open_scene, robot, seed)
-        episode = solve(problem, method.planner, critic, 3, EpisodeStreams.split(np.random.default_rng(seed)),
-                        method="p-trajopt")
+        episode = solve(
+            problem, method.planner, critic, 3, EpisodeStreams.split(np.random.default_rng(seed)), method="p-trajopt"
+        )
         if episode.success:
             accepted += 1
             # checked again with the numpy sphere model: independent of the oracle's coal code
-            ok, clearance = path_is_free(robot, episode.final_trajectory, Boxes.from_obstacles(problem.scene.obstacles),
-                                         0.0, 0.01, 0.005)
+            ok, clearance = path_is_free(
+                robot, episode.final_trajectory, Boxes.from_obstacles(problem.scene.obstacles), 0.0, 0.01, 0.005
+            )
             assert ok, clearance.min()
     assert accepted >= 1
 
@@ -92,10 +105,13 @@ def test_plan_is_query_1_of_solve(tmp_path, robot):
     problem = sample_problem(sc, robot, 3)
     demo = np.linspace(problem.start, problem.goal, 12)
     # made up in no scene: fetch_box registers demos, these have no frame and stay put
-    rm = Roadmap.from_demos([demo, demo + 0.01], robot, RoadmapSpec(keyposes=5, k=1),
-                            metadata={"demo_frames": [None, None]}).save(tmp_path / "rm.npz")
+    rm = Roadmap.from_demos(
+        [demo, demo + 0.01], robot, RoadmapSpec(keyposes=5, k=1), metadata={"demo_frames": [None, None]}
+    ).save(tmp_path / "rm.npz")
     for method, extra in (("blind", ["--roadmap", str(rm)]), ("r-blind", ["--roadmap", str(rm)]), ("p-trajopt", [])):
-        _, episode = run_solve(tmp_path / method, "fetch_box", "--seed", "3", "--max-queries", "1", "-m", method, *extra)
+        _, episode = run_solve(
+            tmp_path / method, "fetch_box", "--seed", "3", "--max-queries", "1", "-m", method, *extra
+        )
         out = tmp_path / method / "plan"
         result = runner.invoke(app, ["plan", "fetch_box", "--seed", "3", "-m", method, "-o", str(out), *extra])
         assert result.exit_code == 0, result.output

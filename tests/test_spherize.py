@@ -67,7 +67,11 @@ def test_the_spheres_hold_every_vertex_and_stick_out_at_most_the_tolerance(wrist
     c = spherize.coverage(meshes["wrist_3_link"], fit.centers, fit.radii)
     assert c.enclosed == 1.0
     assert c.protrusion.max() <= 0.01 + 2e-3  # the bound, up to rounding and the surface between samples
-    few = spherize.fit_link("wrist_3_link", meshes["wrist_3_link"], spherize.Options(max_spheres=3, tolerance=0.001, samples=800, medial=500))
+    few = spherize.fit_link(
+        "wrist_3_link",
+        meshes["wrist_3_link"],
+        spherize.Options(max_spheres=3, tolerance=0.001, samples=800, medial=500),
+    )
     assert len(few.radii) <= 3 and few.tolerance > 0.01  # capped: the tolerance grew instead
     assert spherize.coverage(meshes["wrist_3_link"], few.centers, few.radii).enclosed == 1.0
 
@@ -86,15 +90,24 @@ def test_the_command_makes_a_urdf_the_planner_loads(wrist, tmp_path):
     assert "<mesh" not in out.read_text().split("wrist_3_link", 1)[1].split("</link>", 1)[0]
 
 
-@pytest.mark.parametrize("urdf, message", [
-    ('<robot name="a"><link name="l"><collision><geometry><mesh filename="gone.stl"/></geometry></collision></link></robot>',
-     "mesh file not found"),
-    ('<robot name="a"><link name="l"', "does not parse as XML"),
-    ('<robot name="a"><link name="l"><collision><geometry><box size="1 1 1"/></geometry></collision></link></robot>',
-     "no link has mesh collision geometry"),
-    ('<robot name="a"><link name="l"><collision><geometry><mesh filename="bad.stl"/></geometry></collision></link></robot>',
-     "bad.stl"),
-])
+@pytest.mark.parametrize(
+    "urdf, message",
+    [
+        (
+            '<robot name="a"><link name="l"><collision><geometry><mesh filename="gone.stl"/></geometry></collision></link></robot>',
+            "mesh file not found",
+        ),
+        ('<robot name="a"><link name="l"', "does not parse as XML"),
+        (
+            '<robot name="a"><link name="l"><collision><geometry><box size="1 1 1"/></geometry></collision></link></robot>',
+            "no link has mesh collision geometry",
+        ),
+        (
+            '<robot name="a"><link name="l"><collision><geometry><mesh filename="bad.stl"/></geometry></collision></link></robot>',
+            "bad.stl",
+        ),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(tmp_path, urdf, message):
     (tmp_path / "a.urdf").write_text(urdf)
     (tmp_path / "bad.stl").write_text("solid nothing\nendsolid nothing\n")

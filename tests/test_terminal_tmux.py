@@ -30,8 +30,9 @@ class Pane:
         subprocess.run(self.base + ["new-session", "-d", "-s", "person", "-x", "200", "-y", "80", command], check=True)
 
     def screen(self) -> str:
-        out = subprocess.run(self.base + ["capture-pane", "-p", "-J", "-S", "-3000", "-t", "person"],
-                             capture_output=True, text=True)
+        out = subprocess.run(
+            self.base + ["capture-pane", "-p", "-J", "-S", "-3000", "-t", "person"], capture_output=True, text=True
+        )
         return out.stdout
 
     def wait_for(self, pattern: str, timeout: float, after: int = 0) -> re.Match:
@@ -60,8 +61,10 @@ def test_a_person_answers_blind_solve_in_a_real_terminal(tmp_path):
     out = tmp_path / "run"
     blind = Path(sys.executable).parent / "blind"
     env = f"-u COLUMNS -u LINES BLIND_CACHE={shlex.quote(os.environ['BLIND_CACHE'])}"  # the pane's own size
-    command = (f"env {env} {shlex.quote(str(blind))} solve {shlex.quote(str(scenario))} --seed 0 -q 2 --participant p01 "
-               f"-o {shlex.quote(str(out))}; echo EXIT=$?; sleep 600")
+    command = (
+        f"env {env} {shlex.quote(str(blind))} solve {shlex.quote(str(scenario))} --seed 0 -q 2 --participant p01 "
+        f"-o {shlex.quote(str(out))}; echo EXIT=$?; sleep 600"
+    )
     pane = Pane(command, f"blind-test-{os.getpid()}")
     try:
         # the roadmap (vetted by the oracle, not by the person) may be built first: minutes
@@ -69,7 +72,7 @@ def test_a_person_answers_blind_solve_in_a_real_terminal(tmp_path):
         screen = pane.screen()
         assert "stdin is not a TTY" not in screen
         assert re.search(r"wrote file:///\S+problem0-query1\.html", screen)  # a clickable link, not a bare path
-        rows = [int(k) for k in re.findall(r"^\s*(\d+)\s+\d+-\d+\s", screen[:first.start()], re.M)]
+        rows = [int(k) for k in re.findall(r"^\s*(\d+)\s+\d+-\d+\s", screen[: first.start()], re.M)]
         n = len(rows)
         assert rows == list(range(1, n + 1)) and n >= 2
         pane.type("n")

@@ -43,7 +43,8 @@ def test_ompl_stops_when_the_budget_is_spent_and_says_so():
     spent = GuidedOMPL(GuidedOMPL.Options(timeout=3.0)).plan(pb, None, np.random.default_rng(1), budget=TimeBudget(0.0))
     assert spent.status == PlanResult.TIMEOUT and spent.waypoints.shape == (11, pb.robot.dof)
     t0 = time.perf_counter()
-    short = GuidedOMPL(GuidedOMPL.Options(timeout=30.0)).plan(pb, None, np.random.default_rng(1),
-                                                              budget=TimeBudget(0.5))
+    short = GuidedOMPL(GuidedOMPL.Options(timeout=30.0)).plan(
+        pb, None, np.random.default_rng(1), budget=TimeBudget(0.5)
+    )
     assert time.perf_counter() - t0 < 10.0  # bounded by the budget (generously: the machine is shared)
     assert short.status in (PlanResult.CONVERGED, PlanResult.COLLISION, PlanResult.TIMEOUT)

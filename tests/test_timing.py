@@ -23,15 +23,20 @@ TOL = 1e-6
 
 
 def within_limits(timed, limits: JointLimits) -> bool:
-    return bool(np.all(np.abs(timed.velocities) <= limits.velocity * (1 + TOL))
-                and np.all(np.abs(timed.accelerations) <= limits.acceleration * (1 + TOL)))
+    return bool(
+        np.all(np.abs(timed.velocities) <= limits.velocity * (1 + TOL))
+        and np.all(np.abs(timed.accelerations) <= limits.acceleration * (1 + TOL))
+    )
 
 
 def on_the_waypoints(timed, Q) -> bool:
     """Every waypoint is a sample, reached at its instant, and the last sample is the goal at rest."""
     idx = np.searchsorted(timed.time, timed.waypoint_times - 1e-9)
-    return (np.allclose(timed.time[idx], timed.waypoint_times) and np.allclose(timed.positions[idx], Q, atol=1e-9)
-            and np.allclose(timed.velocities[[0, -1]], 0.0, atol=1e-9))
+    return (
+        np.allclose(timed.time[idx], timed.waypoint_times)
+        and np.allclose(timed.positions[idx], Q, atol=1e-9)
+        and np.allclose(timed.velocities[[0, -1]], 0.0, atol=1e-9)
+    )
 
 
 def random_path(robot, rng, n=8):
@@ -111,7 +116,9 @@ def test_repeated_waypoints_take_no_time(robot, limits):
     Q = np.vstack([Q[:1], Q[:1], Q[1:], Q[-1:]])
     for path in ("stop", "spline"):
         timed = time_trajectory(robot, Q, limits, path)
-        assert timed.waypoint_times[1] == pytest.approx(0.0) and timed.waypoint_times[-1] == pytest.approx(timed.duration)
+        assert timed.waypoint_times[1] == pytest.approx(0.0) and timed.waypoint_times[-1] == pytest.approx(
+            timed.duration
+        )
         assert np.all(np.isfinite(timed.positions)) and within_limits(timed, limits)
 
 
@@ -127,8 +134,9 @@ def accepted(robot, tmp_path_factory):
     out = []
     for seed in range(4):
         problem = sample_problem(sc, robot, seed)
-        episode = solve(problem, method.planner, critic, 3, EpisodeStreams.split(np.random.default_rng(seed)),
-                        method="p-trajopt")
+        episode = solve(
+            problem, method.planner, critic, 3, EpisodeStreams.split(np.random.default_rng(seed)), method="p-trajopt"
+        )
         if episode.success:
             out.append((problem, episode.final_trajectory))
     assert out
@@ -157,7 +165,9 @@ def test_plan_writes_the_joint_trajectory_and_exports_csv(tmp_path):
     first, last = msg["points"][0], msg["points"][-1]
     assert {"positions", "velocities", "accelerations", "time_from_start"} <= set(first)
     assert first["time_from_start"] == {"sec": 0, "nanosec": 0}
-    assert last["time_from_start"]["sec"] + last["time_from_start"]["nanosec"] * 1e-9 == pytest.approx(timing["duration"])
+    assert last["time_from_start"]["sec"] + last["time_from_start"]["nanosec"] * 1e-9 == pytest.approx(
+        timing["duration"]
+    )
     assert np.allclose(last["positions"], record["waypoints"][-1])
     rows = list(csv.reader(export.open()))
     assert rows[0][0] == "time_from_start" and len(rows[0]) == 1 + 3 * len(msg["joint_names"])
@@ -165,6 +175,20 @@ def test_plan_writes_the_joint_trajectory_and_exports_csv(tmp_path):
 
 
 def test_export_name_is_checked_before_planning(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "blind_cli.cli", "plan", "fetch_box", "-o", str(tmp_path), "--export",
-                           str(tmp_path / "x.txt")], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "blind_cli.cli",
+            "plan",
+            "fetch_box",
+            "-o",
+            str(tmp_path),
+            "--export",
+            str(tmp_path / "x.txt"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2 and proc.stderr.strip().count("\n") == 0 and ".json or .csv" in proc.stderr

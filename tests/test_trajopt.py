@@ -31,8 +31,15 @@ def robot():
 
 
 def sensed(boxes: Boxes) -> SensedMap:
-    return SensedMap(0.04, boxes.centers.copy(), boxes, np.eye(4), np.zeros(3, np.int64),
-                     np.zeros((1, 1, 1), np.uint8), np.zeros((0, 3)))
+    return SensedMap(
+        0.04,
+        boxes.centers.copy(),
+        boxes,
+        np.eye(4),
+        np.zeros(3, np.int64),
+        np.zeros((1, 1, 1), np.uint8),
+        np.zeros((0, 3)),
+    )
 
 
 def thin_wall() -> Boxes:
@@ -62,8 +69,15 @@ def test_free_space_gives_the_straight_line():
     assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map
     # the random initial trajectory is forgotten: (1a) alone is minimised by the straight line
     assert np.abs(result.waypoints - TrajOpt.straight_line(START, GOAL, 11)).max() < 1e-4
-    assert set(result.violations) == {"collision", "swept_collision", "self_collision", "swept_self_collision",
-                                      "pose_position", "pose_orientation", "joint_limits"}
+    assert set(result.violations) == {
+        "collision",
+        "swept_collision",
+        "self_collision",
+        "swept_self_collision",
+        "pose_position",
+        "pose_orientation",
+        "joint_limits",
+    }
     assert set(result.timings) == {"total", "qp", "collision", "fk", "other"}
     assert result.timings["total"] >= result.timings["qp"] > 0
 
@@ -119,7 +133,10 @@ def test_linearisation_matches_finite_differences():
     options = TrajOpt.Options(check_distance=0.5)  # far pairs too: many rows of every kind
     terms = Terms(pb, g, options, Timer())
     lin = terms.evaluate(X).linear
-    kinds = {"a": (lin.a_rows, lin.a_cols, lin.a_vals, len(lin.v)), "b": (lin.b_rows, lin.b_cols, lin.b_vals, len(lin.h))}
+    kinds = {
+        "a": (lin.a_rows, lin.a_cols, lin.a_vals, len(lin.v)),
+        "b": (lin.b_rows, lin.b_cols, lin.b_vals, len(lin.h)),
+    }
     assert len(lin.v) > 100 and len(lin.h) == 6
     dense = {}
     for key, (rows, cols, vals, m) in kinds.items():
@@ -176,8 +193,9 @@ def test_options_are_checked():
     with pytest.raises(BlindError, match="qp_solver"):
         TrajOpt(TrajOpt.Options(qp_solver="no-such-solver"))
     pb = problem(Boxes.empty(), waypoints=5)
-    bad = Guidance(np.arange(3), np.arange(2), np.array([0, 4, 4]), np.tile(np.eye(4), (3, 1, 1)),
-                   np.stack([START, START, GOAL]))
+    bad = Guidance(
+        np.arange(3), np.arange(2), np.array([0, 4, 4]), np.tile(np.eye(4), (3, 1, 1)), np.stack([START, START, GOAL])
+    )
     with pytest.raises(BlindError, match="timesteps"):
         TrajOpt().plan(pb, bad, np.random.default_rng(0))
 
@@ -189,8 +207,9 @@ def test_plan_command_writes_plan_json_and_picture(tmp_path):
     sc = load_scenario(resolve_scenario("fetch_box"))
     demo = np.stack([np.linspace(a, b, 12) for a, b in zip(START, GOAL)], axis=1)
     # fetch_box registers demos to the sensed box; these two were made up in no scene, so they stay put
-    rm = Roadmap.from_demos([demo, demo + 0.01], robot(), RoadmapSpec(keyposes=5, k=1),
-                            metadata={"demo_frames": [None, None]})
+    rm = Roadmap.from_demos(
+        [demo, demo + 0.01], robot(), RoadmapSpec(keyposes=5, k=1), metadata={"demo_frames": [None, None]}
+    )
     rm_path = rm.save(tmp_path / "rm.npz")
     runner = CliRunner()
     for extra, out in (([], tmp_path / "plain"), (["--roadmap", str(rm_path)], tmp_path / "guided")):
@@ -240,8 +259,12 @@ def test_reference_weight_keeps_the_plan_near_the_demonstrated_postures():
     q_via = 0.5 * (START + GOAL) + np.array([0.0, 0.0, -0.5, 0.0, 0.3, 0.0, 0.0, 0.0])
     g = guidance_through(pb, q_via, 5)
     init = TrajOpt(TrajOpt.Options(init_ik="off")).guided_initial(pb, g, np.random.default_rng(0))
-    far = [TrajOpt(TrajOpt.Options(init_ik="off", reference_weight=w, pose_coeff=0.01)).plan(pb, g, np.random.default_rng(0))
-           for w in (0.0, 10.0)]
+    far = [
+        TrajOpt(TrajOpt.Options(init_ik="off", reference_weight=w, pose_coeff=0.01)).plan(
+            pb, g, np.random.default_rng(0)
+        )
+        for w in (0.0, 10.0)
+    ]
     dist = [float(np.abs(r.waypoints - init).max()) for r in far]
     assert dist[1] < 0.5 * dist[0]
     assert all(r.status == PlanResult.CONVERGED for r in far)
@@ -258,8 +281,13 @@ def test_shortest_through_picks_the_cheapest_candidates():
 
 def test_chained_initial_trajectory_meets_the_poses_and_is_no_longer_than_the_forward_chain():
     pb = problem(Boxes.empty(), waypoints=11)
-    vias = [0.5 * (START + GOAL) + d for d in (np.array([0.0, 0.3, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]),
-                                                np.array([0.0, -0.3, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]))]
+    vias = [
+        0.5 * (START + GOAL) + d
+        for d in (
+            np.array([0.0, 0.3, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]),
+            np.array([0.0, -0.3, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]),
+        )
+    ]
     configs = np.stack([START, *vias, GOAL])
     configs[2] = robot().equivalent_configurations(configs[2])[3]  # stored on the other branch
     tau = np.array([0, 3, 7, 10])

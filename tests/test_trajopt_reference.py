@@ -29,8 +29,11 @@ def reference() -> tuple[list[dict], dict[str, np.ndarray]]:
 CASES, ARRAYS = reference()
 
 
-@pytest.mark.parametrize("i", range(len(CASES)),
-                         ids=[f"seed{c['seed']}-{'guided' if c['guided'] else 'plain'}-{c['options']}" for c in CASES])
+@pytest.mark.parametrize(
+    "i",
+    range(len(CASES)),
+    ids=[f"seed{c['seed']}-{'guided' if c['guided'] else 'plain'}-{c['options']}" for c in CASES],
+)
 def test_plan_matches_the_reference(i, scenario, robot):
     case = CASES[i]
     pp = sample_problem(scenario, robot, case["seed"]).planning

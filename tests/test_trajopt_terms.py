@@ -103,6 +103,7 @@ def test_swept_terms_see_what_happens_between_waypoints():
 
     def box_gap(C):
         from blind_cli.collision import sphere_box_sd
+
         return sphere_box_sd(C.reshape(-1, 3), np.tile(radii, len(C)), block)[0]
 
     for term, gap, ds in ((swept_self, self_gap, 0.0), (swept_box, box_gap, pb.safe_distance)):

@@ -54,20 +54,42 @@ def scenario_with_robot(tmp_path, robot: dict, files: dict | None = None):
 def same_robot(a: Robot, b: Robot, frames=()) -> bool:
     rng = np.random.default_rng(0)
     Q = np.array([b.random_configuration(rng) for _ in range(10)])
-    return (a.joint_names == b.joint_names and a.ee_frame == b.ee_frame and a.camera_frame == b.camera_frame
-            and np.array_equal(a.lower, b.lower) and np.array_equal(a.upper, b.upper)
-            and np.array_equal(a.velocity_limits, b.velocity_limits) and np.array_equal(a.sphere_radii, b.sphere_radii)
-            and np.array_equal(a.self_pairs, b.self_pairs) and np.allclose(a.sphere_centers(Q), b.sphere_centers(Q))
-            and all(np.allclose(a.fk_many(Q, f), b.fk_many(Q, f)) for f in (None, a.camera_frame, *frames)))
+    return (
+        a.joint_names == b.joint_names
+        and a.ee_frame == b.ee_frame
+        and a.camera_frame == b.camera_frame
+        and np.array_equal(a.lower, b.lower)
+        and np.array_equal(a.upper, b.upper)
+        and np.array_equal(a.velocity_limits, b.velocity_limits)
+        and np.array_equal(a.sphere_radii, b.sphere_radii)
+        and np.array_equal(a.self_pairs, b.self_pairs)
+        and np.allclose(a.sphere_centers(Q), b.sphere_centers(Q))
+        and all(np.allclose(a.fk_many(Q, f), b.fk_many(Q, f)) for f in (None, a.camera_frame, *frames))
+    )
 
 
 def test_fetch_from_its_urdf_in_a_scenario_is_the_fetch_plugin(tmp_path, scenario):
     fixed = scenario.robot.fixed_joints
-    path = scenario_with_robot(tmp_path, {
-        "urdf": "package://blind_cli/robots/fetch/fetch.urdf", "srdf": "package://blind_cli/robots/fetch/fetch.srdf",
-        "planning_joints": ["torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
-                            "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint"],
-        "end_effector": "gripper_link", "camera": "head_camera_depth_frame", "fixed_joints": dict(fixed)})
+    path = scenario_with_robot(
+        tmp_path,
+        {
+            "urdf": "package://blind_cli/robots/fetch/fetch.urdf",
+            "srdf": "package://blind_cli/robots/fetch/fetch.srdf",
+            "planning_joints": [
+                "torso_lift_joint",
+                "shoulder_pan_joint",
+                "shoulder_lift_joint",
+                "upperarm_roll_joint",
+                "elbow_flex_joint",
+                "forearm_roll_joint",
+                "wrist_flex_joint",
+                "wrist_roll_joint",
+            ],
+            "end_effector": "gripper_link",
+            "camera": "head_camera_depth_frame",
+            "fixed_joints": dict(fixed),
+        },
+    )
     assert same_robot(load_robot(load_scenario(path)), load_fetch(scenario.robot), ["head_camera_link"])
 
 
@@ -88,9 +110,16 @@ def test_panda_box_robot_is_its_urdf_and_srdf_and_the_panda_plugin():
 
 def test_a_robot_the_project_never_saw(tmp_path):
     """Group from an SRDF chain, end effector at its tip, boxes and cylinders as spheres, limits from the URDF."""
-    path = scenario_with_robot(tmp_path, {"urdf": "arm.urdf", "srdf": "arm.srdf", "group": "arm",
-                                          "camera_mount": {"parent": "universe", "position": [1, 0, 1], "rpy": [0, 0.5, 3.14]}},
-                               {"arm.urdf": ARM_URDF, "arm.srdf": ARM_SRDF})
+    path = scenario_with_robot(
+        tmp_path,
+        {
+            "urdf": "arm.urdf",
+            "srdf": "arm.srdf",
+            "group": "arm",
+            "camera_mount": {"parent": "universe", "position": [1, 0, 1], "rpy": [0, 0.5, 3.14]},
+        },
+        {"arm.urdf": ARM_URDF, "arm.srdf": ARM_SRDF},
+    )
     robot = load_robot(load_scenario(path))
     assert robot.name == "two_link" and robot.joint_names == ["shoulder", "elbow"] and robot.ee_frame == "tool"
     assert np.allclose(robot.velocity_limits, [1.5, 2.0]) and np.allclose(robot.upper, [2, 2.5])
@@ -114,22 +143,36 @@ def blind(*args) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "blind_cli.cli", *args], capture_output=True, text=True, timeout=120)
 
 
-MESH_URDF = ARM_URDF.replace('<geometry><cylinder radius="0.04" length="0.5"/></geometry>',
-                             '<geometry><mesh filename="package://nowhere/upper.stl"/></geometry>')
+MESH_URDF = ARM_URDF.replace(
+    '<geometry><cylinder radius="0.04" length="0.5"/></geometry>',
+    '<geometry><mesh filename="package://nowhere/upper.stl"/></geometry>',
+)
 
 
-@pytest.mark.parametrize("robot, files, message", [
-    ({"urdf": "arm.urdf", "group": "arm", "srdf": "arm.srdf"}, {"arm.urdf": ARM_URDF[:300], "arm.srdf": ARM_SRDF},
-     "does not parse as XML"),
-    ({"urdf": "arm.urdf", "group": "arm", "srdf": "arm.srdf"}, {"arm.urdf": MESH_URDF, "arm.srdf": ARM_SRDF},
-     "link 'upper' has mesh collision geometry"),
-    ({"urdf": "gone.urdf", "planning_joints": ["elbow"]}, {}, "gone.urdf not found"),
-    ({"urdf": "package://nowhere/arm.urdf", "planning_joints": ["elbow"]}, {}, "no package 'nowhere'"),
-    ({"urdf": "arm.urdf", "group": "legs", "srdf": "arm.srdf"}, {"arm.urdf": ARM_URDF, "arm.srdf": ARM_SRDF},
-     "no group 'legs'"),
-    ({"urdf": "arm.urdf", "planning_joints": ["wrist"]}, {"arm.urdf": ARM_URDF}, "no joint named 'wrist'"),
-    ({"urdf": "arm.urdf"}, {"arm.urdf": ARM_URDF}, "say which joints are planned"),
-])
+@pytest.mark.parametrize(
+    "robot, files, message",
+    [
+        (
+            {"urdf": "arm.urdf", "group": "arm", "srdf": "arm.srdf"},
+            {"arm.urdf": ARM_URDF[:300], "arm.srdf": ARM_SRDF},
+            "does not parse as XML",
+        ),
+        (
+            {"urdf": "arm.urdf", "group": "arm", "srdf": "arm.srdf"},
+            {"arm.urdf": MESH_URDF, "arm.srdf": ARM_SRDF},
+            "link 'upper' has mesh collision geometry",
+        ),
+        ({"urdf": "gone.urdf", "planning_joints": ["elbow"]}, {}, "gone.urdf not found"),
+        ({"urdf": "package://nowhere/arm.urdf", "planning_joints": ["elbow"]}, {}, "no package 'nowhere'"),
+        (
+            {"urdf": "arm.urdf", "group": "legs", "srdf": "arm.srdf"},
+            {"arm.urdf": ARM_URDF, "arm.srdf": ARM_SRDF},
+            "no group 'legs'",
+        ),
+        ({"urdf": "arm.urdf", "planning_joints": ["wrist"]}, {"arm.urdf": ARM_URDF}, "no joint named 'wrist'"),
+        ({"urdf": "arm.urdf"}, {"arm.urdf": ARM_URDF}, "say which joints are planned"),
+    ],
+)
 def test_bad_robot_files_are_one_line_and_exit_2(tmp_path, robot, files, message):
     path = scenario_with_robot(tmp_path, robot, files)
     proc = blind("inspect", str(path), "-o", str(tmp_path))

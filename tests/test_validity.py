@@ -32,8 +32,9 @@ def reference_valid(robot, Q, boxes, margin, self_margin=0.0) -> np.ndarray:
         sd, _ = collision.sphere_box_sd(C.reshape(-1, 3), np.tile(robot.sphere_radii, len(C)), boxes)
         ok &= sd.reshape(len(C), -1).min(axis=1) >= margin
     i, j = robot.self_pairs.T
-    ok &= (np.linalg.norm(C[:, i] - C[:, j], axis=-1) - robot.sphere_radii[i] - robot.sphere_radii[j]).min(axis=1) \
-        >= self_margin
+    ok &= (np.linalg.norm(C[:, i] - C[:, j], axis=-1) - robot.sphere_radii[i] - robot.sphere_radii[j]).min(
+        axis=1
+    ) >= self_margin
     return ok
 
 
@@ -48,8 +49,9 @@ def reference_motion_valid(robot, q0, q1, boxes, margin, joint_step=0.02, bend=B
     if not len(boxes):
         return True
     C = pinocchio_centers(robot, Q)
-    sd, _, _ = collision.swept_sphere_box_sd(C[:-1].reshape(-1, 3), C[1:].reshape(-1, 3),
-                                             np.tile(robot.sphere_radii, n), boxes)
+    sd, _, _ = collision.swept_sphere_box_sd(
+        C[:-1].reshape(-1, 3), C[1:].reshape(-1, 3), np.tile(robot.sphere_radii, n), boxes
+    )
     return bool(sd.min() >= margin)
 
 
@@ -62,12 +64,14 @@ def sensed(scenario, robot):
 
 def rotated_boxes(rng, n=6) -> collision.Boxes:
     """Oriented boxes around the arm's workspace (the sensed maps' boxes are axis-aligned)."""
+
     def rotation(v):
         return pin.exp3(v)
 
     centers = rng.uniform([0.2, -0.6, 0.2], [1.0, 0.6, 1.3], size=(n, 3))
-    return collision.Boxes(centers, np.array([rotation(rng.normal(size=3)) for _ in range(n)]),
-                           rng.uniform(0.02, 0.25, size=(n, 3)))
+    return collision.Boxes(
+        centers, np.array([rotation(rng.normal(size=3)) for _ in range(n)]), rng.uniform(0.02, 0.25, size=(n, 3))
+    )
 
 
 def test_compiled_fk_equals_pinocchio(robot):
@@ -128,8 +132,9 @@ def test_a_thin_wall_between_two_sub_steps_is_caught(robot):
     x = (c1[tip] - c0[tip]) / np.linalg.norm(c1[tip] - c0[tip])
     y = np.cross(x, [0.0, 0.0, 1.0])
     y /= np.linalg.norm(y)
-    wall = collision.Boxes(((c0[tip] + c1[tip]) / 2)[None], np.stack([x, y, np.cross(x, y)], axis=1)[None],
-                           np.array([[5e-4, 0.03, 0.03]]))
+    wall = collision.Boxes(
+        ((c0[tip] + c1[tip]) / 2)[None], np.stack([x, y, np.cross(x, y)], axis=1)[None], np.array([[5e-4, 0.03, 0.03]])
+    )
     assert reference_valid(robot, np.array([q0, q1]), wall, 0.0).all()
     assert not reference_motion_valid(robot, q0, q1, wall, 0.0, joint_step=1.0, bend=10.0)
     compiled = CompiledValidity(robot, wall, 0.0, joint_step=1.0, bend=10.0)
@@ -163,8 +168,9 @@ def test_the_oracles_swept_self_clearance_equals_the_numpy_formula(robot):
         C0, C1 = sub.centers[sub.first], sub.centers[sub.first + 1]
         e0, e1 = C0[:, i] - C0[:, j], C1[:, i] - C1[:, j]
         delta = e1 - e0
-        tau = np.clip(-np.einsum("mpk,mpk->mp", e0, delta) / np.maximum(np.einsum("mpk,mpk->mp", delta, delta), 1e-18),
-                      0, 1)
+        tau = np.clip(
+            -np.einsum("mpk,mpk->mp", e0, delta) / np.maximum(np.einsum("mpk,mpk->mp", delta, delta), 1e-18), 0, 1
+        )
         gap = np.linalg.norm(e0 + tau[..., None] * delta, axis=2) - robot.sphere_radii[i] - robot.sphere_radii[j]
         expected = np.full(len(sub.counts), np.inf)
         np.minimum.at(expected, sub.segment[sub.first], gap.min(axis=1))

@@ -18,12 +18,15 @@ from chromium import Chromium, find_chromium
 
 CHROMIUM = find_chromium()
 needs_browser = pytest.mark.skipif(
-    CHROMIUM is None, reason="no Chromium on PATH (apt-get install chromium): the browser critic needs a real browser")
+    CHROMIUM is None, reason="no Chromium on PATH (apt-get install chromium): the browser critic needs a real browser"
+)
 
 
 def quiet_critic(tmp_path, **options) -> WebCritic:
-    return WebCritic(WebCritic.Options(open_browser=False, png=False, html=False, output_dir=str(tmp_path), **options),
-                     console=Console(file=io.StringIO()))
+    return WebCritic(
+        WebCritic.Options(open_browser=False, png=False, html=False, output_dir=str(tmp_path), **options),
+        console=Console(file=io.StringIO()),
+    )
 
 
 def post(url: str, body: dict) -> tuple[int, dict]:
@@ -59,7 +62,10 @@ def test_the_page_takes_answers_only_with_its_token_and_for_the_proposal_on_show
         assert post(base + "/api/label", {"id": 1, "unit": 5, "good": False})[0] == 400  # no segment 6
         assert post(base + "/api/label", {"id": 1, "unit": 3, "good": False}) == (200, {"ok": True})
         assert post(base + "/api/answer", {"id": 1, "accepted": False, "labels": [True] * 3})[0] == 400
-        assert post(base + "/api/answer", {"id": 1, "accepted": False, "labels": [True, True, True, False, True]})[0] == 200
+        assert (
+            post(base + "/api/answer", {"id": 1, "accepted": False, "labels": [True, True, True, False, True]})[0]
+            == 200
+        )
         loop.join(30)
     finally:
         critic.close()
@@ -86,8 +92,17 @@ def test_a_person_labels_reloads_and_rejects_in_a_real_browser(scenario, robot, 
 
     def run():
         try:
-            result["episode"] = solve(problem, method.planner, critic, 2, EpisodeStreams.of(0, "blind"), roadmap=roadmap,
-                                      learner=method.learner, roadmap_spec=scenario.roadmap, method="blind")
+            result["episode"] = solve(
+                problem,
+                method.planner,
+                critic,
+                2,
+                EpisodeStreams.of(0, "blind"),
+                roadmap=roadmap,
+                learner=method.learner,
+                roadmap_spec=scenario.roadmap,
+                method="blind",
+            )
         except BaseException as exc:  # noqa: BLE001 - handed to the test below
             result["error"] = exc
 

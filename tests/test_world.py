@@ -49,9 +49,11 @@ def test_same_seed_same_scene_and_variation_within_bounds(scenario):
 
 def test_surface_points_lie_on_the_surfaces(scenario):
     rng = np.random.default_rng(0)
-    obstacles = (Obstacle("b", "box", (0.2, 0.4, 0.6), pose_matrix([1, 0, 0], [0.3, 0.2, 0.1])),
-                 Obstacle("c", "cylinder", (0.1, 0.5), pose_matrix([0, 1, 0], [0.5, 0, 0])),
-                 Obstacle("s", "sphere", (0.15,), pose_matrix([0, 0, 1])))
+    obstacles = (
+        Obstacle("b", "box", (0.2, 0.4, 0.6), pose_matrix([1, 0, 0], [0.3, 0.2, 0.1])),
+        Obstacle("c", "cylinder", (0.1, 0.5), pose_matrix([0, 1, 0], [0.5, 0, 0])),
+        Obstacle("s", "sphere", (0.15,), pose_matrix([0, 0, 1])),
+    )
     scene = Scene(obstacles, np.eye(4))
     pts, owner = scene.surface_points(3000, rng)
     assert len(pts) == 3000
@@ -69,10 +71,12 @@ def test_surface_points_lie_on_the_surfaces(scenario):
 def test_ray_cast_boxes_cylinders_spheres():
     o = np.zeros(3)
     d = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [-1.0, 0, 0]])
-    obs = [Obstacle("box", "box", (0.2, 0.2, 0.2), pose_matrix([2, 0, 0], [0, 0, 0.3])),
-           Obstacle("cyl", "cylinder", (0.1, 0.4), pose_matrix([0, 1, 0])),  # axis z: hit on its side
-           Obstacle("cap", "cylinder", (0.1, 0.4), pose_matrix([0, 0, 1])),  # axis z along the ray: its cap
-           Obstacle("sph", "sphere", (0.25,), pose_matrix([-1, 0, 0]))]
+    obs = [
+        Obstacle("box", "box", (0.2, 0.2, 0.2), pose_matrix([2, 0, 0], [0, 0, 0.3])),
+        Obstacle("cyl", "cylinder", (0.1, 0.4), pose_matrix([0, 1, 0])),  # axis z: hit on its side
+        Obstacle("cap", "cylinder", (0.1, 0.4), pose_matrix([0, 0, 1])),  # axis z along the ray: its cap
+        Obstacle("sph", "sphere", (0.25,), pose_matrix([-1, 0, 0])),
+    ]
     t = ray_cast(o, d, obs)
     half_diag = 0.1 / np.cos(0.3)  # the box is yawed: the ray enters through a turned face
     np.testing.assert_allclose(t, [2 - half_diag, 0.9, 0.8, 0.75], atol=1e-12)
@@ -226,7 +230,9 @@ def test_seeds_are_disjoint(scenario):
 def test_unreachable_region_is_one_clear_error(scenario, robot):
     far = scenario.problems.goal.model_copy(update={"center": (3.0, 0.0, 0.7)})
     bad = scenario.model_copy(update={"problems": scenario.problems.model_copy(update={"goal": far, "ik_attempts": 3})})
-    with pytest.raises(BlindError, match=r"fetch_box\.yaml: problems\.goal: no collision-free IK solution in 3 attempts"):
+    with pytest.raises(
+        BlindError, match=r"fetch_box\.yaml: problems\.goal: no collision-free IK solution in 3 attempts"
+    ):
         sample_problem(bad, robot, 0)
 
 
@@ -241,9 +247,12 @@ def test_inspect_command_writes_the_picture(tmp_path):
 def test_a_scene_without_room_for_start_or_goal_is_drawn_again(scenario, robot):
     """The box moved up to 1 m away: many drawn scenes put the goal out of reach; those problems
     are drawn again from the same generator instead of failing, and stay a function of the seed."""
-    far = scenario.model_copy(update={
-        "variation": scenario.variation.model_copy(update={"x": (0.0, 1.0)}),
-        "problems": scenario.problems.model_copy(update={"ik_attempts": 10})})
+    far = scenario.model_copy(
+        update={
+            "variation": scenario.variation.model_copy(update={"x": (0.0, 1.0)}),
+            "problems": scenario.problems.model_copy(update={"ik_attempts": 10}),
+        }
+    )
     first_shift = {s: sample_scene(far, np.random.default_rng(s)).transform[0, 3] for s in range(40)}
     seed = next(s for s, dx in first_shift.items() if dx > 0.9)  # the goal ~1.6 m from the base: no IK
     problem = sample_problem(far, robot, seed)
@@ -255,8 +264,12 @@ def test_a_scene_without_room_for_start_or_goal_is_drawn_again(scenario, robot):
 
 def test_a_region_no_scene_draw_reaches_is_one_error_naming_the_draws(scenario, robot):
     far = scenario.problems.goal.model_copy(update={"center": (3.0, 0.0, 0.7)})
-    bad = scenario.model_copy(update={"problems": scenario.problems.model_copy(
-        update={"goal": far, "ik_attempts": 2, "scene_draws": 3})})
-    with pytest.raises(BlindError, match=r"problems\.goal: no collision-free IK solution in 2 attempts .*; in every one "
-                                         r"of 3 scene draws \(problems\.scene_draws\)$"):
+    bad = scenario.model_copy(
+        update={"problems": scenario.problems.model_copy(update={"goal": far, "ik_attempts": 2, "scene_draws": 3})}
+    )
+    with pytest.raises(
+        BlindError,
+        match=r"problems\.goal: no collision-free IK solution in 2 attempts .*; in every one "
+        r"of 3 scene draws \(problems\.scene_draws\)$",
+    ):
         sample_problem(bad, robot, 5)

@@ -44,11 +44,16 @@ def fresh(name: str, jobs: int) -> tuple[Roadmap, str, float]:
 
 def differences(a: Roadmap, b: Roadmap) -> list[str]:
     """What differs between two roadmaps (nothing: the same arrays, joint names and metadata)."""
-    out = [name for name in ARRAYS if not (getattr(a, name).shape == getattr(b, name).shape
-                                           and (getattr(a, name) == getattr(b, name)).all())]
+    out = [
+        name
+        for name in ARRAYS
+        if not (getattr(a, name).shape == getattr(b, name).shape and (getattr(a, name) == getattr(b, name)).all())
+    ]
     if list(a.joint_names) != list(b.joint_names):
         out.append("joint_names")
-    out += [f"metadata.{k}" for k in sorted(set(a.metadata) | set(b.metadata)) if a.metadata.get(k) != b.metadata.get(k)]
+    out += [
+        f"metadata.{k}" for k in sorted(set(a.metadata) | set(b.metadata)) if a.metadata.get(k) != b.metadata.get(k)
+    ]
     return out
 
 
@@ -65,15 +70,21 @@ def main(argv=None) -> int:
         older = [p for p in BUNDLED.glob(f"{name}-*.roadmap.npz") if p.name != file_name]
         if args.check:
             if not path.is_file():
-                print(f"{name}: no shipped roadmap for the current settings ({file_name}); "
-                      f"{'stale: ' + ', '.join(p.name for p in older) + '; ' if older else ''}"
-                      f"run python tools/bundled_roadmap.py", file=sys.stderr)
+                print(
+                    f"{name}: no shipped roadmap for the current settings ({file_name}); "
+                    f"{'stale: ' + ', '.join(p.name for p in older) + '; ' if older else ''}"
+                    f"run python tools/bundled_roadmap.py",
+                    file=sys.stderr,
+                )
                 failed = True
                 continue
             diff = differences(Roadmap.load(path), roadmap)
             if diff:
-                print(f"{path}: differs from a fresh build in {', '.join(diff)} (robot model, demo planner or "
-                      f"roadmap code changed?); run python tools/bundled_roadmap.py", file=sys.stderr)
+                print(
+                    f"{path}: differs from a fresh build in {', '.join(diff)} (robot model, demo planner or "
+                    f"roadmap code changed?); run python tools/bundled_roadmap.py",
+                    file=sys.stderr,
+                )
                 failed = True
             else:
                 print(f"{path}: equals a fresh build ({seconds:.1f} s, {args.jobs} jobs)")
@@ -82,8 +93,10 @@ def main(argv=None) -> int:
         roadmap.save(path)
         for p in older:
             p.unlink()
-        print(f"{path}: {roadmap.n_vertices} vertices, {roadmap.n_edges} edges, {path.stat().st_size / 1024:.0f} kB"
-              f" ({seconds:.1f} s, {args.jobs} jobs){'; removed ' + ', '.join(p.name for p in older) if older else ''}")
+        print(
+            f"{path}: {roadmap.n_vertices} vertices, {roadmap.n_edges} edges, {path.stat().st_size / 1024:.0f} kB"
+            f" ({seconds:.1f} s, {args.jobs} jobs){'; removed ' + ', '.join(p.name for p in older) if older else ''}"
+        )
     return 1 if failed else 0
 
 

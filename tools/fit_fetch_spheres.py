@@ -85,10 +85,15 @@ def fit_all(meshes: dict[str, list], scale: float = 1.0, cover: float = COVER) -
     for link, (tolerance, cap) in LINKS.items():
         tolerance *= scale
         t0 = time.perf_counter()
-        fit = spherize.fit_link(link, meshes[link], spherize.Options(max_spheres=cap, tolerance=tolerance, cover=cover, seed=SEED))
+        fit = spherize.fit_link(
+            link, meshes[link], spherize.Options(max_spheres=cap, tolerance=tolerance, cover=cover, seed=SEED)
+        )
         out[link] = fit
-        print(f"{link:24s} {len(fit.radii):2d} spheres  r {fit.radii.min():.3f}-{fit.radii.max():.3f}  "
-              f"sticks out ≤ {100 * fit.tolerance:.1f} cm  {time.perf_counter() - t0:.1f} s", flush=True)
+        print(
+            f"{link:24s} {len(fit.radii):2d} spheres  r {fit.radii.min():.3f}-{fit.radii.max():.3f}  "
+            f"sticks out ≤ {100 * fit.tolerance:.1f} cm  {time.perf_counter() - t0:.1f} s",
+            flush=True,
+        )
     return out
 
 
@@ -100,11 +105,12 @@ def write_urdf(spheres: dict, path: Path = URDF) -> None:
         lines = "".join(
             f'\n    <collision name="{link}_{i}"><origin xyz="{c[0]:.4f} {c[1]:.4f} {c[2]:.4f}"/>'
             f'<geometry><sphere radius="{r:.4f}"/></geometry></collision>'
-            for i, (c, r) in enumerate(zip(centers, radii)))
+            for i, (c, r) in enumerate(zip(centers, radii))
+        )
         pattern = re.compile(rf'(<link name="{link}">).*?(\n\s*</link>)', re.S)
         text, found = pattern.subn(lambda m, lines=lines: m.group(1) + lines + m.group(2), text)
         if found != 1:
-            raise SystemExit(f"{path}: expected one <link name=\"{link}\"> ... </link>")
+            raise SystemExit(f'{path}: expected one <link name="{link}"> ... </link>')
     path.write_text(text)
 
 
@@ -127,11 +133,16 @@ def classify_pairs(meshes: dict[str, list], samples: int) -> list[tuple[str, str
         bvh.addTriangles(np.ascontiguousarray(triangles, dtype=np.int64))
         bvh.endModel()
         frame = model.getFrameId(link)
-        geom.addGeometryObject(pin.GeometryObject(link, model.frames[frame].parentJoint, frame,
-                                                  model.frames[frame].placement, bvh))
+        geom.addGeometryObject(
+            pin.GeometryObject(link, model.frames[frame].parentJoint, frame, model.frames[frame].placement, bvh)
+        )
     names = list(PAIR_LINKS)
-    pairs = [(a, b) for a in range(len(names)) for b in range(a + 1, len(names))
-             if frozenset((names[a], names[b])) not in adjacent]
+    pairs = [
+        (a, b)
+        for a in range(len(names))
+        for b in range(a + 1, len(names))
+        if frozenset((names[a], names[b])) not in adjacent
+    ]
     for a, b in pairs:
         geom.addCollisionPair(pin.CollisionPair(a, b))
     gdata = pin.GeometryData(geom)
@@ -141,8 +152,12 @@ def classify_pairs(meshes: dict[str, list], samples: int) -> list[tuple[str, str
         q = _random_q(model, rng)
         pin.computeCollisions(model, data, geom, gdata, q, False)
         hits += [gdata.collisionResults[k].isCollision() for k in range(len(pairs))]
-    out = [(names[a], names[b], "Adjacent") for a in range(len(names)) for b in range(a + 1, len(names))
-           if frozenset((names[a], names[b])) in adjacent]
+    out = [
+        (names[a], names[b], "Adjacent")
+        for a in range(len(names))
+        for b in range(a + 1, len(names))
+        if frozenset((names[a], names[b])) in adjacent
+    ]
     for (a, b), h in zip(pairs, hits):
         if h == 0:
             out.append((names[a], names[b], "Never"))
@@ -162,17 +177,19 @@ def _random_q(model, rng) -> np.ndarray:
         lo, hi = model.lowerPositionLimit[j.idx_q], model.upperPositionLimit[j.idx_q]
         if j.nq == 2:
             a = rng.uniform(-np.pi, np.pi)
-            q[j.idx_q:j.idx_q + 2] = np.cos(a), np.sin(a)
+            q[j.idx_q : j.idx_q + 2] = np.cos(a), np.sin(a)
         else:
             q[j.idx_q] = rng.uniform(lo, hi)
     return q
 
 
 def write_srdf(pairs, samples: int, path: Path = SRDF) -> None:
-    lines = ['<?xml version="1.0"?>',
-             "<!-- Written by tools/fit_fetch_spheres.py: link pairs the self-collision check skips,",
-             f"     from {samples} random configurations checked with the real Fetch meshes. -->",
-             '<robot name="fetch">']
+    lines = [
+        '<?xml version="1.0"?>',
+        "<!-- Written by tools/fit_fetch_spheres.py: link pairs the self-collision check skips,",
+        f"     from {samples} random configurations checked with the real Fetch meshes. -->",
+        '<robot name="fetch">',
+    ]
     lines += [f'  <disable_collisions link1="{a}" link2="{b}" reason="{why}"/>' for a, b, why in pairs]
     path.write_text("\n".join(lines + ["</robot>", ""]))
 
@@ -183,8 +200,10 @@ def report(urdf: Path) -> None:
 
     robot = Robot(fetch_description(urdf=urdf))
     d = robot.self_distances(FETCH_TUCK)[0]
-    worst = ", ".join(f"{robot.sphere_links[robot.self_pairs[k, 0]]}/{robot.sphere_links[robot.self_pairs[k, 1]]} "
-                      f"{100 * d[k]:.1f}" for k in np.argsort(d)[:3])
+    worst = ", ".join(
+        f"{robot.sphere_links[robot.self_pairs[k, 0]]}/{robot.sphere_links[robot.self_pairs[k, 1]]} {100 * d[k]:.1f}"
+        for k in np.argsort(d)[:3]
+    )
     print(f"{len(robot.sphere_radii)} spheres, {len(robot.self_pairs)} self pairs; tuck clearance (cm): {worst}")
     rng = np.random.default_rng(0)
     q = np.array([robot.random_configuration(rng) for _ in range(5000)])

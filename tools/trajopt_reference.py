@@ -35,17 +35,22 @@ GUIDANCE_FIELDS = ("vertices", "edges", "timesteps", "poses", "configurations")
 
 def cases(seeds: list[int]) -> list[dict]:
     """The cases: seed, guided or plain, which options (preset ``blind`` or ``paper``)."""
-    return ([{"seed": s, "guided": True, "options": "blind"} for s in seeds]
-            + [{"seed": s, "guided": True, "options": "paper"} for s in seeds]
-            + [{"seed": s, "guided": False, "options": "blind"} for s in seeds])
+    return (
+        [{"seed": s, "guided": True, "options": "blind"} for s in seeds]
+        + [{"seed": s, "guided": True, "options": "paper"} for s in seeds]
+        + [{"seed": s, "guided": False, "options": "blind"} for s in seeds]
+    )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 3, 4])
     ap.add_argument("-o", "--output", type=Path, default=FIXTURE)
-    ap.add_argument("--keep-guidance", action="store_true",
-                    help="replan the existing file's cases with their stored guidance (no roadmap)")
+    ap.add_argument(
+        "--keep-guidance",
+        action="store_true",
+        help="replan the existing file's cases with their stored guidance (no roadmap)",
+    )
     args = ap.parse_args()
 
     from blind_cli.contracts import Guidance
@@ -80,15 +85,29 @@ def main() -> None:
             for name in GUIDANCE_FIELDS:
                 arrays[f"{i}_guidance_{name}"] = np.asarray(getattr(guidance, name))
         previous = stored.get(f"{i}_waypoints") if args.keep_guidance else None
-        result = TrajOpt(TrajOpt.Options(**options[case["options"]])).plan(pp, guidance,
-                                                                             np.random.default_rng(case["seed"]))
+        result = TrajOpt(TrajOpt.Options(**options[case["options"]])).plan(
+            pp, guidance, np.random.default_rng(case["seed"])
+        )
         arrays[f"{i}_waypoints"] = result.waypoints
-        header.append({**case, "planner_options": options[case["options"]], "status": result.status,
-                       "iterations": result.iterations, "valid": bool(result.valid_on_sensed_map)})
-        moved = ("" if previous is None else f"; was {old[i]['status']} in {old[i]['iterations']} iterations, "
-                 f"waypoints moved ≤ {np.abs(result.waypoints - previous).max():.3g} (rad or m)")
-        print(f"case {i}: seed {case['seed']} {'guided' if case['guided'] else 'plain'} {case['options']} options: "
-              f"{result.status}, {result.iterations} iterations, {result.timings['total']:.2f} s{moved}")
+        header.append(
+            {
+                **case,
+                "planner_options": options[case["options"]],
+                "status": result.status,
+                "iterations": result.iterations,
+                "valid": bool(result.valid_on_sensed_map),
+            }
+        )
+        moved = (
+            ""
+            if previous is None
+            else f"; was {old[i]['status']} in {old[i]['iterations']} iterations, "
+            f"waypoints moved ≤ {np.abs(result.waypoints - previous).max():.3g} (rad or m)"
+        )
+        print(
+            f"case {i}: seed {case['seed']} {'guided' if case['guided'] else 'plain'} {case['options']} options: "
+            f"{result.status}, {result.iterations} iterations, {result.timings['total']:.2f} s{moved}"
+        )
     args.output.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(args.output, header=np.frombuffer(json.dumps(header).encode(), dtype=np.uint8), **arrays)
     print(f"wrote {args.output} ({args.output.stat().st_size / 1024:.0f} KiB)")

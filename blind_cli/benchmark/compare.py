@@ -34,9 +34,11 @@ from blind_cli.benchmark.statistics import (
 from blind_cli.benchmark.store import ResultsStore
 from blind_cli.errors import BlindError
 
-CONVENTION = ("queries: a failure counted at its max_queries; ± one standard error (s/√n; success: "
-              "√(p(1−p)/n)); pairs: A − B on the problems both finished, paired t-test and Wilcoxon "
-              "signed-rank for queries, exact McNemar for success (two-sided p)")
+CONVENTION = (
+    "queries: a failure counted at its max_queries; ± one standard error (s/√n; success: "
+    "√(p(1−p)/n)); pairs: A − B on the problems both finished, paired t-test and Wilcoxon "
+    "signed-rank for queries, exact McNemar for success (two-sided p)"
+)
 
 Problem = tuple[str, int]  # (scenario, seed)
 
@@ -79,8 +81,11 @@ def pool(directories: Iterable[Path]) -> Pool:
             out.outcomes.setdefault(e["method"], {})
             out.errors[e["method"]] = out.errors.get(e["method"], 0) + (e["error"] is not None)
         finished = [e for e in episodes if e["error"] is None]
-        capped = capped_queries(np.array([bool(e["success"]) for e in finished], dtype=bool),
-                                np.array([e["queries"] for e in finished]), np.array([e["max_queries"] for e in finished]))
+        capped = capped_queries(
+            np.array([bool(e["success"]) for e in finished], dtype=bool),
+            np.array([e["queries"] for e in finished]),
+            np.array([e["max_queries"] for e in finished]),
+        )
         for e, queries in zip(finished, capped):
             method, problem = e["method"], (e["scenario"], int(e["seed"]))
             outcome = Outcome(bool(e["success"]), float(queries), int(e["max_queries"]), e["config_hash"])
@@ -125,9 +130,14 @@ def method_stats(pool: Pool, method: str) -> MethodStats:
     """n, success ± s.e. and mean capped queries ± s.e. of one method over the pool."""
     rows = list(pool.outcomes.get(method, {}).values())
     return MethodStats(
-        method=method, n=len(rows), errors=pool.errors.get(method, 0),
-        success=proportion_se([r.success for r in rows]), queries=mean_se([r.queries for r in rows]),
-        max_queries=sorted({r.max_queries for r in rows}), configurations=len({r.config_hash for r in rows}))
+        method=method,
+        n=len(rows),
+        errors=pool.errors.get(method, 0),
+        success=proportion_se([r.success for r in rows]),
+        queries=mean_se([r.queries for r in rows]),
+        max_queries=sorted({r.max_queries for r in rows}),
+        configurations=len({r.config_hash for r in rows}),
+    )
 
 
 def pair_stats(pool: Pool, a: str, b: str) -> PairStats:
@@ -135,9 +145,12 @@ def pair_stats(pool: Pool, a: str, b: str) -> PairStats:
     ra, rb = pool.outcomes.get(a, {}), pool.outcomes.get(b, {})
     common = sorted(set(ra) & set(rb))
     return PairStats(
-        a=a, b=b, n=len(common),
+        a=a,
+        b=b,
+        n=len(common),
         queries=paired_queries([ra[p].queries for p in common], [rb[p].queries for p in common]),
-        success=paired_success([ra[p].success for p in common], [rb[p].success for p in common]))
+        success=paired_success([ra[p].success for p in common], [rb[p].success for p in common]),
+    )
 
 
 def compare(pool: Pool, methods: list[str] | None = None) -> Comparison:
@@ -145,28 +158,37 @@ def compare(pool: Pool, methods: list[str] | None = None) -> Comparison:
     methods = list(pool.methods) if not methods else methods
     unknown = [m for m in methods if m not in pool.outcomes]
     if unknown:
-        raise BlindError(f"compare: no episodes of {', '.join(unknown)} in {', '.join(pool.directories)} "
-                         f"(methods there: {', '.join(pool.methods) or 'none'})")
+        raise BlindError(
+            f"compare: no episodes of {', '.join(unknown)} in {', '.join(pool.directories)} "
+            f"(methods there: {', '.join(pool.methods) or 'none'})"
+        )
     stats = [method_stats(pool, m) for m in methods]
     notes = []
     for s in stats:
         if s.configurations > 1:
             notes.append(f"{s.method}: episodes of {s.configurations} different configurations pooled")
         if len(s.max_queries) > 1:
-            notes.append(f"{s.method}: episodes with different max_queries pooled ({', '.join(map(str, s.max_queries))})")
+            notes.append(
+                f"{s.method}: episodes with different max_queries pooled ({', '.join(map(str, s.max_queries))})"
+            )
     if pool.duplicates:
-        notes.append(f"{pool.duplicates} episodes found in more than one directory were counted once"
-                     + (f" ({pool.disagreeing} of them differed: another outcome or configuration)"
-                        if pool.disagreeing else ""))
+        notes.append(
+            f"{pool.duplicates} episodes found in more than one directory were counted once"
+            + (f" ({pool.disagreeing} of them differed: another outcome or configuration)" if pool.disagreeing else "")
+        )
     pairs = [pair_stats(pool, a, b) for a, b in combinations(methods, 2)]
     return Comparison(pool.directories, stats, pairs, notes)
 
 
 def comparison_json(c: Comparison) -> dict[str, Any]:
     """The comparison as plain JSON-able data."""
-    return {"directories": c.directories, "convention": CONVENTION,
-            "methods": {s.method: {k: v for k, v in asdict(s).items() if k != "method"} for s in c.methods},
-            "pairs": [asdict(p) for p in c.pairs], "notes": c.notes}
+    return {
+        "directories": c.directories,
+        "convention": CONVENTION,
+        "methods": {s.method: {k: v for k, v in asdict(s).items() if k != "method"} for s in c.methods},
+        "pairs": [asdict(p) for p in c.pairs],
+        "notes": c.notes,
+    }
 
 
 def _pm(e: Estimate, digits: int = 2) -> str:
@@ -183,28 +205,56 @@ def tables(c: Comparison):
     from rich.console import JustifyMethod
     from rich.table import Table
 
-    per = Table(title=f"pooled over {len(c.directories)} result director{'y' if len(c.directories) == 1 else 'ies'}",
-                box=box.SIMPLE_HEAD, pad_edge=False,
-                caption="± one standard error; queries: a failure counted at its cap", caption_justify="left")
+    per = Table(
+        title=f"pooled over {len(c.directories)} result director{'y' if len(c.directories) == 1 else 'ies'}",
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+        caption="± one standard error; queries: a failure counted at its cap",
+        caption_justify="left",
+    )
     columns: tuple[tuple[str, JustifyMethod], ...] = (
-        ("method", "left"), ("n", "right"), ("errors", "right"), ("success", "right"), ("queries", "right"))
+        ("method", "left"),
+        ("n", "right"),
+        ("errors", "right"),
+        ("success", "right"),
+        ("queries", "right"),
+    )
     for name, justify in columns:
         per.add_column(name, justify=justify, no_wrap=True)
     for m in c.methods:
         per.add_row(m.method, str(m.n), str(m.errors), _pm(m.success).lstrip("+"), _pm(m.queries).lstrip("+"))
-    pairs = Table(title="paired differences A − B on the problems both finished", box=box.SIMPLE_HEAD,
-                  pad_edge=False, caption="z = difference / its standard error; p two-sided; McNemar b/c: "
-                                          "problems solved by A only / by B only", caption_justify="left")
-    columns = (("A − B", "left"), ("n", "right"), ("", "left"), ("difference", "right"), ("z", "right"),
-               ("test", "left"), ("p", "right"))
+    pairs = Table(
+        title="paired differences A − B on the problems both finished",
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+        caption="z = difference / its standard error; p two-sided; McNemar b/c: problems solved by A only / by B only",
+        caption_justify="left",
+    )
+    columns = (
+        ("A − B", "left"),
+        ("n", "right"),
+        ("", "left"),
+        ("difference", "right"),
+        ("z", "right"),
+        ("test", "left"),
+        ("p", "right"),
+    )
     for name, justify in columns:
         pairs.add_column(name, justify=justify, no_wrap=True)
     for p in c.pairs:
         q, s = p.queries, p.success
         pairs.add_row(f"{p.a} − {p.b}", str(p.n), "queries", _pm(q.diff), _z(q.diff), "paired t", _p(q.t_p))
         pairs.add_row("", "", "", "", "", "Wilcoxon", _p(q.wilcoxon_p))
-        pairs.add_row("", "", "success", _pm(s.diff, 3), _z(s.diff), f"McNemar {s.only_a}/{s.only_b}",
-                      _p(s.mcnemar_p), end_section=True)
+        pairs.add_row(
+            "",
+            "",
+            "success",
+            _pm(s.diff, 3),
+            _z(s.diff),
+            f"McNemar {s.only_a}/{s.only_b}",
+            _p(s.mcnemar_p),
+            end_section=True,
+        )
     return per, pairs
 
 

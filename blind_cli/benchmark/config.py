@@ -42,7 +42,6 @@ def digest(value: Any) -> str:
     return hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()[:16]
 
 
-
 def config_hash(base: dict[str, Any], method_spec: dict[str, Any], roadmap_digest: str | None) -> str:
     """The key an episode is stored under (with scenario, seed, method): resuming means equal hashes."""
     return digest({"base": base, "method": method_spec, "roadmap": roadmap_digest})

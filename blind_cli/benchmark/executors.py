@@ -25,8 +25,12 @@ class Job(Protocol):
 J = TypeVar("J", bound=Job)  # an EpisodeJob, a plan-benchmark's PlanJob
 
 
-def run_process_pool(jobs: list[J], workers: int, work: Callable[..., dict] = run_episode,
-                     failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[J, dict]]:
+def run_process_pool(
+    jobs: list[J],
+    workers: int,
+    work: Callable[..., dict] = run_episode,
+    failed: Callable[[Any, BaseException], dict] = error_row,
+) -> Iterator[tuple[J, dict]]:
     """Run ``jobs`` in a spawn-context process pool (:func:`blind_cli.parallel.imap_processes`,
     single-threaded BLAS); yield (job, result) as each finishes. A job that failed outside ``work``
     (its worker died, its result did not unpickle) is ``failed(job, exc)``, an error row: the run goes on."""
@@ -38,8 +42,13 @@ def run_process_pool(jobs: list[J], workers: int, work: Callable[..., dict] = ru
         yield jobs[i], row
 
 
-def run_ray(jobs: list[J], workers: int | None, address: str | None, work: Callable[..., dict] = run_episode,
-            failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[J, dict]]:
+def run_ray(
+    jobs: list[J],
+    workers: int | None,
+    address: str | None,
+    work: Callable[..., dict] = run_episode,
+    failed: Callable[[Any, BaseException], dict] = error_row,
+) -> Iterator[tuple[J, dict]]:
     """The same jobs as Ray tasks (one CPU each), on the cluster at ``address`` or a local one.
 
     The scenario and roadmap paths must be readable on every node (a shared filesystem).
@@ -52,8 +61,9 @@ def run_ray(jobs: list[J], workers: int | None, address: str | None, work: Calla
         return
     started = not ray.is_initialized()
     if started:
-        ray.init(address=address, runtime_env={"env_vars": dict(WORKER_ENV)}, ignore_reinit_error=True,
-                 log_to_driver=False)
+        ray.init(
+            address=address, runtime_env={"env_vars": dict(WORKER_ENV)}, ignore_reinit_error=True, log_to_driver=False
+        )
     remote = ray.remote(num_cpus=1)(work)
     window = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
     queue = list(jobs)
@@ -91,9 +101,14 @@ def check_executor(executor: str) -> None:
             raise BlindError("executor 'ray' needs the ray extra: pip install 'blind[ray]'")
 
 
-def execute(jobs: list[J], executor: str = "process", workers: int | None = None,
-            address: str | None = None, work: Callable[..., dict] = run_episode,
-            failed: Callable[[Any, BaseException], dict] = error_row) -> Iterator[tuple[J, dict]]:
+def execute(
+    jobs: list[J],
+    executor: str = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    work: Callable[..., dict] = run_episode,
+    failed: Callable[[Any, BaseException], dict] = error_row,
+) -> Iterator[tuple[J, dict]]:
     if executor == "process":
         return run_process_pool(jobs, workers or os.cpu_count() or 1, work, failed)
     if executor == "ray":

@@ -66,7 +66,7 @@ def find_problems(directory: str | Path, sets: list[str] | None = None, limit: i
         raise BlindError(f"{directory}: not a directory of MoveIt problems")
     found: dict[str, list[ProblemFiles]] = {}
     for scene in sorted(directory.rglob(f"{SCENE_PREFIX}*.yaml")):
-        key = scene.name[len(SCENE_PREFIX):-len(".yaml")]
+        key = scene.name[len(SCENE_PREFIX) : -len(".yaml")]
         request = scene.with_name(f"{REQUEST_PREFIX}{key}.yaml")
         if not request.exists():
             continue
@@ -74,12 +74,16 @@ def find_problems(directory: str | Path, sets: list[str] | None = None, limit: i
         name = folder.name if folder != directory or not folder.name else directory.name
         found.setdefault(name, []).append(ProblemFiles(name, key, scene, request))
     if not found:
-        raise BlindError(f"{directory}: no problems (pairs scene<ID>.yaml + request<ID>.yaml) here or in its subfolders")
+        raise BlindError(
+            f"{directory}: no problems (pairs scene<ID>.yaml + request<ID>.yaml) here or in its subfolders"
+        )
     if sets:
         unknown = [s for s in sets if not any(n == s or n.startswith(s + "_") for n in found)]
         if unknown:
-            raise BlindError(f"--sets: no problem set {', '.join(map(repr, unknown))} in {directory} "
-                             f"(sets: {', '.join(sorted(found))})")
+            raise BlindError(
+                f"--sets: no problem set {', '.join(map(repr, unknown))} in {directory} "
+                f"(sets: {', '.join(sorted(found))})"
+            )
         found = {n: v for n, v in found.items() if any(n == s or n.startswith(s + "_") for s in sets)}
     return [p for name in sorted(found) for p in found[name][:limit]]
 
@@ -100,8 +104,15 @@ class PlanJob:
     mesh_boxes: bool = False
 
     def arguments(self) -> tuple:
-        return (self.problem, self.planner, self.options, self.waypoints, self.safe_distance, self.timeout,
-                self.mesh_boxes)
+        return (
+            self.problem,
+            self.planner,
+            self.options,
+            self.waypoints,
+            self.safe_distance,
+            self.timeout,
+            self.mesh_boxes,
+        )
 
 
 def planner_margin(planner, problem) -> float:
@@ -116,8 +127,9 @@ def planner_margin(planner, problem) -> float:
     return float(problem.safe_distance)
 
 
-def problem_scenario(files: ProblemFiles, planner: str, options: dict, waypoints: int, safe_distance: float,
-                     mesh_boxes: bool = False):
+def problem_scenario(
+    files: ProblemFiles, planner: str, options: dict, waypoints: int, safe_distance: float, mesh_boxes: bool = False
+):
     """The blind scenario of one MoveIt problem, with the planner section of the benchmark."""
     from pydantic import ValidationError
 
@@ -125,8 +137,12 @@ def problem_scenario(files: ProblemFiles, planner: str, options: dict, waypoints
     from blind_cli.world.imported import scenario_data
 
     data, _notes = scenario_data(files.scene, files.request, mesh_boxes=mesh_boxes)
-    data["planner"] = {"name": planner, "options": dict(options), "waypoints": int(waypoints),
-                       "safe_distance": float(safe_distance)}
+    data["planner"] = {
+        "name": planner,
+        "options": dict(options),
+        "waypoints": int(waypoints),
+        "safe_distance": float(safe_distance),
+    }
     try:
         return Scenario.model_validate({**data, "source": str(files.request)})
     except ValidationError as exc:
@@ -138,8 +154,15 @@ def _clearance(oracle, problem, q) -> float:
     return float(min(c.scene.min(), c.self.min()))
 
 
-def run_plan(files: ProblemFiles, planner_name: str, options: dict, waypoints: int, safe_distance: float,
-             timeout: float | None, mesh_boxes: bool = False) -> dict[str, Any]:
+def run_plan(
+    files: ProblemFiles,
+    planner_name: str,
+    options: dict,
+    waypoints: int,
+    safe_distance: float,
+    timeout: float | None,
+    mesh_boxes: bool = False,
+) -> dict[str, Any]:
     """Worker: import the problem, plan it told the whole scene, check the plan on the true scene.
 
     An exception is returned as a crash row (``error`` set), never raised.
@@ -147,9 +170,15 @@ def run_plan(files: ProblemFiles, planner_name: str, options: dict, waypoints: i
     from blind_cli.benchmark.worker import error_message, peak_memory_mb
 
     t0 = time.perf_counter()
-    row: dict[str, Any] = {"problem_set": files.problem_set, "problem": files.name, "planner": planner_name,
-                           "success": False, "waypoints": int(waypoints), "error": None,
-                           "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    row: dict[str, Any] = {
+        "problem_set": files.problem_set,
+        "problem": files.name,
+        "planner": planner_name,
+        "success": False,
+        "waypoints": int(waypoints),
+        "error": None,
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
+    }
     try:
         from blind_cli.collision import robot_clearance, self_clearance
         from blind_cli.contracts import PlanResult, TimeBudget
@@ -167,8 +196,13 @@ def run_plan(files: ProblemFiles, planner_name: str, options: dict, waypoints: i
         oracle = Oracle()  # margin 0: any contact with the true scene or itself
         start_c, goal_c = _clearance(oracle, problem, P.start), _clearance(oracle, problem, P.goal)
         start_m, goal_m = (float(v) for v in robot_clearance(robot, np.array([P.start, P.goal]), P.sensed.boxes))
-        row.update(start_clearance=start_c, goal_clearance=goal_c, start_map_clearance=start_m,
-                   goal_map_clearance=goal_m, setup_time=time.perf_counter() - t0)
+        row.update(
+            start_clearance=start_c,
+            goal_clearance=goal_c,
+            start_map_clearance=start_m,
+            goal_map_clearance=goal_m,
+            setup_time=time.perf_counter() - t0,
+        )
         if start_c < 0 or goal_c < 0:
             reason = "start invalid" if start_c < 0 else "goal invalid"
             row.update(status=STATUS_CODE[reason], reason=reason)
@@ -179,10 +213,15 @@ def run_plan(files: ProblemFiles, planner_name: str, options: dict, waypoints: i
         result = planner.plan(P, None, rng, TimeBudget(timeout))
         elapsed = time.perf_counter() - t
         W = np.asarray(result.waypoints, dtype=float)
-        row.update(time=elapsed, planner_status=result.status, iterations=int(result.iterations),
-                   timings={k: float(v) for k, v in result.timings.items()},
-                   violations={k: float(v) for k, v in result.violations.items()},
-                   trajectory=W.tolist(), path_length=float(np.linalg.norm(np.diff(W, axis=0), axis=1).sum()))
+        row.update(
+            time=elapsed,
+            planner_status=result.status,
+            iterations=int(result.iterations),
+            timings={k: float(v) for k, v in result.timings.items()},
+            violations={k: float(v) for k, v in result.violations.items()},
+            trajectory=W.tolist(),
+            path_length=float(np.linalg.norm(np.diff(W, axis=0), axis=1).sum()),
+        )
         margin = planner_margin(planner, P)
         if timeout is None:  # the planner's own time limit, if it has one
             timeout = getattr(getattr(planner, "options", None), "timeout", None)
@@ -191,7 +230,8 @@ def run_plan(files: ProblemFiles, planner_name: str, options: dict, waypoints: i
             if min(start_m, goal_m) < margin - 1e-9:
                 reason = "start or goal within the planner's margin"
             elif result.status == PlanResult.TIMEOUT or (
-                    result.status == PlanResult.FAILURE and timeout is not None and elapsed >= 0.9 * timeout):
+                result.status == PlanResult.FAILURE and timeout is not None and elapsed >= 0.9 * timeout
+            ):
                 reason = "timeout"
             else:
                 reason = "planner failed"
@@ -210,8 +250,13 @@ def run_plan(files: ProblemFiles, planner_name: str, options: dict, waypoints: i
                 reason = "collides between waypoints"
         row.update(status=STATUS_CODE[reason], reason=reason, success=reason == "solved")
     except Exception as exc:  # recorded, and retried on a re-run
-        row.update(error=error_message(exc), status=STATUS_CODE["crash"], reason="crash", success=False,
-                   setup_time=time.perf_counter() - t0)
+        row.update(
+            error=error_message(exc),
+            status=STATUS_CODE["crash"],
+            reason="crash",
+            success=False,
+            setup_time=time.perf_counter() - t0,
+        )
     return _finish(row, peak_memory_mb)
 
 
@@ -224,9 +269,16 @@ def plan_error_row(job: PlanJob, exc: BaseException) -> dict:
     """The row of a plan that failed outside :func:`run_plan` (e.g. its worker died)."""
     from blind_cli.benchmark.worker import error_message
 
-    return {"problem_set": job.problem.problem_set, "problem": job.problem.name, "planner": job.planner,
-            "success": False, "status": STATUS_CODE["crash"], "reason": "crash", "error": error_message(exc),
-            "waypoints": job.waypoints}
+    return {
+        "problem_set": job.problem.problem_set,
+        "problem": job.problem.name,
+        "planner": job.planner,
+        "success": False,
+        "status": STATUS_CODE["crash"],
+        "reason": "crash",
+        "error": error_message(exc),
+        "waypoints": job.waypoints,
+    }
 
 
 # --- the benchmark ---------------------------------------------------------------------------------
@@ -248,13 +300,17 @@ class PlanBenchmark:
 
     def key(self, job: PlanJob) -> str:
         """What a plan is stored under: the planner's settings and the problem's content."""
-        return _digest({"config": self.configs[job.planner],
-                        "problem": self.digests[(job.problem.problem_set, job.problem.name)]})
+        return _digest(
+            {"config": self.configs[job.planner], "problem": self.digests[(job.problem.problem_set, job.problem.name)]}
+        )
 
     def jobs(self) -> list[PlanJob]:
         """Problem-major, so an interrupted run leaves every planner with about as many problems."""
-        return [PlanJob(p, label, options, self.waypoints, self.safe_distance, self.timeout, self.mesh_boxes)
-                for p in self.problems for label, options in self.planners.items()]
+        return [
+            PlanJob(p, label, options, self.waypoints, self.safe_distance, self.timeout, self.mesh_boxes)
+            for p in self.problems
+            for label, options in self.planners.items()
+        ]
 
 
 def _digest(value: Any) -> str:
@@ -265,8 +321,14 @@ def robot_digest(robot) -> str:
     """The robot's kinematics and collision model as the planner and the oracle see them."""
     q = np.clip(np.zeros(robot.dof), robot.lower, robot.upper)
     h = hashlib.sha256()
-    for a in (robot.sphere_radii, robot.sphere_centers(q[None]), robot.fk(q), robot.lower, robot.upper,
-              np.asarray(robot.self_pairs)):
+    for a in (
+        robot.sphere_radii,
+        robot.sphere_centers(q[None]),
+        robot.fk(q),
+        robot.lower,
+        robot.upper,
+        np.asarray(robot.self_pairs),
+    ):
         h.update(np.ascontiguousarray(np.asarray(a, dtype=float)).tobytes())
     h.update(",".join(robot.sphere_links).encode())
     return h.hexdigest()[:16]
@@ -295,9 +357,19 @@ def parse_settings(settings: list[str], planners: list[str]) -> dict[str, dict]:
     return out
 
 
-def prepare(problems_dir: Path, planners: str, output: Path, *, timeout: float | None = None, waypoints: int = 21,
-            safe_distance: float = 0.02, settings: list[str] | None = None, sets: list[str] | None = None,
-            limit: int | None = None, mesh_boxes: bool = False) -> PlanBenchmark:
+def prepare(
+    problems_dir: Path,
+    planners: str,
+    output: Path,
+    *,
+    timeout: float | None = None,
+    waypoints: int = 21,
+    safe_distance: float = 0.02,
+    settings: list[str] | None = None,
+    sets: list[str] | None = None,
+    limit: int | None = None,
+    mesh_boxes: bool = False,
+) -> PlanBenchmark:
     """Resolve the command's options: problems, planners and their validated options, the keys."""
     from blind_cli import registry
     from blind_cli.benchmark.store import ResultsStore
@@ -320,18 +392,37 @@ def prepare(problems_dir: Path, planners: str, output: Path, *, timeout: float |
     for name in names:
         cls = registry.get("planners", name)  # an unknown name fails here, listing the installed ones
         model = getattr(cls, "Options", None)
-        if timeout is not None and model is not None and "timeout" in model.model_fields and "timeout" not in options[name]:
+        if (
+            timeout is not None
+            and model is not None
+            and "timeout" in model.model_fields
+            and "timeout" not in options[name]
+        ):
             options[name]["timeout"] = float(timeout)  # a planner with its own time limit gets --timeout
         scenario = problem_scenario(first, name, options[name], waypoints, safe_distance, mesh_boxes)
         checked = validate_plugin_options(scenario, "planners", scenario.planner, f"--set {name}")
         resolved[name] = checked.model_dump(mode="json") if checked is not None else {}
     robot = load_robot(problem_scenario(first, names[0], options[names[0]], waypoints, safe_distance, mesh_boxes))
     model = robot_digest(robot)
-    configs = {n: _digest({"planner": n, "options": resolved[n], "waypoints": waypoints, "safe_distance": safe_distance,
-                           "timeout": timeout, "mesh_boxes": mesh_boxes, "robot": model}) for n in names}
+    configs = {
+        n: _digest(
+            {
+                "planner": n,
+                "options": resolved[n],
+                "waypoints": waypoints,
+                "safe_distance": safe_distance,
+                "timeout": timeout,
+                "mesh_boxes": mesh_boxes,
+                "robot": model,
+            }
+        )
+        for n in names
+    }
     digests = {(p.problem_set, p.name): p.digest() for p in problems}
     ResultsStore.create(output, "plan-benchmark", PLAN_STATUS).close()  # a foreign store fails before any work
-    return PlanBenchmark(Path(output), problems, options, waypoints, safe_distance, timeout, mesh_boxes, configs, digests)
+    return PlanBenchmark(
+        Path(output), problems, options, waypoints, safe_distance, timeout, mesh_boxes, configs, digests
+    )
 
 
 def run(bench: PlanBenchmark, jobs: int | None = None, console=None, progress: bool = True) -> list[dict]:
@@ -341,48 +432,76 @@ def run(bench: PlanBenchmark, jobs: int | None = None, console=None, progress: b
 
     with ResultsStore.create(bench.directory, "plan-benchmark", PLAN_STATUS) as store:
         sets = sorted({p.problem_set for p in bench.problems})
-        exp_ids = {s: store.experiment_id(Experiment(s, _digest({"set": s, "configs": bench.configs}), None, "oracle", 0,
-                                                     json.dumps({"problem_set": s, "waypoints": bench.waypoints,
-                                                                 "timeout": bench.timeout,
-                                                                 "safe_distance": bench.safe_distance})))
-                   for s in sets}
-        planner_ids = {n: store.planner_id(n, {"options": o, "config_hash": bench.configs[n]})
-                       for n, o in bench.planners.items()}
+        exp_ids = {
+            s: store.experiment_id(
+                Experiment(
+                    s,
+                    _digest({"set": s, "configs": bench.configs}),
+                    None,
+                    "oracle",
+                    0,
+                    json.dumps(
+                        {
+                            "problem_set": s,
+                            "waypoints": bench.waypoints,
+                            "timeout": bench.timeout,
+                            "safe_distance": bench.safe_distance,
+                        }
+                    ),
+                )
+            )
+            for s in sets
+        }
+        planner_ids = {
+            n: store.planner_id(n, {"options": o, "config_hash": bench.configs[n]}) for n, o in bench.planners.items()
+        }
         finished = store.finished_plans()
         all_jobs = bench.jobs()
-        todo = [j for j in all_jobs
-                if (j.problem.problem_set, j.problem.name, j.planner, bench.key(j)) not in finished]
+        todo = [j for j in all_jobs if (j.problem.problem_set, j.problem.name, j.planner, bench.key(j)) not in finished]
         keys = [(j.problem.problem_set, j.problem.name, j.planner, bench.key(j)) for j in all_jobs]
         store.set_meta("last_plan_run", {"keys": keys})
         if console is not None:
-            console.print(f"[bold]plan-benchmark[/] · {len(bench.problems)} problems ({', '.join(sets)}) × "
-                          f"{len(bench.planners)} planners ({', '.join(bench.planners)}) · {bench.waypoints} waypoints"
-                          f" · timeout {bench.timeout if bench.timeout is not None else 'planner default'} · "
-                          f"{len(all_jobs) - len(todo)} plans already in {store.path}, {len(todo)} to run")
+            console.print(
+                f"[bold]plan-benchmark[/] · {len(bench.problems)} problems ({', '.join(sets)}) × "
+                f"{len(bench.planners)} planners ({', '.join(bench.planners)}) · {bench.waypoints} waypoints"
+                f" · timeout {bench.timeout if bench.timeout is not None else 'planner default'} · "
+                f"{len(all_jobs) - len(todo)} plans already in {store.path}, {len(todo)} to run"
+            )
         log = open(bench.directory / "plan-benchmark.log", "a", encoding="utf-8")
         bar = _Progress(bench, len(todo), console if progress else None)
         done = 0
         try:
             with bar:
                 for job, row in execute(todo, "process", jobs, None, work=run_plan, failed=plan_error_row):
-                    row.update(config_hash=bench.key(job), problem_set=job.problem.problem_set,
-                               problem=job.problem.name, planner=job.planner)
+                    row.update(
+                        config_hash=bench.key(job),
+                        problem_set=job.problem.problem_set,
+                        problem=job.problem.name,
+                        planner=job.planner,
+                    )
                     store.insert_plan(row, exp_ids[job.problem.problem_set], planner_ids[job.planner])
                     done += 1
                     bar.advance(row)
                     t = row.get("time")
-                    log.write(f"{job.problem.problem_set}/{job.problem.name} {job.planner}: {row['reason']}"
-                              + (f" in {t:.3f} s" if t is not None else "")
-                              + (f" ({row['error']})" if row.get("error") else "") + "\n")
+                    log.write(
+                        f"{job.problem.problem_set}/{job.problem.name} {job.planner}: {row['reason']}"
+                        + (f" in {t:.3f} s" if t is not None else "")
+                        + (f" ({row['error']})" if row.get("error") else "")
+                        + "\n"
+                    )
                     log.flush()
         except KeyboardInterrupt:
             if console is not None:
-                console.print(f"[yellow]interrupted: {done} plans finished in this run are stored; "
-                              "run the same command again to resume[/]")
+                console.print(
+                    f"[yellow]interrupted: {done} plans finished in this run are stored; "
+                    "run the same command again to resume[/]"
+                )
             raise
         except WorkerDied as exc:
-            raise WorkerDied(f"{exc}: {done} plans finished in this run are stored in {store.path}; "
-                             "run the same command again to resume") from None
+            raise WorkerDied(
+                f"{exc}: {done} plans finished in this run are stored in {store.path}; "
+                "run the same command again to resume"
+            ) from None
         finally:
             log.close()
         wanted = set(keys)
@@ -428,10 +547,17 @@ def summarise(rows: list[dict], planners: list[str]) -> list[dict]:
             for r in mine:
                 if not r["success"]:
                     reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
-            out.append({"problem_set": s, "planner": n, "problems": len(mine), "solved": int(len(times)),
-                        "median_time": float(np.median(times)) if len(times) else None,
-                        "p90_time": float(np.percentile(times, 90)) if len(times) else None,
-                        "failures": dict(sorted(reasons.items(), key=lambda kv: -kv[1]))})
+            out.append(
+                {
+                    "problem_set": s,
+                    "planner": n,
+                    "problems": len(mine),
+                    "solved": int(len(times)),
+                    "median_time": float(np.median(times)) if len(times) else None,
+                    "p90_time": float(np.percentile(times, 90)) if len(times) else None,
+                    "failures": dict(sorted(reasons.items(), key=lambda kv: -kv[1])),
+                }
+            )
     return out
 
 
@@ -446,16 +572,35 @@ def write_summary(directory: Path, rows: list[dict], summary: list[dict], consol
     import csv
 
     (directory / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-    lines = ["| problem set | planner | solved | median time (solved) | p90 time (solved) | failures |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| problem set | planner | solved | median time (solved) | p90 time (solved) | failures |",
+        "|---|---|---|---|---|---|",
+    ]
     for s in summary:
         fails = ", ".join(f"{k} {v}" for k, v in s["failures"].items()) or "—"
-        lines.append(f"| {s['problem_set']} | {s['planner']} | {s['solved']}/{s['problems']} | "
-                     f"{_seconds(s['median_time'])} | {_seconds(s['p90_time'])} | {fails} |")
+        lines.append(
+            f"| {s['problem_set']} | {s['planner']} | {s['solved']}/{s['problems']} | "
+            f"{_seconds(s['median_time'])} | {_seconds(s['p90_time'])} | {fails} |"
+        )
     (directory / "summary.md").write_text("\n".join(lines) + "\n")
-    columns = ["problem_set", "problem", "planner", "success", "reason", "time", "path_length", "start_clearance",
-               "goal_clearance", "start_map_clearance", "goal_map_clearance", "true_clearance", "self_clearance",
-               "planner_status", "iterations", "error"]
+    columns = [
+        "problem_set",
+        "problem",
+        "planner",
+        "success",
+        "reason",
+        "time",
+        "path_length",
+        "start_clearance",
+        "goal_clearance",
+        "start_map_clearance",
+        "goal_map_clearance",
+        "true_clearance",
+        "self_clearance",
+        "planner_status",
+        "iterations",
+        "error",
+    ]
     with open(directory / "plans.csv", "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
         w.writerow(columns)
@@ -466,8 +611,15 @@ def write_summary(directory: Path, rows: list[dict], summary: list[dict], consol
 
         table = Table("problem set", "planner", "solved", "median (solved)", "p90 (solved)", "failures")
         for s in summary:
-            table.add_row(s["problem_set"], s["planner"], f"{s['solved']}/{s['problems']}", _seconds(s["median_time"]),
-                          _seconds(s["p90_time"]), ", ".join(f"{k} {v}" for k, v in s["failures"].items()) or "—")
+            table.add_row(
+                s["problem_set"],
+                s["planner"],
+                f"{s['solved']}/{s['problems']}",
+                _seconds(s["median_time"]),
+                _seconds(s["p90_time"]),
+                ", ".join(f"{k} {v}" for k, v in s["failures"].items()) or "—",
+            )
         console.print(table)
-        console.print(f"wrote {directory / 'summary.md'}, summary.json, plans.csv and results.sqlite (Planner Arena tables)")
-
+        console.print(
+            f"wrote {directory / 'summary.md'}, summary.json, plans.csv and results.sqlite (Planner Arena tables)"
+        )

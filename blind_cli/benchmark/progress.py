@@ -35,15 +35,18 @@ class LiveBar:
 class ProgressBar(LiveBar):
     """A rich progress bar with ETA, and one line per method with its live success count."""
 
-    def __init__(self, run: BenchmarkRun, counts: dict[str, dict[str, int]], crashed: set[tuple[int, str]],
-                 todo: int, console):
+    def __init__(
+        self, run: BenchmarkRun, counts: dict[str, dict[str, int]], crashed: set[tuple[int, str]], todo: int, console
+    ):
         super().__init__(todo, console)
         self.run, self.counts, self.crashed = run, counts, set(crashed)
         if self.progress is None:
             return
         n = len(run.seeds)
-        self.tasks = {m: self.progress.add_task(m, total=n, completed=counts[m]["done"], stats=self._stats(m))
-                      for m in run.methods}
+        self.tasks = {
+            m: self.progress.add_task(m, total=n, completed=counts[m]["done"], stats=self._stats(m))
+            for m in run.methods
+        }
 
     def _stats(self, m: str) -> str:
         c = self.counts[m]
@@ -63,6 +66,7 @@ class ProgressBar(LiveBar):
         c["err"] += int(row["error"] is not None)
         if self.progress is None:
             return
-        self.progress.update(self.tasks[row["method"]], completed=min(c["done"], len(self.run.seeds)),
-                             stats=self._stats(row["method"]))
+        self.progress.update(
+            self.tasks[row["method"]], completed=min(c["done"], len(self.run.seeds)), stats=self._stats(row["method"])
+        )
         self.progress.advance(self.total)

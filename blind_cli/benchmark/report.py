@@ -60,8 +60,9 @@ def select(store: ResultsStore, seeds: list[int] | None = None) -> Selection:
         raise BlindError(f"{store.path}: no benchmark has run into this store yet")
     configs: dict[str, str] = run["configs"]
     everything = store.episodes()
-    chosen = [e for e in everything if configs.get(e["method"]) == e["config_hash"]
-              and (seeds is None or e["seed"] in seeds)]
+    chosen = [
+        e for e in everything if configs.get(e["method"]) == e["config_hash"] and (seeds is None or e["seed"] in seeds)
+    ]
     if not chosen:
         raise BlindError(f"{store.path}: no finished episodes yet (run `blind benchmark` again to resume)")
     present = {e["method"] for e in chosen}
@@ -87,9 +88,14 @@ def summarize(store: ResultsStore, selection: Selection) -> dict[str, MethodSumm
         memory = [e["peak_memory_mb"] for e in rows if e["peak_memory_mb"] is not None]
         caps = {e["max_queries"] for e in ok}
         out[method] = MethodSummary(
-            method=method, n=len(ok), n_errors=len(rows) - len(ok),
+            method=method,
+            n=len(ok),
+            n_errors=len(rows) - len(ok),
             success_rate=float(success.mean()) if len(ok) else None,
-            queries_mean=mean, queries_std=std, queries_mean_solved=mean_s, queries_std_solved=std_s,
+            queries_mean=mean,
+            queries_std=std,
+            queries_mean_solved=mean_s,
+            queries_std_solved=std_s,
             plan_time_median_s=float(np.median(plan)) if len(plan) else None,
             episode_time_median_s=float(np.median(total)) if len(total) else None,
             peak_memory_mb_max=max(memory) if memory else None,
@@ -102,9 +108,10 @@ def summarize(store: ResultsStore, selection: Selection) -> dict[str, MethodSumm
 def _plan_times(store: ResultsStore, ids: list[int]) -> dict[int, np.ndarray]:
     out: dict[int, list[float]] = {}
     for chunk in range(0, len(ids), 500):  # SQLite's limit on bound parameters
-        part = ids[chunk:chunk + 500]
+        part = ids[chunk : chunk + 500]
         cur = store.conn.execute(
-            f"SELECT episode_id, timings FROM queries WHERE episode_id IN ({', '.join('?' * len(part))})", part)
+            f"SELECT episode_id, timings FROM queries WHERE episode_id IN ({', '.join('?' * len(part))})", part
+        )
         for eid, timings in cur:
             t = json.loads(timings or "{}").get("plan")
             if t is not None:
@@ -121,16 +128,19 @@ def table(summary: dict[str, MethodSummary], scenario: str):
     from rich import box
     from rich.table import Table
 
-    both = any(s.queries_mean_solved is not None and s.queries_mean != s.queries_mean_solved
-               for s in summary.values())
+    both = any(s.queries_mean_solved is not None and s.queries_mean != s.queries_mean_solved for s in summary.values())
     caps = {s.max_queries for s in summary.values()}
     cap = caps.pop() if len(caps) == 1 else None
-    t = Table(title=f"{scenario}: human queries and success rate (Table I)", box=box.SIMPLE_HEAD,
-              collapse_padding=True, pad_edge=False,
-              caption=f"queries: mean ± sample std, a failure counted at the cap{f' ({cap})' if cap else ''}"
-                      + ("; solved only: over accepted problems" if both else "")
-                      + "; times: median per planner call and per episode; memory: largest worker peak resident set",
-              caption_justify="left")
+    t = Table(
+        title=f"{scenario}: human queries and success rate (Table I)",
+        box=box.SIMPLE_HEAD,
+        collapse_padding=True,
+        pad_edge=False,
+        caption=f"queries: mean ± sample std, a failure counted at the cap{f' ({cap})' if cap else ''}"
+        + ("; solved only: over accepted problems" if both else "")
+        + "; times: median per planner call and per episode; memory: largest worker peak resident set",
+        caption_justify="left",
+    )
     t.add_column("method", style="bold", no_wrap=True)
     t.add_column("n", justify="right")
     t.add_column("queries", justify="right", no_wrap=True)
@@ -145,18 +155,23 @@ def table(summary: dict[str, MethodSummary], scenario: str):
         cells = [s.method, str(s.n), _fmt(s.queries_mean, s.queries_std)]
         if both:
             cells.append(_fmt(s.queries_mean_solved, s.queries_std_solved))
-        cells += ["—" if s.success_rate is None else f"{s.success_rate:.2f}",
-                  "—" if s.plan_time_median_s is None else f"{s.plan_time_median_s:.2f} s",
-                  "—" if s.episode_time_median_s is None else f"{s.episode_time_median_s:.1f} s",
-                  f"[red]{s.n_errors}[/]" if s.n_errors else "0",
-                  "—" if s.peak_memory_mb_max is None else f"{s.peak_memory_mb_max:.0f} MB"]
+        cells += [
+            "—" if s.success_rate is None else f"{s.success_rate:.2f}",
+            "—" if s.plan_time_median_s is None else f"{s.plan_time_median_s:.2f} s",
+            "—" if s.episode_time_median_s is None else f"{s.episode_time_median_s:.1f} s",
+            f"[red]{s.n_errors}[/]" if s.n_errors else "0",
+            "—" if s.peak_memory_mb_max is None else f"{s.peak_memory_mb_max:.0f} MB",
+        ]
         t.add_row(*cells)
     return t
 
 
 def summary_json(summary: dict[str, MethodSummary], scenario: str) -> dict[str, Any]:
-    return {"scenario": scenario, "convention": CONVENTION,
-            "methods": {m: {k: v for k, v in asdict(s).items() if k != "method"} for m, s in summary.items()}}
+    return {
+        "scenario": scenario,
+        "convention": CONVENTION,
+        "methods": {m: {k: v for k, v in asdict(s).items() if k != "method"} for m, s in summary.items()},
+    }
 
 
 def write_report(store: ResultsStore, directory: Path, seeds: list[int] | None = None, console=None) -> dict[str, Any]:
@@ -172,8 +187,12 @@ def write_report(store: ResultsStore, directory: Path, seeds: list[int] | None =
         writer = csv.DictWriter(f, fieldnames=["id", *EPISODE_COLUMNS])
         writer.writeheader()
         writer.writerows(selection.episodes)
-    queries_boxplot(selection.episodes, selection.methods, directory / "queries.png",
-                    title=f"{selection.scenario}: human queries until a safe path (Fig. 4)")
+    queries_boxplot(
+        selection.episodes,
+        selection.methods,
+        directory / "queries.png",
+        title=f"{selection.scenario}: human queries until a safe path (Fig. 4)",
+    )
     if console is not None:
         console.print(table(summary, selection.scenario))
         if selection.other:

@@ -55,8 +55,13 @@ class BenchmarkRun:
     def jobs(self) -> list[EpisodeJob]:
         """Problem-major, so an interrupted run leaves every method with about as many problems."""
         rm = None if self.roadmap_path is None else str(self.roadmap_path)
-        return [EpisodeJob(self.scenario, rm if self.scenario.methods[m].roadmap else None, m, s,
-                           self.max_queries, self.critic) for s in self.seeds for m in self.methods]
+        return [
+            EpisodeJob(
+                self.scenario, rm if self.scenario.methods[m].roadmap else None, m, s, self.max_queries, self.critic
+            )
+            for s in self.seeds
+            for m in self.methods
+        ]
 
 
 def prepare_roadmap(scenario, directory: Path, given: Path | None, console=None) -> Path:
@@ -73,8 +78,10 @@ def prepare_roadmap(scenario, directory: Path, given: Path | None, console=None)
         roadmap = Roadmap.load(given)
         robot = load_robot(scenario)
         if list(roadmap.joint_names) != list(robot.joint_names):
-            raise BlindError(f"--roadmap {given}: built for joints {', '.join(roadmap.joint_names)}; "
-                             f"scenario {scenario.name} plans {', '.join(robot.joint_names)}")
+            raise BlindError(
+                f"--roadmap {given}: built for joints {', '.join(roadmap.joint_names)}; "
+                f"scenario {scenario.name} plans {', '.join(robot.joint_names)}"
+            )
         return Path(given).resolve()
     path, info = directory / "roadmap.npz", directory / "roadmap.json"
     key = roadmap_key(scenario)
@@ -88,15 +95,25 @@ def prepare_roadmap(scenario, directory: Path, given: Path | None, console=None)
             console.print(f"[yellow]{path}: built from other settings; rebuilding[/]")
     roadmap = cached_roadmap(scenario, load_robot(scenario), console)
     roadmap.save(path)
-    info.write_text(json.dumps({"key": key, "scenario": scenario.name, "metadata": roadmap.metadata}, indent=1,
-                               default=str) + "\n")
+    info.write_text(
+        json.dumps({"key": key, "scenario": scenario.name, "metadata": roadmap.metadata}, indent=1, default=str) + "\n"
+    )
     return path.resolve()
 
 
-def plan_benchmark(scenario_path: Path, methods: str = "all", problems: int | None = None, seed: int = 0,
-                   max_queries: int | None = None, critic: str | None = None, roadmap: Path | None = None,
-                   output: Path | None = None, console=None, demos: int | None = None,
-                   preset: str | None = None) -> BenchmarkRun:
+def plan_benchmark(
+    scenario_path: Path,
+    methods: str = "all",
+    problems: int | None = None,
+    seed: int = 0,
+    max_queries: int | None = None,
+    critic: str | None = None,
+    roadmap: Path | None = None,
+    output: Path | None = None,
+    console=None,
+    demos: int | None = None,
+    preset: str | None = None,
+) -> BenchmarkRun:
     """Resolve the command's options against the scenario (read under ``preset`` when given); build
     (or reuse) the shared roadmap (of ``demos`` demonstrations when given, else the scenario's
     ``roadmap.demos``)."""
@@ -116,8 +133,10 @@ def plan_benchmark(scenario_path: Path, methods: str = "all", problems: int | No
     critic = critic or scenario.critic.name
     registry.get("critics", critic)  # an unknown name fails here, listing the available ones
     if needs_person(critic):
-        raise BlindError(f"--critic {critic} asks a person; a benchmark needs an automatic critic "
-                         f"(e.g. oracle); use `blind solve --critic {critic}` for one problem")
+        raise BlindError(
+            f"--critic {critic} asks a person; a benchmark needs an automatic critic "
+            f"(e.g. oracle); use `blind solve --critic {critic}` for one problem"
+        )
     if seed < 0:
         raise BlindError(f"--seed: must be >= 0, got {seed}")
     seeds = [int(s) for s in test_seeds(scenario, seed + n)[seed:]]  # --seed shifts the window of test seeds
@@ -128,14 +147,23 @@ def plan_benchmark(scenario_path: Path, methods: str = "all", problems: int | No
     roadmap_path = prepare_roadmap(scenario, directory, roadmap, console) if needs_roadmap else None
     roadmap_digest = npz_digest(roadmap_path) if roadmap_path is not None else None
     base = base_config(scenario, cap, critic)
-    configs = {m: config_hash(base, resolved_options(scenario, m), roadmap_digest if scenario.methods[m].roadmap else None)
-               for m in names}
-    return BenchmarkRun(scenario, Path(scenario_path).resolve(), directory, names, seeds, cap, critic, roadmap_path,
-                        configs)
+    configs = {
+        m: config_hash(base, resolved_options(scenario, m), roadmap_digest if scenario.methods[m].roadmap else None)
+        for m in names
+    }
+    return BenchmarkRun(
+        scenario, Path(scenario_path).resolve(), directory, names, seeds, cap, critic, roadmap_path, configs
+    )
 
 
-def run_benchmark(run: BenchmarkRun, jobs: int | None = None, executor: str = "process", address: str | None = None,
-                  console=None, progress: bool = True) -> dict[str, Any]:
+def run_benchmark(
+    run: BenchmarkRun,
+    jobs: int | None = None,
+    executor: str = "process",
+    address: str | None = None,
+    console=None,
+    progress: bool = True,
+) -> dict[str, Any]:
     """Run every episode of ``run`` not already in the store; then Table I, Fig. 4 and the CSV."""
     from blind_cli.benchmark.report import write_report
     from blind_cli.benchmark.store import Experiment, ResultsStore
@@ -144,36 +172,64 @@ def run_benchmark(run: BenchmarkRun, jobs: int | None = None, executor: str = "p
     sc = run.scenario
     with ResultsStore.create(run.directory, sc.name) as store:
         base_hash = digest(base_config(sc, run.max_queries, run.critic))  # one Planner Arena experiment each
-        exp_id = store.experiment_id(Experiment(f"{sc.name}-{base_hash[:8]}", base_hash, run.max_queries, run.critic,
-                                                run.seeds[0] if run.seeds else 0,
-                                                json.dumps(sc.model_dump(mode="json", exclude={"source"}))))
-        planner_ids = {m: store.planner_id(m, {**sc.methods[m].model_dump(mode="json"), "config_hash": run.configs[m]})
-                       for m in run.methods}
-        store.set_meta("last_run", merged_run(store.get_meta("last_run"), {
-            "methods": run.methods, "configs": run.configs, "seeds": run.seeds,
-            "max_queries": run.max_queries, "critic": run.critic}))
+        exp_id = store.experiment_id(
+            Experiment(
+                f"{sc.name}-{base_hash[:8]}",
+                base_hash,
+                run.max_queries,
+                run.critic,
+                run.seeds[0] if run.seeds else 0,
+                json.dumps(sc.model_dump(mode="json", exclude={"source"})),
+            )
+        )
+        planner_ids = {
+            m: store.planner_id(m, {**sc.methods[m].model_dump(mode="json"), "config_hash": run.configs[m]})
+            for m in run.methods
+        }
+        store.set_meta(
+            "last_run",
+            merged_run(
+                store.get_meta("last_run"),
+                {
+                    "methods": run.methods,
+                    "configs": run.configs,
+                    "seeds": run.seeds,
+                    "max_queries": run.max_queries,
+                    "critic": run.critic,
+                },
+            ),
+        )
         finished = store.finished(sc.name)
         todo = [j for j in run.jobs() if (j.seed, j.method, run.configs[j.method]) not in finished]
         total = len(run.seeds) * len(run.methods)
         if console is not None:
-            console.print(f"[bold]{sc.name}[/] · {len(run.seeds)} problems × {len(run.methods)} methods "
-                          f"({', '.join(run.methods)}) · max {run.max_queries} queries · critic {run.critic} · "
-                          f"{total - len(todo)} episodes already in {store.path}, {len(todo)} to run")
+            console.print(
+                f"[bold]{sc.name}[/] · {len(run.seeds)} problems × {len(run.methods)} methods "
+                f"({', '.join(run.methods)}) · max {run.max_queries} queries · critic {run.critic} · "
+                f"{total - len(todo)} episodes already in {store.path}, {len(todo)} to run"
+            )
         counts, crashed = _counts(store, run)
         done = 0
         bar = ProgressBar(run, counts, crashed, len(todo), console if progress else None)
         try:
             with bar:
                 for job, row in execute(todo, executor, jobs, address):
-                    row.update(scenario=sc.name, config_hash=run.configs[job.method], seed=job.seed,
-                               method=job.method, max_queries=job.max_queries)
+                    row.update(
+                        scenario=sc.name,
+                        config_hash=run.configs[job.method],
+                        seed=job.seed,
+                        method=job.method,
+                        max_queries=job.max_queries,
+                    )
                     store.insert(row, exp_id, planner_ids[job.method])
                     done += 1
                     bar.advance(row)
         except KeyboardInterrupt:
             if console is not None:
-                console.print(f"[yellow]interrupted: {done} episodes finished in this run are stored; "
-                              f"run the same command again to resume[/]")
+                console.print(
+                    f"[yellow]interrupted: {done} episodes finished in this run are stored; "
+                    f"run the same command again to resume[/]"
+                )
             raise
         return write_report(store, run.directory, seeds=run.seeds, console=console)
 

@@ -42,6 +42,7 @@ def mean_std(x: np.ndarray) -> tuple[float | None, float | None]:
         return None, None
     return float(np.mean(x)), float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
 
+
 @dataclass(frozen=True)
 class Estimate:
     """A mean and its standard error over n values."""

@@ -32,9 +32,18 @@ DB_NAME = "results.sqlite"
 # runs.status (Planner Arena draws an ENUM column as a stacked bar with these descriptions)
 STATUS = {0: "accepted", 1: "not accepted within max queries", 2: "crash"}
 # runs.status of a planning benchmark (``blind plan-benchmark``): why a plan failed, first cause first
-PLAN_STATUS = {0: "solved", 1: "start invalid", 2: "goal invalid", 3: "start or goal within the planner's margin",
-               4: "timeout", 5: "planner failed", 6: "collides at a waypoint", 7: "collides between waypoints",
-               8: "misses the start or goal", 9: "crash"}
+PLAN_STATUS = {
+    0: "solved",
+    1: "start invalid",
+    2: "goal invalid",
+    3: "start or goal within the planner's margin",
+    4: "timeout",
+    5: "planner failed",
+    6: "collides at a waypoint",
+    7: "collides between waypoints",
+    8: "misses the start or goal",
+    9: "crash",
+}
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -119,17 +128,54 @@ CREATE VIEW IF NOT EXISTS bestPlannerConfigs AS
 """
 
 PLAN_COLUMNS = (
-    "problem_set", "problem", "planner", "config_hash", "success", "status", "reason", "time", "setup_time",
-    "planner_status", "iterations", "waypoints", "path_length", "start_clearance", "goal_clearance",
-    "start_map_clearance", "goal_map_clearance", "true_clearance", "self_clearance", "timings", "violations",
-    "trajectory", "error", "peak_memory_mb", "worker", "finished_at",
+    "problem_set",
+    "problem",
+    "planner",
+    "config_hash",
+    "success",
+    "status",
+    "reason",
+    "time",
+    "setup_time",
+    "planner_status",
+    "iterations",
+    "waypoints",
+    "path_length",
+    "start_clearance",
+    "goal_clearance",
+    "start_map_clearance",
+    "goal_map_clearance",
+    "true_clearance",
+    "self_clearance",
+    "timings",
+    "violations",
+    "trajectory",
+    "error",
+    "peak_memory_mb",
+    "worker",
+    "finished_at",
 )
 _PLAN_JSON = ("timings", "violations", "trajectory")
 
 EPISODE_COLUMNS = (
-    "scenario", "seed", "method", "config_hash", "max_queries", "success", "queries",
-    "total_time", "plan_time", "learner_time", "critic_time", "guidance_time", "connect_time",
-    "setup_time", "error", "peak_memory_mb", "worker", "finished_at",
+    "scenario",
+    "seed",
+    "method",
+    "config_hash",
+    "max_queries",
+    "success",
+    "queries",
+    "total_time",
+    "plan_time",
+    "learner_time",
+    "critic_time",
+    "guidance_time",
+    "connect_time",
+    "setup_time",
+    "error",
+    "peak_memory_mb",
+    "worker",
+    "finished_at",
 )
 
 
@@ -170,14 +216,22 @@ class ResultsStore:
             conn.execute("PRAGMA journal_mode=WAL")
             if meta.get("scenario") != scenario:
                 conn.close()
-                raise BlindError(f"{path}: holds results of scenario {meta.get('scenario')!r}, not {scenario!r}; "
-                                 f"choose another output directory (-o)")
+                raise BlindError(
+                    f"{path}: holds results of scenario {meta.get('scenario')!r}, not {scenario!r}; "
+                    f"choose another output directory (-o)"
+                )
         try:
             with conn:
                 conn.executescript(SCHEMA)
-                conn.executemany("INSERT OR IGNORE INTO meta VALUES (?, ?)", [
-                    ("application", APPLICATION), ("schema_version", str(SCHEMA_VERSION)), ("scenario", scenario),
-                    ("created", _now())])
+                conn.executemany(
+                    "INSERT OR IGNORE INTO meta VALUES (?, ?)",
+                    [
+                        ("application", APPLICATION),
+                        ("schema_version", str(SCHEMA_VERSION)),
+                        ("scenario", scenario),
+                        ("created", _now()),
+                    ],
+                )
                 conn.executemany("INSERT OR REPLACE INTO enums VALUES ('status', ?, ?)", list(statuses.items()))
         except sqlite3.DatabaseError as exc:
             conn.close()
@@ -233,13 +287,30 @@ class ResultsStore:
             cur = self.conn.execute(
                 "INSERT INTO experiments (name, totaltime, timelimit, memorylimit, runcount, version, hostname, "
                 "cpuinfo, date, seed, setup, max_queries, critic, config_hash) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
-                (exp.name, 0.0, None, None, 0, f"blind {__version__}", platform.node(), _cpuinfo(), _now(),
-                 str(exp.seed), exp.setup, exp.max_queries, exp.critic, exp.config_hash))
+                (
+                    exp.name,
+                    0.0,
+                    None,
+                    None,
+                    0,
+                    f"blind {__version__}",
+                    platform.node(),
+                    _cpuinfo(),
+                    _now(),
+                    str(exp.seed),
+                    exp.setup,
+                    exp.max_queries,
+                    exp.critic,
+                    exp.config_hash,
+                ),
+            )
         return inserted(cur)
 
     def planner_id(self, method: str, settings: dict) -> int:
         text = json.dumps(settings, sort_keys=True)
-        row = self.conn.execute("SELECT id FROM plannerConfigs WHERE name = ? AND settings = ?", (method, text)).fetchone()
+        row = self.conn.execute(
+            "SELECT id FROM plannerConfigs WHERE name = ? AND settings = ?", (method, text)
+        ).fetchone()
         if row is not None:
             return int(row[0])
         with self.conn:
@@ -250,7 +321,8 @@ class ResultsStore:
     def finished(self, scenario: str) -> set[tuple[int, str, str]]:
         """(seed, method, config hash) of every episode that finished without an error."""
         rows = self.conn.execute(
-            "SELECT seed, method, config_hash FROM episodes WHERE scenario = ? AND error IS NULL", (scenario,))
+            "SELECT seed, method, config_hash FROM episodes WHERE scenario = ? AND error IS NULL", (scenario,)
+        )
         return {(int(s), m, h) for s, m, h in rows}
 
     def insert(self, row: dict[str, Any], experiment_id: int | None = None, planner_id: int | None = None) -> int:
@@ -264,29 +336,55 @@ class ResultsStore:
         key = (values["scenario"], values["seed"], values["method"], values["config_hash"])
         with self.conn:
             old = self.conn.execute(
-                "SELECT id FROM episodes WHERE scenario = ? AND seed = ? AND method = ? AND config_hash = ?", key).fetchone()
+                "SELECT id FROM episodes WHERE scenario = ? AND seed = ? AND method = ? AND config_hash = ?", key
+            ).fetchone()
             if old is not None:
                 self.conn.execute("DELETE FROM runs WHERE id = ?", (old[0],))
                 self.conn.execute("DELETE FROM episodes WHERE id = ?", (old[0],))  # queries cascade
             cur = self.conn.execute(
                 f"INSERT INTO episodes ({', '.join(EPISODE_COLUMNS)}) VALUES ({', '.join('?' * len(EPISODE_COLUMNS))})",
-                [values[k] for k in EPISODE_COLUMNS])
+                [values[k] for k in EPISODE_COLUMNS],
+            )
             episode_id = inserted(cur)
             self.conn.executemany(
                 "INSERT INTO queries (episode_id, query_index, accepted, plan_status, valid_on_sensed_map, labels, "
                 "timings, violations, guidance, trajectory) VALUES (?,?,?,?,?,?,?,?,?,?)",
-                [(episode_id, int(q["index"]), int(bool(q["accepted"])), q.get("plan_status"),
-                  None if q.get("valid_on_sensed_map") is None else int(bool(q["valid_on_sensed_map"])),
-                  _dumps(q.get("labels")), _dumps(q.get("timings")), _dumps(q.get("violations")),
-                  _dumps(q.get("guidance")), _dumps(q.get("waypoints"))) for q in row.get("query_rows", ())])
+                [
+                    (
+                        episode_id,
+                        int(q["index"]),
+                        int(bool(q["accepted"])),
+                        q.get("plan_status"),
+                        None if q.get("valid_on_sensed_map") is None else int(bool(q["valid_on_sensed_map"])),
+                        _dumps(q.get("labels")),
+                        _dumps(q.get("timings")),
+                        _dumps(q.get("violations")),
+                        _dumps(q.get("guidance")),
+                        _dumps(q.get("waypoints")),
+                    )
+                    for q in row.get("query_rows", ())
+                ],
+            )
             if experiment_id is not None and planner_id is not None:
                 status = 2 if values["error"] is not None else (0 if values["success"] else 1)
                 self.conn.execute(
                     "INSERT INTO runs (id, experimentid, plannerid, solved, time, memory, status, queries, plan_time, "
                     "critic_time, learner_time, problem_seed) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
-                    (episode_id, experiment_id, planner_id, values["success"], values["total_time"],
-                     values["peak_memory_mb"], status, values["queries"], values["plan_time"], values["critic_time"],
-                     values["learner_time"], values["seed"]))
+                    (
+                        episode_id,
+                        experiment_id,
+                        planner_id,
+                        values["success"],
+                        values["total_time"],
+                        values["peak_memory_mb"],
+                        status,
+                        values["queries"],
+                        values["plan_time"],
+                        values["critic_time"],
+                        values["learner_time"],
+                        values["seed"],
+                    ),
+                )
                 self._count_runs(experiment_id)
         return episode_id
 
@@ -295,7 +393,8 @@ class ResultsStore:
         self.conn.execute(
             "UPDATE experiments SET runcount = (SELECT COUNT(*) FROM runs WHERE experimentid = ?), "
             "totaltime = (SELECT COALESCE(SUM(time), 0) FROM runs WHERE experimentid = ?) WHERE id = ?",
-            (experiment_id, experiment_id, experiment_id))
+            (experiment_id, experiment_id, experiment_id),
+        )
 
     # ---- plans (``blind plan-benchmark``) ----------------------------------------------------
     def finished_plans(self) -> set[tuple[str, str, str, str]]:
@@ -313,20 +412,31 @@ class ResultsStore:
             values[k] = _dumps(values[k])
         key = (values["problem_set"], values["problem"], values["planner"], values["config_hash"])
         with self.conn:
-            old = self.conn.execute("SELECT id FROM plans WHERE problem_set = ? AND problem = ? AND planner = ? "
-                                    "AND config_hash = ?", key).fetchone()
+            old = self.conn.execute(
+                "SELECT id FROM plans WHERE problem_set = ? AND problem = ? AND planner = ? AND config_hash = ?", key
+            ).fetchone()
             if old is not None:
                 self.conn.execute("DELETE FROM runs WHERE id = ?", (old[0],))
                 self.conn.execute("DELETE FROM plans WHERE id = ?", (old[0],))
             cur = self.conn.execute(
                 f"INSERT INTO plans ({', '.join(PLAN_COLUMNS)}) VALUES ({', '.join('?' * len(PLAN_COLUMNS))})",
-                [values[k] for k in PLAN_COLUMNS])
+                [values[k] for k in PLAN_COLUMNS],
+            )
             plan_id = inserted(cur)
             self.conn.execute(
                 "INSERT INTO runs (id, experimentid, plannerid, solved, time, memory, status, plan_time) "
                 "VALUES (?,?,?,?,?,?,?,?)",
-                (plan_id, experiment_id, planner_id, values["success"], values["time"], values["peak_memory_mb"],
-                 values["status"], values["time"]))
+                (
+                    plan_id,
+                    experiment_id,
+                    planner_id,
+                    values["success"],
+                    values["time"],
+                    values["peak_memory_mb"],
+                    values["status"],
+                    values["time"],
+                ),
+            )
             self._count_runs(experiment_id)
         return plan_id
 
@@ -396,7 +506,9 @@ def _read_meta(path: Path, conn: sqlite3.Connection) -> dict[str, str]:
         raise BlindError(f"{path}: not a blind results database (no blind meta table)")
     if meta.get("schema_version") != str(SCHEMA_VERSION):
         conn.close()
-        raise BlindError(f"{path}: results schema version {meta.get('schema_version')}, this blind reads {SCHEMA_VERSION}")
+        raise BlindError(
+            f"{path}: results schema version {meta.get('schema_version')}, this blind reads {SCHEMA_VERSION}"
+        )
     return meta
 
 

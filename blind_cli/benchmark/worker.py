@@ -54,8 +54,15 @@ def error_message(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0] if text else ''}{at}"
 
 
-def run_episode(scenario: Scenario, roadmap_path: str | None, method: str, seed: int, max_queries: int,
-                critic: str | None, carry=None) -> dict[str, Any]:
+def run_episode(
+    scenario: Scenario,
+    roadmap_path: str | None,
+    method: str,
+    seed: int,
+    max_queries: int,
+    critic: str | None,
+    carry=None,
+) -> dict[str, Any]:
     """Worker: sample problem ``seed``, run Algorithm 1 with ``method``, return the episode as plain data.
     ``carry``: in a session, wraps the method's learner so it starts from what earlier problems
     taught (:class:`blind_cli.session.Carried`).
@@ -64,9 +71,16 @@ def run_episode(scenario: Scenario, roadmap_path: str | None, method: str, seed:
     does not stop the benchmark.
     """
     t0 = time.perf_counter()
-    row: dict[str, Any] = {"seed": int(seed), "method": method, "max_queries": int(max_queries), "success": False,
-                           "queries": 0, "error": None, "query_rows": [],
-                           "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    row: dict[str, Any] = {
+        "seed": int(seed),
+        "method": method,
+        "max_queries": int(max_queries),
+        "success": False,
+        "queries": 0,
+        "error": None,
+        "query_rows": [],
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
+    }
     try:
         from blind_cli.loop import solve
         from blind_cli.methods import build_critic, build_method
@@ -87,23 +101,46 @@ def run_episode(scenario: Scenario, roadmap_path: str | None, method: str, seed:
         learner = m.learner if m.uses_roadmap else None
         if carry is not None and learner is not None:
             learner = carry(learner)
-        episode = solve(problem, m.planner, judge, int(max_queries), EpisodeStreams.of(seed, method), roadmap=roadmap,
-                        learner=learner, roadmap_spec=scenario.roadmap, method=method)
+        episode = solve(
+            problem,
+            m.planner,
+            judge,
+            int(max_queries),
+            EpisodeStreams.of(seed, method),
+            roadmap=roadmap,
+            learner=learner,
+            roadmap_spec=scenario.roadmap,
+            method=method,
+        )
         t = episode.timings
         row.update(
-            success=bool(episode.success), queries=len(episode.queries),
-            total_time=t.get("total"), plan_time=t.get("plan"), learner_time=t.get("learner"),
-            critic_time=t.get("critic"), guidance_time=t.get("guidance"), connect_time=t.get("connect"),
-            setup_time=setup, query_rows=[query_record(q) for q in episode.queries],
+            success=bool(episode.success),
+            queries=len(episode.queries),
+            total_time=t.get("total"),
+            plan_time=t.get("plan"),
+            learner_time=t.get("learner"),
+            critic_time=t.get("critic"),
+            guidance_time=t.get("guidance"),
+            connect_time=t.get("connect"),
+            setup_time=setup,
+            query_rows=[query_record(q) for q in episode.queries],
         )
     except Exception as exc:  # recorded, and retried on a re-run
-        row.update(error=error_message(exc), success=False, queries=0, query_rows=[],
-                   setup_time=time.perf_counter() - t0)
+        row.update(
+            error=error_message(exc), success=False, queries=0, query_rows=[], setup_time=time.perf_counter() - t0
+        )
     row["peak_memory_mb"] = peak_memory_mb()
     return row
 
 
 def error_row(job: EpisodeJob, exc: BaseException) -> dict:
     """The row of an episode that failed outside ``run_episode``: recorded, retried on a re-run."""
-    return {"seed": job.seed, "method": job.method, "max_queries": job.max_queries, "success": False,
-            "queries": 0, "error": error_message(exc), "query_rows": []}
+    return {
+        "seed": job.seed,
+        "method": job.method,
+        "max_queries": job.max_queries,
+        "success": False,
+        "queries": 0,
+        "error": error_message(exc),
+        "query_rows": [],
+    }

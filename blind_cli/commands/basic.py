@@ -25,8 +25,12 @@ def _console() -> Console:
 @app.command()
 def validate(
     files: list[Path] = typer.Argument(..., help="scenario YAML files"),
-    deep: bool = typer.Option(False, "--deep", help="also sample the first test and training problems: regions no IK "
-                                                   "reaches, a camera that senses nothing (seconds per file)"),
+    deep: bool = typer.Option(
+        False,
+        "--deep",
+        help="also sample the first test and training problems: regions no IK "
+        "reaches, a camera that senses nothing (seconds per file)",
+    ),
 ) -> None:
     """Check scenario files and report every error found in each."""
     bad = 0
@@ -75,6 +79,11 @@ def plugins() -> None:
         for name, same in sorted(registry.scan(kind).items()):
             for p in same:
                 state = registry.status(p) if len(same) == 1 else "error: duplicate name"
-                table.add_row(kind[:-1], name, p.value, p.distribution,
-                              "[green]ok[/]" if state == "ok" else f"[red]broken[/]: {escape(state)}")
+                table.add_row(
+                    kind[:-1],
+                    name,
+                    p.value,
+                    p.distribution,
+                    "[green]ok[/]" if state == "ok" else f"[red]broken[/]: {escape(state)}",
+                )
     _console().print(table)

@@ -17,25 +17,54 @@ console = Console()
 @app.command()
 def benchmark(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
-    methods: str = typer.Option("all", "--methods", "-m", help="all (the scenario's benchmark.methods) or a comma-separated list"),
-    problems: int = typer.Option(None, "--problems", "-n", **field_range(BenchmarkSpec, "problems"),
-                                 help="test problems (default: scenario benchmark.problems)"),
-    seed: int = typer.Option(0, "--seed", "-s", min=0, max=SEED_MAX, help="skip this many test seeds (a different window of test problems)"),
+    methods: str = typer.Option(
+        "all", "--methods", "-m", help="all (the scenario's benchmark.methods) or a comma-separated list"
+    ),
+    problems: int = typer.Option(
+        None,
+        "--problems",
+        "-n",
+        **field_range(BenchmarkSpec, "problems"),
+        help="test problems (default: scenario benchmark.problems)",
+    ),
+    seed: int = typer.Option(
+        0, "--seed", "-s", min=0, max=SEED_MAX, help="skip this many test seeds (a different window of test problems)"
+    ),
     max_queries: int = max_queries_option(),
     demos: int = demos_option(short=False),
     preset: str = preset_option(),
     jobs: int = typer.Option(None, "--jobs", "-j", min=1, max=256, help="parallel episodes (default: all CPUs)"),
     executor: str = typer.Option("process", "--executor", "-e", help="process (a local process pool) or ray"),
-    address: str = typer.Option(None, "--address", help="ray: address of an existing cluster (default: start a local one)"),
+    address: str = typer.Option(
+        None, "--address", help="ray: address of an existing cluster (default: start a local one)"
+    ),
     critic: str = typer.Option(None, "--critic", "-c", help="an automatic critic (default: the scenario's, oracle)"),
-    roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap for every method (default: build once into the output directory)"),
-    output: Path = typer.Option(None, "--output", "-o", help="results directory (default: out/benchmark/<scenario>, "
-                                                              "<scenario>-paper with --preset paper, out/session/<scenario> with --session)"),
-    session: bool = typer.Option(False, "--session", help="lifelong: each method runs the problems in order, its "
-                                                          "learner keeping what earlier problems taught; the learning curve"),
-    carry: str = typer.Option("evidence", "--carry", help="with --session: evidence (the labels, for learners that "
-                                                          "recall them), prior=W (an edge prior in every base cost), "
-                                                          "both comma-separated, or none"),
+    roadmap: Path = typer.Option(
+        None,
+        "--roadmap",
+        "-r",
+        help="task-model roadmap for every method (default: build once into the output directory)",
+    ),
+    output: Path = typer.Option(
+        None,
+        "--output",
+        "-o",
+        help="results directory (default: out/benchmark/<scenario>, "
+        "<scenario>-paper with --preset paper, out/session/<scenario> with --session)",
+    ),
+    session: bool = typer.Option(
+        False,
+        "--session",
+        help="lifelong: each method runs the problems in order, its "
+        "learner keeping what earlier problems taught; the learning curve",
+    ),
+    carry: str = typer.Option(
+        "evidence",
+        "--carry",
+        help="with --session: evidence (the labels, for learners that "
+        "recall them), prior=W (an edge prior in every base cost), "
+        "both comma-separated, or none",
+    ),
 ) -> None:
     """Every method on the same test problems and roadmap; results in DIR/results.sqlite.
 
@@ -53,8 +82,9 @@ def benchmark(
         from blind_cli.scenario import load_scenario
 
         output = Path("out/session") / load_scenario(path, preset).name
-    run = plan_benchmark(path, methods, problems, seed, max_queries, critic, roadmap, output, console=console, demos=demos,
-                         preset=preset)
+    run = plan_benchmark(
+        path, methods, problems, seed, max_queries, critic, roadmap, output, console=console, demos=demos, preset=preset
+    )
     if session:
         from blind_cli.benchmark.session import run_session_benchmark
 
@@ -65,8 +95,11 @@ def benchmark(
 
 @app.command()
 def report(
-    directory: Path = typer.Argument(..., help="a benchmark results directory (or its results.sqlite), or "
-                                               "a folder of `blind solve` runs (episode.json) with a person as critic"),
+    directory: Path = typer.Argument(
+        ...,
+        help="a benchmark results directory (or its results.sqlite), or "
+        "a folder of `blind solve` runs (episode.json) with a person as critic",
+    ),
 ) -> None:
     """Table I, summary.json, episodes.csv and queries.png (Fig. 4) from a results store, at any time;
     for `blind solve` runs, the person's answers: time per query, agreement with the true scene."""

@@ -15,7 +15,9 @@ from blind_cli.app import app
 @app.command()
 def compare(
     directories: list[Path] = typer.Argument(..., help="benchmark results directories (or their results.sqlite)"),
-    methods: str = typer.Option(None, "--methods", "-m", help="comma-separated methods, in this order (default: every method found)"),
+    methods: str = typer.Option(
+        None, "--methods", "-m", help="comma-separated methods, in this order (default: every method found)"
+    ),
     as_json: bool = typer.Option(False, "--json", help="print the comparison as JSON instead of tables"),
 ) -> None:
     """Pooled success and queries per method (± standard error) and paired differences with tests."""

@@ -47,9 +47,13 @@ def plot_inspect(path: Path, scenario, problem) -> Path:
 
     robot, sensed, scene = problem.robot, problem.planning.sensed, problem.scene
     fig = plt.figure(figsize=(13, 6.2), dpi=110)
-    corners = np.concatenate([np.array(o.pose[:3, 3])[None] for o in scene.obstacles]
-                             + [robot.sphere_centers(np.stack([problem.start, problem.goal])).reshape(-1, 3),
-                                sensed.camera_pose[None, :3, 3]])
+    corners = np.concatenate(
+        [np.array(o.pose[:3, 3])[None] for o in scene.obstacles]
+        + [
+            robot.sphere_centers(np.stack([problem.start, problem.goal])).reshape(-1, 3),
+            sensed.camera_pose[None, :3, 3],
+        ]
+    )
     # spheres that do not move between start and goal (base, head) are drawn once, in grey
     C = robot.sphere_centers(np.stack([problem.start, problem.goal]))
     moving = np.linalg.norm(C[0] - C[1], axis=1) > 1e-6
@@ -71,15 +75,20 @@ def plot_inspect(path: Path, scenario, problem) -> Path:
             ax.set_zticks([])
             ax.set_zlabel("")
         ax.set_title(title, fontsize=9)
-    handles = [Line2D([], [], color=SENSED, label="true obstacle, camera sees it"),
-               Line2D([], [], color=UNSEEN, label="true obstacle, invisible to the camera"),
-               Line2D([], [], color=VOXEL, marker="s", ls="", label="occupied voxels (what the planner knows)"),
-               Line2D([], [], color="#1f77b4", marker="o", ls="", label="robot at start"),
-               Line2D([], [], color="#2ca02c", marker="*", ls="", label="robot at goal"),
-               Line2D([], [], color="#17becf", label="camera frustum (to 0.9 m)")]
+    handles = [
+        Line2D([], [], color=SENSED, label="true obstacle, camera sees it"),
+        Line2D([], [], color=UNSEEN, label="true obstacle, invisible to the camera"),
+        Line2D([], [], color=VOXEL, marker="s", ls="", label="occupied voxels (what the planner knows)"),
+        Line2D([], [], color="#1f77b4", marker="o", ls="", label="robot at start"),
+        Line2D([], [], color="#2ca02c", marker="*", ls="", label="robot at goal"),
+        Line2D([], [], color="#17becf", label="camera frustum (to 0.9 m)"),
+    ]
     fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
-    fig.suptitle(f"{scenario.name} · problem {problem.planning.seed}: {len(sensed.occupied)} occupied voxels, "
-                 f"{len(sensed.boxes)} boxes, {sensed.n_known} known cells", fontsize=10)
+    fig.suptitle(
+        f"{scenario.name} · problem {problem.planning.seed}: {len(sensed.occupied)} occupied voxels, "
+        f"{len(sensed.boxes)} boxes, {sensed.n_known} known cells",
+        fontsize=10,
+    )
     fig.tight_layout(rect=(0, 0.07, 1, 0.95))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
@@ -96,8 +105,12 @@ def inspect(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
     seed: int = seed_option(),
     out: Path = typer.Option(Path("out/inspect"), "--out", "-o", help="output directory for inspect.png"),
-    roadmap: Path = typer.Option(None, "--roadmap", "-r",
-                                 help="also draw this task-model roadmap connected to the problem, with its first guidance"),
+    roadmap: Path = typer.Option(
+        None,
+        "--roadmap",
+        "-r",
+        help="also draw this task-model roadmap connected to the problem, with its first guidance",
+    ),
 ) -> None:
     """Show one problem's world: true scene, sensed map, start and goal; write inspect.png."""
     from blind_cli.scenario import load_scenario, resolve_scenario
@@ -122,16 +135,26 @@ def inspect(
 
     obstacles = Table("obstacle", "type", "size (m)", "centre (m)", "camera", "surface seen", title="true scene")
     for ob, f in zip(scene.obstacles, per):
-        obstacles.add_row(ob.name, ob.type, " × ".join(f"{s:g}" for s in ob.size), _xyz(ob.pose[:3, 3]),
-                          "[green]sees[/]" if ob.sensed else "[magenta]blind[/]", f"{100 * f:.0f} %")
+        obstacles.add_row(
+            ob.name,
+            ob.type,
+            " × ".join(f"{s:g}" for s in ob.size),
+            _xyz(ob.pose[:3, 3]),
+            "[green]sees[/]" if ob.sensed else "[magenta]blind[/]",
+            f"{100 * f:.0f} %",
+        )
     console.print(obstacles)
 
     summary = Table("", "", title=f"{sc.name} · problem {seed}", show_header=False)
     dx, dy = scene.offset(sc.variation.pivot)
     summary.add_row("scene offset (x, y)", f"{dx:+.3f}, {dy:+.3f} m (variation.x, variation.y)")
-    summary.add_row("scene yaw", f"{np.rad2deg(scene.yaw):+.1f}° about the pivot {_xyz(sc.variation.pivot)} (variation.yaw_deg)")
+    summary.add_row(
+        "scene yaw", f"{np.rad2deg(scene.yaw):+.1f}° about the pivot {_xyz(sc.variation.pivot)} (variation.yaw_deg)"
+    )
     summary.add_row("camera at", _xyz(sensed.camera_pose[:3, 3]))
-    rays = f" of {sc.sensor.width * sc.sensor.height} rays" if sc.sensor.type == "camera" else f" ({sc.sensor.type} data)"
+    rays = (
+        f" of {sc.sensor.width * sc.sensor.height} rays" if sc.sensor.type == "camera" else f" ({sc.sensor.type} data)"
+    )
     summary.add_row("depth readings", f"{len(sensed.hits)}{rays}")
     summary.add_row("occupied voxels", f"{len(sensed.occupied)} (resolution {sensed.resolution:g} m)")
     summary.add_row("merged boxes", str(len(sensed.boxes)))
@@ -153,7 +176,12 @@ def inspect(
 
         g = connect(Roadmap.load(roadmap), problem.planning, sc.roadmap)
         guidance = guidance_search(g, base_costs(g), problem.planning.waypoints)
-        png = plot_roadmap(out / "roadmap.png", g, guidance=guidance, obstacles=scene,
-                           title=f"{sc.name} · problem {seed}: task model ({g.n_vertices} vertices, {g.n_edges} edges)"
-                                 f" and the first guidance ({len(guidance)} poses)")
+        png = plot_roadmap(
+            out / "roadmap.png",
+            g,
+            guidance=guidance,
+            obstacles=scene,
+            title=f"{sc.name} · problem {seed}: task model ({g.n_vertices} vertices, {g.n_edges} edges)"
+            f" and the first guidance ({len(guidance)} poses)",
+        )
         console.print(f"wrote {png}")

@@ -41,18 +41,32 @@ def seed_option(help: str = "problem seed (default: the scenario's first test se
 
 
 def max_queries_option():
-    return typer.Option(None, "--max-queries", "-q", **field_range(BenchmarkSpec, "max_queries"),
-                        help="max_q of Algorithm 1 (default: the scenario's benchmark.max_queries)")
+    return typer.Option(
+        None,
+        "--max-queries",
+        "-q",
+        **field_range(BenchmarkSpec, "max_queries"),
+        help="max_q of Algorithm 1 (default: the scenario's benchmark.max_queries)",
+    )
 
 
 def demos_option(short: bool = True):
-    return typer.Option(None, "--demos", *(["-n"] if short else []), **field_range(RoadmapSpec, "demos"),
-                        help="demonstrations in the task-model roadmap (default: the scenario's roadmap.demos)")
+    return typer.Option(
+        None,
+        "--demos",
+        *(["-n"] if short else []),
+        **field_range(RoadmapSpec, "demos"),
+        help="demonstrations in the task-model roadmap (default: the scenario's roadmap.demos)",
+    )
 
 
 def preset_option():
-    return typer.Option(None, "--preset", help="blind (the defaults, measured best) or paper (the paper's protocol: "
-                                               "10 demonstrations as planned, BIRL bound 1); default: the scenario's preset")
+    return typer.Option(
+        None,
+        "--preset",
+        help="blind (the defaults, measured best) or paper (the paper's protocol: "
+        "10 demonstrations as planned, BIRL bound 1); default: the scenario's preset",
+    )
 
 
 def output_directory(path: Path, option: str = "--out", create: bool = True) -> Path:

@@ -39,17 +39,30 @@ def plan_record(problem, result, guidance, seed: int, planner: str, scenario: st
 def plan(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
     seed: int = seed_option(),
-    planner: str = typer.Option(None, "--planner", "-p", help="trajopt, ompl, or any installed planner (default: the scenario's)"),
-    roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap file: plan guided by its least-cost path"),
+    planner: str = typer.Option(
+        None, "--planner", "-p", help="trajopt, ompl, or any installed planner (default: the scenario's)"
+    ),
+    roadmap: Path = typer.Option(
+        None, "--roadmap", "-r", help="task-model roadmap file: plan guided by its least-cost path"
+    ),
     method: str = typer.Option(
-        None, "--method", "-m",
+        None,
+        "--method",
+        "-m",
         help="the method whose first query this is: its learner's initial costs pick the guidance, and the "
-             "random streams are its episode's (default: blind with a roadmap, p-trajopt without)"),
+        "random streams are its episode's (default: blind with a roadmap, p-trajopt without)",
+    ),
     preset: str = preset_option(),
-    time_limit: float = typer.Option(None, "--time-limit", min=0.0, help="seconds the planner may take (default: no limit)"),
+    time_limit: float = typer.Option(
+        None, "--time-limit", min=0.0, help="seconds the planner may take (default: no limit)"
+    ),
     out: Path = typer.Option(Path("out/plan"), "--out", "-o", help="output directory"),
-    export: Path = typer.Option(None, "--export", "-e", help="also write the timed trajectory: FILE.json "
-                                "(a trajectory_msgs/JointTrajectory) or FILE.csv"),
+    export: Path = typer.Option(
+        None,
+        "--export",
+        "-e",
+        help="also write the timed trajectory: FILE.json (a trajectory_msgs/JointTrajectory) or FILE.csv",
+    ),
 ) -> None:
     """Plan one problem on the sensed map and write plan.json and plan.png.
 
@@ -87,7 +100,9 @@ def plan(
     guidance = None
     if task_model is not None:
         g = connect(task_model, problem.planning, sc.roadmap)
-        costs = m.learner.reset(g, streams.learner) if m.learner is not None else np.zeros(len(g.edges))  # as loop.solve
+        costs = (
+            m.learner.reset(g, streams.learner) if m.learner is not None else np.zeros(len(g.edges))
+        )  # as loop.solve
         guidance = guidance_search(g, costs, problem.planning.waypoints)
 
     budget = TimeBudget(time_limit) if time_limit is not None else None
@@ -101,17 +116,22 @@ def plan(
     plot_plan(out / "plan.png", problem, result, guidance, name)
 
     how = f"guided by {len(guidance)} poses" if guidance is not None else "unguided"
-    colour = {PlanResult.CONVERGED: "green", PlanResult.POSE_TOLERANCE: "yellow",
-              PlanResult.CLEARANCE: "yellow"}.get(result.status, "red")  # the last two are free on the map
+    colour = {PlanResult.CONVERGED: "green", PlanResult.POSE_TOLERANCE: "yellow", PlanResult.CLEARANCE: "yellow"}.get(
+        result.status, "red"
+    )  # the last two are free on the map
     valid = "[green]free[/]" if result.valid_on_sensed_map else "[red]in collision[/]"
     t = result.timings
     console.print(f"[bold]{sc.name}[/] · seed {seed} · {name}, {how}")
-    console.print(f"[{colour}]{result.status}[/] after {result.iterations} iterations · {valid} on the sensed map"
-                  f" · {t.get('total', 0.0) * 1e3:.0f} ms (qp {t.get('qp', 0.0) * 1e3:.0f}, collision"
-                  f" {t.get('collision', 0.0) * 1e3:.0f}, fk {t.get('fk', 0.0) * 1e3:.0f}, other {t.get('other', 0.0) * 1e3:.0f})")
+    console.print(
+        f"[{colour}]{result.status}[/] after {result.iterations} iterations · {valid} on the sensed map"
+        f" · {t.get('total', 0.0) * 1e3:.0f} ms (qp {t.get('qp', 0.0) * 1e3:.0f}, collision"
+        f" {t.get('collision', 0.0) * 1e3:.0f}, fk {t.get('fk', 0.0) * 1e3:.0f}, other {t.get('other', 0.0) * 1e3:.0f})"
+    )
     worst = {k: v for k, v in result.violations.items() if v > 1e-4}  # above the constraint tolerance
     if worst:
         console.print("largest violations: " + ", ".join(f"{k} {v:.4g}" for k, v in worst.items()))
-    console.print(f"timed ({timed.path}{': ' + timed.fallback if timed.fallback else ''}): {timed.duration:.2f} s,"
-                  f" {len(timed.time)} samples")
+    console.print(
+        f"timed ({timed.path}{': ' + timed.fallback if timed.fallback else ''}): {timed.duration:.2f} s,"
+        f" {len(timed.time)} samples"
+    )
     console.print(f"wrote {out / 'plan.json'} and {out / 'plan.png'}" + (f" and {export}" if export else ""))

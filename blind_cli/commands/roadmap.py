@@ -40,24 +40,31 @@ def build_roadmap_command(
     seed = sc.seeds.train if seed is None else seed
     out = output_file(out if out is not None else Path("out") / f"{sc.name}.roadmap.npz")
     robot = load_robot(sc)
-    console.print(f"[bold]{sc.name}[/] · {n} demonstrations with OMPL {sc.roadmap.demo_planner} on sensed maps"
-                  f" · seeds from {seed} · {jobs} job{'s' if jobs > 1 else ''}")
+    console.print(
+        f"[bold]{sc.name}[/] · {n} demonstrations with OMPL {sc.roadmap.demo_planner} on sensed maps"
+        f" · seeds from {seed} · {jobs} job{'s' if jobs > 1 else ''}"
+    )
     roadmap, summary = build_roadmap(sc, robot, n, seed, jobs=jobs, progress=console)
 
     output_directory(out.parent)
     roadmap.save(out)
     summary_path = companion(out, ".summary.json")
     summary_path.write_text(json.dumps(summary, indent=1))
-    console.print(f"roadmap: {out} · {summary['n_vertices']} vertices, {summary['n_edges']} edges"
-                  f" from {summary['n_demos']} demos")
+    console.print(
+        f"roadmap: {out} · {summary['n_vertices']} vertices, {summary['n_edges']} edges from {summary['n_demos']} demos"
+    )
     if plot:
         from blind_cli.viz.roadmap import plot_roadmap
         from blind_cli.world.scene import nominal_scene
 
         png = companion(out, ".png")
-        plot_roadmap(png, roadmap, obstacles=nominal_scene(sc),
-                     title=f"{sc.name}: task model from {summary['n_demos']} demos ({summary['n_vertices']} vertices,"
-                           f" {summary['n_edges']} edges) over the nominal box")
+        plot_roadmap(
+            png,
+            roadmap,
+            obstacles=nominal_scene(sc),
+            title=f"{sc.name}: task model from {summary['n_demos']} demos ({summary['n_vertices']} vertices,"
+            f" {summary['n_edges']} edges) over the nominal box",
+        )
         console.print(f"picture: {png}")
     colour = "yellow" if summary["demos_colliding_with_truth"] else "green"
     from blind_cli.demos import short_roadmap
@@ -65,11 +72,17 @@ def build_roadmap_command(
     if (short := short_roadmap(roadmap.metadata)) is not None:
         console.print(f"[bold yellow]warning: {short}[/]")
     if summary["vetted"]:
-        console.print(f"vetted by the {sc.critic.name} critic: kept {summary['n_demos']} accepted of {summary['n_planned']} planned"
-                      f" ({summary['n_rejected']} rejected) · [{colour}]{summary['demos_colliding_with_truth']} kept demos hit the"
-                      f" true scene[/] · {summary['n_failed']} failed, {summary['n_retried']} retried")
+        console.print(
+            f"vetted by the {sc.critic.name} critic: kept {summary['n_demos']} accepted of {summary['n_planned']} planned"
+            f" ({summary['n_rejected']} rejected) · [{colour}]{summary['demos_colliding_with_truth']} kept demos hit the"
+            f" true scene[/] · {summary['n_failed']} failed, {summary['n_retried']} retried"
+        )
     else:
-        console.print(f"[{colour}]{summary['demos_colliding_with_truth']} of {summary['n_demos']} demos hit the true scene[/]"
-                      f" (kept: the sensor did not see it) · {summary['n_failed']} failed, {summary['n_retried']} retried")
-    console.print(f"{summary['seconds']:.1f} s · median OMPL solve {summary['median_solve_seconds'] * 1e3:.0f} ms per demo"
-                  f" · {summary['collision_check_share']:.0%} of OMPL planning time in collision checks · summary: {summary_path}")
+        console.print(
+            f"[{colour}]{summary['demos_colliding_with_truth']} of {summary['n_demos']} demos hit the true scene[/]"
+            f" (kept: the sensor did not see it) · {summary['n_failed']} failed, {summary['n_retried']} retried"
+        )
+    console.print(
+        f"{summary['seconds']:.1f} s · median OMPL solve {summary['median_solve_seconds'] * 1e3:.0f} ms per demo"
+        f" · {summary['collision_check_share']:.0%} of OMPL planning time in collision checks · summary: {summary_path}"
+    )

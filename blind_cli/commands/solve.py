@@ -32,17 +32,32 @@ def _labels(q) -> str:
 @app.command()
 def solve(
     scenario: str = typer.Argument(None, help="scenario file or bundled name (default: fetch_box)"),
-    method: str = typer.Option("blind", "--method", "-m", help="p-trajopt, r-blind, p-blind, blind, or one the scenario defines"),
-    critic: str = typer.Option(None, "--critic", "-c", help="oracle, terminal (a prompt), web (a local page), or any installed critic (default: the scenario's)"),
+    method: str = typer.Option(
+        "blind", "--method", "-m", help="p-trajopt, r-blind, p-blind, blind, or one the scenario defines"
+    ),
+    critic: str = typer.Option(
+        None,
+        "--critic",
+        "-c",
+        help="oracle, terminal (a prompt), web (a local page), or any installed critic (default: the scenario's)",
+    ),
     seed: int = seed_option(),
-    roadmap: Path = typer.Option(None, "--roadmap", "-r", help="task-model roadmap file (default: build and cache one)"),
+    roadmap: Path = typer.Option(
+        None, "--roadmap", "-r", help="task-model roadmap file (default: build and cache one)"
+    ),
     out: Path = typer.Option(Path("out/solve"), "--out", "-o", help="output directory"),
     max_queries: int = max_queries_option(),
     demos: int = demos_option(),
     preset: str = preset_option(),
-    participant: str = typer.Option(None, "--participant", help="a person critic: who answers (recorded in episode.json)"),
-    export: Path = typer.Option(None, "--export", "-e", help="also write the accepted trajectory, timed: FILE.json "
-                                "(a trajectory_msgs/JointTrajectory) or FILE.csv"),
+    participant: str = typer.Option(
+        None, "--participant", help="a person critic: who answers (recorded in episode.json)"
+    ),
+    export: Path = typer.Option(
+        None,
+        "--export",
+        "-e",
+        help="also write the accepted trajectory, timed: FILE.json (a trajectory_msgs/JointTrajectory) or FILE.csv",
+    ),
 ) -> None:
     """Run BLIND (Algorithm 1) on one problem: guidance, guided TrajOpt, critique, learning.
 
@@ -64,9 +79,14 @@ def solve(
     m = build_method(sc, method)
     person = needs_person(critic or sc.critic.name)
     if participant is not None and not person:
-        raise BlindError(f"--participant: critic {critic or sc.critic.name!r} is not a person (use --critic terminal or web)")
-    judge = build_critic(sc, critic, ({"output_dir": str(out)} | ({"participant": participant} if participant else {}))
-                         if person else None)
+        raise BlindError(
+            f"--participant: critic {critic or sc.critic.name!r} is not a person (use --critic terminal or web)"
+        )
+    judge = build_critic(
+        sc,
+        critic,
+        ({"output_dir": str(out)} | ({"participant": participant} if participant else {})) if person else None,
+    )
     robot = load_robot(sc)
     seed = test_seeds(sc, 1)[0] if seed is None else seed
     max_q = sc.benchmark.max_queries if max_queries is None else max_queries
@@ -101,8 +121,18 @@ def solve(
 
     streams = EpisodeStreams.of(seed, method)  # the same streams as benchmark episode (seed, method)
     try:
-        episode = run_algorithm_1(problem, m.planner, judge, max_q, streams, roadmap=task_model, learner=m.learner,
-                                  roadmap_spec=sc.roadmap, method=method, on_query=show)
+        episode = run_algorithm_1(
+            problem,
+            m.planner,
+            judge,
+            max_q,
+            streams,
+            roadmap=task_model,
+            learner=m.learner,
+            roadmap_spec=sc.roadmap,
+            method=method,
+            on_query=show,
+        )
     finally:
         if hasattr(judge, "close"):  # the browser critic: tell the page, stop serving
             judge.close()
@@ -111,14 +141,18 @@ def solve(
         timed, limits = time_plan(sc.timing, robot, episode.final_trajectory, problem.planning.sensed)
     write(episode, finished=True, timed=timed.record(limits) if timed is not None else None)
     if timed is not None:
-        console.print(f"timed ({timed.path}{': ' + timed.fallback if timed.fallback else ''}): {timed.duration:.2f} s,"
-                      f" {len(timed.time)} samples" + (f" · wrote {export}" if export else ""))
+        console.print(
+            f"timed ({timed.path}{': ' + timed.fallback if timed.fallback else ''}): {timed.duration:.2f} s,"
+            f" {len(timed.time)} samples" + (f" · wrote {export}" if export else "")
+        )
         if export is not None:
             timed.write(export)
     elif export is not None:
         console.print(f"[red]nothing accepted: {export} not written[/]")
     outcome = "[green]success[/]" if episode.success else f"[red]no accepted trajectory in {max_q} queries[/]"
-    console.print(f"{outcome} after {len(episode.queries)} quer{'y' if len(episode.queries) == 1 else 'ies'}"
-                  f" · {episode.timings['total']:.1f} s · wrote {out / 'episode.json'} and {len(episode.queries)} picture(s)")
+    console.print(
+        f"{outcome} after {len(episode.queries)} quer{'y' if len(episode.queries) == 1 else 'ies'}"
+        f" · {episode.timings['total']:.1f} s · wrote {out / 'episode.json'} and {len(episode.queries)} picture(s)"
+    )
     if not episode.success:
         raise typer.Exit(NOT_ACCEPTED)

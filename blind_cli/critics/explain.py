@@ -36,8 +36,9 @@ def unit_remarks(seen: float, clearance: float, safe_distance: float) -> tuple[s
     return ()
 
 
-def repeated_bad_edges(guidance: Guidance | None, units: LabelUnits,
-                       history: list[tuple[Guidance | None, LabelUnits, Critique]]) -> dict[int, list[str]]:
+def repeated_bad_edges(
+    guidance: Guidance | None, units: LabelUnits, history: list[tuple[Guidance | None, LabelUnits, Critique]]
+) -> dict[int, list[str]]:
     """Units (0-based) whose guidance edge the person called bad in an earlier proposal → where:
     ``["proposal 1 (segment 4 there)", ...]``."""
     if guidance is None:
@@ -68,8 +69,10 @@ def why_kept(g: ConnectedRoadmap, costs: np.ndarray, edge: int) -> str:
         return text + ", and it is the only edge out of its start pose: only a route that avoids that pose can avoid it"
     if not finite:
         return text + ", and every other edge out of its start pose leads nowhere near the goal"
-    return (text + f"; from its start pose to the goal it costs {through:.3f} through this edge and "
-            f"{min(finite):.3f} by the best of the {len(others)} other edges, so the search kept it")
+    return (
+        text + f"; from its start pose to the goal it costs {through:.3f} through this edge and "
+        f"{min(finite):.3f} by the best of the {len(others)} other edges, so the search kept it"
+    )
 
 
 def notes(proposal: Proposal, repeats: dict[int, list[str]], last: Learned | None, safe_distance: float) -> list[str]:
@@ -79,14 +82,18 @@ def notes(proposal: Proposal, repeats: dict[int, list[str]], last: Learned | Non
     deep = proposal.penetrating
     if deep:
         worst = min(facts[k].sensed_clearance for k in deep)
-        out.append(f"Segment{'s' if len(deep) > 1 else ''} {number_spans([k + 1 for k in deep])} "
-                   f"pass{'' if len(deep) > 1 else 'es'} through what the camera saw (by up to {100 * -worst:.1f} cm): "
-                   "the planner could not keep this trajectory clear of the sensed map. "
-                   "Accepting it asks you to confirm.")
+        out.append(
+            f"Segment{'s' if len(deep) > 1 else ''} {number_spans([k + 1 for k in deep])} "
+            f"pass{'' if len(deep) > 1 else 'es'} through what the camera saw (by up to {100 * -worst:.1f} cm): "
+            "the planner could not keep this trajectory clear of the sensed map. "
+            "Accepting it asks you to confirm."
+        )
     blind = [k for k, f in enumerate(facts) if f.seen < 0.5]  # the seen column's number, said in words
     if blind:
-        out.append(f"Segment{'s' if len(blind) > 1 else ''} {number_spans([k + 1 for k in blind])} move mostly "
-                   "through space the camera never saw: the planner took it as free.")
+        out.append(
+            f"Segment{'s' if len(blind) > 1 else ''} {number_spans([k + 1 for k in blind])} move mostly "
+            "through space the camera never saw: the planner took it as free."
+        )
     for k, remarks in sorted(repeats.items()):
         line = f"Segment {k + 1} is an edge you called bad in {' and in '.join(remarks)}"
         if last is not None and last.roadmap is not None and last.after is not None and proposal.guidance is not None:
@@ -101,8 +108,10 @@ def confirm_question(proposal: Proposal) -> str | None:
     if not deep:
         return None
     worst = min(proposal.facts[k].sensed_clearance for k in deep)
-    return (f"Segment{'s' if len(deep) > 1 else ''} {number_spans([k + 1 for k in deep])} "
-            f"pass{'' if len(deep) > 1 else 'es'} up to {100 * -worst:.1f} cm into what the camera saw. Accept anyway?")
+    return (
+        f"Segment{'s' if len(deep) > 1 else ''} {number_spans([k + 1 for k in deep])} "
+        f"pass{'' if len(deep) > 1 else 'es'} up to {100 * -worst:.1f} cm into what the camera saw. Accept anyway?"
+    )
 
 
 def what_changed(step: Learned, units: LabelUnits, n_waypoints: int) -> str:
@@ -123,8 +132,11 @@ def what_changed(step: Learned, units: LabelUnits, n_waypoints: int) -> str:
     down = [k + 1 for k, e in enumerate(edges) if after[e] < before[e] - 1e-12]
     parts = [f"raised segment{'s' if len(up) > 1 else ''} {number_spans(up)}"] if up else []
     parts += [f"lowered {number_spans(down)}"] if down else []
-    text = (f"What changed: {name} changed {changed} of {len(after)} edge costs; on this proposal it "
-            + (", ".join(parts) if parts else "changed none") + f" (you called {number_spans(bad)} bad)")
+    text = (
+        f"What changed: {name} changed {changed} of {len(after)} edge costs; on this proposal it "
+        + (", ".join(parts) if parts else "changed none")
+        + f" (you called {number_spans(bad)} bad)"
+    )
     try:
         nxt = {int(e) for e in guidance_search(step.roadmap, after, n_waypoints).edges}
     except BlindError:
@@ -133,5 +145,8 @@ def what_changed(step: Learned, units: LabelUnits, n_waypoints: int) -> str:
     kept = [k + 1 for k, e in enumerate(edges) if int(e) in nxt]
     if not left:
         return text + "; the next guidance is the same route."
-    return (text + f"; the next guidance moves away from segment{'s' if len(left) > 1 else ''} {number_spans(left)}"
-            + (f" and keeps {number_spans(kept)}." if kept else " (a new route altogether)."))
+    return (
+        text
+        + f"; the next guidance moves away from segment{'s' if len(left) > 1 else ''} {number_spans(left)}"
+        + (f" and keeps {number_spans(kept)}." if kept else " (a new route altogether).")
+    )

@@ -52,8 +52,9 @@ class Subdivision:
     counts: np.ndarray  # (T,) intervals per segment
 
 
-def subdivide(robot, trajectory: np.ndarray, max_joint_step: float, max_point_step: float,
-              max_rounds: int = 4) -> Subdivision:
+def subdivide(
+    robot, trajectory: np.ndarray, max_joint_step: float, max_point_step: float, max_rounds: int = 4
+) -> Subdivision:
     """Cut every segment into equal sub-steps: no joint moves more than ``max_joint_step`` and no
     sphere centre or end effector more than ``max_point_step`` from one sub-step to the next.
 
@@ -94,7 +95,9 @@ def obstacle_geometry(obstacle) -> tuple[coal.ShapeBase, coal.Transform3s]:
     elif obstacle.type == "sphere":
         shape = coal.Sphere(float(size[0]))
     else:
-        raise BlindError(f"obstacle {obstacle.name!r}: unknown type {obstacle.type!r} (expected box, cylinder or sphere)")
+        raise BlindError(
+            f"obstacle {obstacle.name!r}: unknown type {obstacle.type!r} (expected box, cylinder or sphere)"
+        )
     pose = np.asarray(obstacle.pose, dtype=float)
     return shape, coal.Transform3s(pose[:3, :3].copy(), pose[:3, 3].copy())
 
@@ -169,15 +172,24 @@ class Oracle:
     class Options(BaseModel):
         model_config = ConfigDict(extra="forbid", frozen=True)
 
-        max_joint_step: float = Field(default=0.02, gt=0, description="largest joint motion (rad or m) between checked sub-steps")
+        max_joint_step: float = Field(
+            default=0.02, gt=0, description="largest joint motion (rad or m) between checked sub-steps"
+        )
         max_point_step: float = Field(
-            default=0.01, gt=0, description="largest motion of a sphere centre or the end effector between sub-steps (m)"
+            default=0.01,
+            gt=0,
+            description="largest motion of a sphere centre or the end effector between sub-steps (m)",
         )
         self_collision: bool = Field(default=True, description="also label segments where the robot hits itself")
-        self_margin: float = Field(default=0.0, ge=0, description="link-to-link clearance below which a segment is bad (m)")
+        self_margin: float = Field(
+            default=0.0, ge=0, description="link-to-link clearance below which a segment is bad (m)"
+        )
         safety_margin: float = Field(
-            default=0.0, ge=0, description="clearance to the true scene below which a segment is bad (m); "
-                                           "a scenario's critic.safety_margin")
+            default=0.0,
+            ge=0,
+            description="clearance to the true scene below which a segment is bad (m); "
+            "a scenario's critic.safety_margin",
+        )
 
     def __init__(self, options: Oracle.Options | None = None):
         self.options = options if options is not None else Oracle.Options()
@@ -189,8 +201,7 @@ class Oracle:
         sub = subdivide(robot, Q, self.options.max_joint_step, self.options.max_point_step)
         radii = np.asarray(robot.sphere_radii, dtype=float)
         scene = swept_scene_clearance(sub, radii, tuple(problem.scene.obstacles))
-        own = (swept_self_clearance(sub, robot) if self.options.self_collision
-               else np.full(len(scene), np.inf))
+        own = swept_self_clearance(sub, robot) if self.options.self_collision else np.full(len(scene), np.inf)
         return Clearances(scene, own, sub.counts)
 
     def review(self, problem: Problem, trajectory: np.ndarray, guidance: Guidance | None = None) -> Critique:

@@ -80,8 +80,15 @@ class Answer:
 def page_extra(proposal: Proposal) -> dict:
     """What the viewer shows of a proposal beside the 3-D view: the table, the remarks, the words."""
     return {
-        "facts": [{"wp": [f.first, f.last + 1], "seen": round(f.seen, 4), "clearance": round(f.sensed_clearance, 4),
-                   "remarks": list(f.remarks)} for f in proposal.facts],
+        "facts": [
+            {
+                "wp": [f.first, f.last + 1],
+                "seen": round(f.seen, 4),
+                "clearance": round(f.sensed_clearance, 4),
+                "remarks": list(f.remarks),
+            }
+            for f in proposal.facts
+        ],
         "notes": list(proposal.notes),
         "columns": explain.COLUMNS.format(d_s=proposal.problem.planning.safe_distance),
         "confirm": explain.confirm_question(proposal),
@@ -108,9 +115,15 @@ class Clock:
 
     def response(self, interface: str, participant: str, truth_good) -> Response:
         total = self.answers[-1][0] if self.answers else self.now()
-        return Response(interface, self.shown_at, self.decided if self.decided is not None else total, total,
-                        tuple(self.answers), participant,
-                        None if truth_good is None else tuple(bool(v) for v in truth_good))
+        return Response(
+            interface,
+            self.shown_at,
+            self.decided if self.decided is not None else total,
+            total,
+            tuple(self.answers),
+            participant,
+            None if truth_good is None else tuple(bool(v) for v in truth_good),
+        )
 
 
 class PersonCritic:
@@ -128,11 +141,16 @@ class PersonCritic:
         png: bool = Field(default=True, description="write a PNG of each proposal (and of its critique)")
         participant: str = Field(default="", description="who answers (a user study's participant id), recorded")
         record_truth: bool = Field(
-            default=True, description="record the oracle's verdict on the same units beside the person's (never shown)")
-        safety_margin: float = Field(default=0.0, ge=0, description="the recorded oracle's margin (a scenario's "
-                                                                      "critic.safety_margin)")
-        meshes: bool = Field(default=True, description="draw the robot's meshes in the 3-D view when an installed "
-                                                        "package has them (the meshes extra); its spheres otherwise")
+            default=True, description="record the oracle's verdict on the same units beside the person's (never shown)"
+        )
+        safety_margin: float = Field(
+            default=0.0, ge=0, description="the recorded oracle's margin (a scenario's critic.safety_margin)"
+        )
+        meshes: bool = Field(
+            default=True,
+            description="draw the robot's meshes in the 3-D view when an installed "
+            "package has them (the meshes extra); its spheres otherwise",
+        )
         max_joint_step: float = Field(default=0.02, gt=0, description="joint step of the sensed-clearance check (rad)")
         max_point_step: float = Field(default=0.01, gt=0, description="sphere step of the sensed-clearance check (m)")
 
@@ -159,14 +177,20 @@ class PersonCritic:
             proposal.pictures = self.pictures(proposal)
         units = proposal.units
         labels = np.ones(len(units), dtype=bool) if answer.accepted else np.asarray(answer.unit_labels, dtype=bool)
-        critique = Critique(accepted=bool(answer.accepted), segment_labels=units.segment_labels(labels),
-                            response=answer.response)
+        critique = Critique(
+            accepted=bool(answer.accepted), segment_labels=units.segment_labels(labels), response=answer.response
+        )
         self._history.setdefault(problem.planning.seed, []).append((proposal, critique))
         if self.options.png and not critique.accepted:
             from blind_cli.viz.critique import plot_critique
 
-            path = plot_critique(proposal.stem.with_name(proposal.stem.name + "-critique.png"), problem,
-                                 proposal.trajectory, guidance, critique)
+            path = plot_critique(
+                proposal.stem.with_name(proposal.stem.name + "-critique.png"),
+                problem,
+                proposal.trajectory,
+                guidance,
+                critique,
+            )
             self.wrote(path)
         return critique
 
@@ -190,16 +214,28 @@ class PersonCritic:
         stem = Path(self.options.output_dir) / f"problem{seed}-query{len(history) + 1}"
         facts = self.unit_facts(problem, Q, units)
         repeats = explain.repeated_bad_edges(guidance, units, [(p.guidance, p.units, c) for p, c in history])
-        facts = [UnitFacts(f.first, f.last, f.ee_start, f.ee_end, f.seen, f.sensed_clearance,
-                           f.remarks + tuple(f"you called it bad in {where}" for where in repeats.get(k, ())))
-                 for k, f in enumerate(facts)]
+        facts = [
+            UnitFacts(
+                f.first,
+                f.last,
+                f.ee_start,
+                f.ee_end,
+                f.seen,
+                f.sensed_clearance,
+                f.remarks + tuple(f"you called it bad in {where}" for where in repeats.get(k, ())),
+            )
+            for k, f in enumerate(facts)
+        ]
         proposal = Proposal(problem, Q, guidance, units, facts, len(history) + 1, stem)
-        proposal.notes = explain.notes(proposal, repeats, self._last_learned.get(seed),
-                                       problem.planning.safe_distance)
+        proposal.notes = explain.notes(proposal, repeats, self._last_learned.get(seed), problem.planning.safe_distance)
         if self.options.record_truth:
-            truth = Oracle(Oracle.Options(max_joint_step=self.options.max_joint_step,
-                                          max_point_step=self.options.max_point_step,
-                                          safety_margin=self.options.safety_margin)).review(problem, Q)
+            truth = Oracle(
+                Oracle.Options(
+                    max_joint_step=self.options.max_joint_step,
+                    max_point_step=self.options.max_point_step,
+                    safety_margin=self.options.safety_margin,
+                )
+            ).review(problem, Q)
             proposal.truth_good = units.labels(truth.segment_labels)
         return proposal
 
@@ -221,9 +257,12 @@ class PersonCritic:
             c = sub.centers[inside]
             moving = np.linalg.norm(c - c[:1], axis=2).max(axis=0) > 1e-3  # (S,) spheres that move in the unit
             seen = float(known[inside][:, moving].mean()) if moving.any() else float(known[inside].mean())
-            clearance = float(sensed_sd[first:last + 1].min())
-            out.append(UnitFacts(first, last, ee[first], ee[last + 1], seen, clearance,
-                                 explain.unit_remarks(seen, clearance, d_s)))
+            clearance = float(sensed_sd[first : last + 1].min())
+            out.append(
+                UnitFacts(
+                    first, last, ee[first], ee[last + 1], seen, clearance, explain.unit_remarks(seen, clearance, d_s)
+                )
+            )
         return out
 
     def pictures(self, proposal: Proposal) -> list[Path]:
@@ -231,13 +270,29 @@ class PersonCritic:
         if self.options.html:
             from blind_cli.viz.html import write_trajectory_html
 
-            written.append(write_trajectory_html(proposal.stem.with_suffix(".html"), proposal.problem,
-                                                 proposal.trajectory, proposal.guidance, None,
-                                                 title=proposal.title, extra=page_extra(proposal),
-                                                 meshes=self.options.meshes))
+            written.append(
+                write_trajectory_html(
+                    proposal.stem.with_suffix(".html"),
+                    proposal.problem,
+                    proposal.trajectory,
+                    proposal.guidance,
+                    None,
+                    title=proposal.title,
+                    extra=page_extra(proposal),
+                    meshes=self.options.meshes,
+                )
+            )
         if self.options.png:
             from blind_cli.viz.critique import plot_critique
 
-            written.append(plot_critique(proposal.stem.with_suffix(".png"), proposal.problem, proposal.trajectory,
-                                         proposal.guidance, None, title=proposal.title))
+            written.append(
+                plot_critique(
+                    proposal.stem.with_suffix(".png"),
+                    proposal.problem,
+                    proposal.trajectory,
+                    proposal.guidance,
+                    None,
+                    title=proposal.title,
+                )
+            )
         return written

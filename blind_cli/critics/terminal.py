@@ -85,8 +85,13 @@ class TerminalCritic(PersonCritic):
 
     options: TerminalCritic.Options  # PersonCritic.__init__ sets it; its own Options
 
-    def __init__(self, options: TerminalCritic.Options | None = None, *,
-                 stdin: TextIO | None = None, console: Console | None = None):
+    def __init__(
+        self,
+        options: TerminalCritic.Options | None = None,
+        *,
+        stdin: TextIO | None = None,
+        console: Console | None = None,
+    ):
         super().__init__(options)
         self._stdin = stdin  # None: sys.stdin at the time of asking (so CliRunner's input works)
         self._console = console
@@ -134,8 +139,9 @@ class TerminalCritic(PersonCritic):
             try:
                 value = valid(answer)
             except ValueError as exc:
-                console.print(Text(f"not understood: {answer!r} ({exc}); please answer again, or ? for help",
-                                   style="yellow"))
+                console.print(
+                    Text(f"not understood: {answer!r} ({exc}); please answer again, or ? for help", style="yellow")
+                )
                 continue
             if self._clock is not None:
                 self._clock.note(question, answer, decision)
@@ -156,13 +162,17 @@ class TerminalCritic(PersonCritic):
         console = self.console
         for written in proposal.pictures:
             self.wrote(written)
-        console.print(self.table(proposal.facts, proposal.guidance is not None, proposal.problem.planning.safe_distance))
+        console.print(
+            self.table(proposal.facts, proposal.guidance is not None, proposal.problem.planning.safe_distance)
+        )
         self._safe_distance = proposal.problem.planning.safe_distance
         if not self._explained:  # the columns in words once; ? repeats it
             console.print(Text(self.columns_text(proposal), style="dim"))
             self._explained = True
         else:
-            console.print(Text("seen, clearance: what the robot knew (answer ? to have the columns explained)", style="dim"))
+            console.print(
+                Text("seen, clearance: what the robot knew (answer ? to have the columns explained)", style="dim")
+            )
         for note in proposal.notes:
             console.print(Text("! " + note, style="bold red" if "through what the camera saw" in note else "yellow"))
         self._clock = clock = Clock()
@@ -182,7 +192,9 @@ class TerminalCritic(PersonCritic):
         else:
             labels = self.ask_labels(count)
             if labels.all():
-                console.print("[yellow]no segment marked bad: the trajectory stays rejected, but there is nothing to avoid[/]")
+                console.print(
+                    "[yellow]no segment marked bad: the trajectory stays rejected, but there is nothing to avoid[/]"
+                )
         self._clock = None
         return Answer(accepted, labels, clock.response(self.interface, self.options.participant, proposal.truth_good))
 
@@ -197,6 +209,7 @@ class TerminalCritic(PersonCritic):
                     return [(k, low in YES)]
                 good, units = parse_labels(text, count)
                 return [(u, good) for u in units]
+
             return valid
 
         while None in labels:
@@ -211,21 +224,40 @@ class TerminalCritic(PersonCritic):
 
     @staticmethod
     def help_text() -> str:
-        return ("Answer y or n. While labelling segments: y/n for the segment asked, or a range for many at once, "
-                "e.g. 'bad: 3-5' or 'good: 1-2,6' (later answers overwrite earlier ones). The numbers are those of "
-                "the table and of the pictures (the numbered blocks under the PNG, the slider of the HTML view).")
+        return (
+            "Answer y or n. While labelling segments: y/n for the segment asked, or a range for many at once, "
+            "e.g. 'bad: 3-5' or 'good: 1-2,6' (later answers overwrite earlier ones). The numbers are those of "
+            "the table and of the pictures (the numbered blocks under the PNG, the slider of the HTML view)."
+        )
 
     # --- what the person is shown -----------------------------------------------------------
     @staticmethod
     def table(rows: list[UnitFacts], guided: bool, safe_distance: float) -> Table:
         title = "segments (one per guidance edge)" if guided else "segments"
-        table = Table("#", "wp", "EE start (m)", "EE end (m)", "seen", "clearance (m)", "remarks", title=title,
-                      box=box.SIMPLE_HEAD, show_edge=False)
+        table = Table(
+            "#",
+            "wp",
+            "EE start (m)",
+            "EE end (m)",
+            "seen",
+            "clearance (m)",
+            "remarks",
+            title=title,
+            box=box.SIMPLE_HEAD,
+            show_edge=False,
+        )
         for column in table.columns[:-1]:
             column.no_wrap = True
         fmt = lambda p: " ".join(f"{v:.2f}" for v in p)
         for k, r in enumerate(rows):
             color = "red" if r.sensed_clearance < 0 else "yellow" if r.sensed_clearance < safe_distance else "green"
-            table.add_row(str(k + 1), f"{r.first}-{r.last + 1}", fmt(r.ee_start), fmt(r.ee_end),
-                          f"{100 * r.seen:.0f} %", f"[{color}]{r.sensed_clearance:+.3f}[/]", "; ".join(r.remarks))
+            table.add_row(
+                str(k + 1),
+                f"{r.first}-{r.last + 1}",
+                fmt(r.ee_start),
+                fmt(r.ee_end),
+                f"{100 * r.seen:.0f} %",
+                f"[{color}]{r.sensed_clearance:+.3f}[/]",
+                "; ".join(r.remarks),
+            )
         return table

@@ -61,8 +61,13 @@ class _Session:
 
     def state(self, have: int | None) -> dict:
         with self.lock:
-            out = {"status": self.status, "id": self.id, "told": self.told, "session": self.header,
-                   "message": self.message}
+            out = {
+                "status": self.status,
+                "id": self.id,
+                "told": self.told,
+                "session": self.header,
+                "message": self.message,
+            }
             if self.status == "proposal":
                 if self.clock is None:  # the first time a page shows it: the person's clock starts
                     self.clock = Clock()
@@ -101,11 +106,16 @@ class _Session:
             labels = [True] * self.units
             if not accepted:
                 given = body.get("labels")
-                if not (isinstance(given, list) and len(given) == self.units and all(isinstance(v, bool) for v in given)):
+                if not (
+                    isinstance(given, list) and len(given) == self.units and all(isinstance(v, bool) for v in given)
+                ):
                     raise ValueError(f"expected labels: {self.units} booleans")
                 labels = given
-            self.started_clock().note("verdict", ("accept" + (" (confirmed)" if self.confirm else "")) if accepted else "reject",
-                            decision=True)
+            self.started_clock().note(
+                "verdict",
+                ("accept" + (" (confirmed)" if self.confirm else "")) if accepted else "reject",
+                decision=True,
+            )
             self.answer = {"accepted": accepted, "labels": labels}
             self.status, self.view = "waiting", None
             self.answered.set()
@@ -113,7 +123,9 @@ class _Session:
 
     def _check(self, body: dict) -> None:
         if self.status != "proposal" or body.get("id") != self.id:
-            raise LookupError(f"proposal {body.get('id')} is not the one on show ({self.id if self.status == 'proposal' else 'none'})")
+            raise LookupError(
+                f"proposal {body.get('id')} is not the one on show ({self.id if self.status == 'proposal' else 'none'})"
+            )
 
 
 def _handler(session: _Session, page: str):
@@ -170,8 +182,12 @@ class WebCritic(PersonCritic):
 
     class Options(PersonCritic.Options):
         port: int = Field(default=0, ge=0, le=65535, description="port on 127.0.0.1 (0: a random free one)")
-        open_browser: bool = Field(default=True, description="open the page in the user's browser (when there is a display)")
-        timeout_s: float | None = Field(default=None, gt=0, description="give up waiting for an answer after this long (s)")
+        open_browser: bool = Field(
+            default=True, description="open the page in the user's browser (when there is a display)"
+        )
+        timeout_s: float | None = Field(
+            default=None, gt=0, description="give up waiting for an answer after this long (s)"
+        )
 
     options: WebCritic.Options  # PersonCritic.__init__ sets it; its own Options
 
@@ -236,8 +252,10 @@ class WebCritic(PersonCritic):
             s.draft, s.clock, s.answer = [None] * len(proposal.units), None, None
             s.header = f"participant {self.options.participant}" if self.options.participant else "your critique"
             s.answered.clear()
-        self.console.print(f"proposal {proposal.query} of problem {proposal.problem.planning.seed} is on the page: "
-                           "waiting for your answer there")
+        self.console.print(
+            f"proposal {proposal.query} of problem {proposal.problem.planning.seed} is on the page: "
+            "waiting for your answer there"
+        )
         deadline = None if self.options.timeout_s is None else time.monotonic() + self.options.timeout_s
         while not s.answered.wait(0.25):
             if deadline is not None and time.monotonic() > deadline:
@@ -247,8 +265,11 @@ class WebCritic(PersonCritic):
         with s.lock:
             answer, clock = s.answer, s.started_clock()
         assert answer is not None  # (answered)
-        return Answer(answer["accepted"], np.asarray(answer["labels"], dtype=bool),
-                      clock.response(self.interface, self.options.participant, proposal.truth_good))
+        return Answer(
+            answer["accepted"],
+            np.asarray(answer["labels"], dtype=bool),
+            clock.response(self.interface, self.options.participant, proposal.truth_good),
+        )
 
     def tell(self, text: str) -> None:
         with self.session.lock:
@@ -258,8 +279,14 @@ class WebCritic(PersonCritic):
     def view(self, proposal: Proposal) -> dict:
         from blind_cli.viz.html import view_data
 
-        return view_data(proposal.problem, proposal.trajectory, proposal.guidance, None, title=proposal.title,
-                         meshes=self.options.meshes) | page_extra(proposal)
+        return view_data(
+            proposal.problem,
+            proposal.trajectory,
+            proposal.guidance,
+            None,
+            title=proposal.title,
+            meshes=self.options.meshes,
+        ) | page_extra(proposal)
 
 
 def _has_display() -> bool:

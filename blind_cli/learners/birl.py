@@ -92,7 +92,9 @@ class Evidence:
         starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
         label_of = np.repeat(np.arange(len(edges)), sizes)
         rows = g.out_edges[lo[label_of] + np.arange(sizes.sum()) - starts[label_of]]
-        chosen = starts + np.array([np.flatnonzero(rows[s : s + n] == e)[0] for s, n, e in zip(starts, sizes, edges)], dtype=np.int64)
+        chosen = starts + np.array(
+            [np.flatnonzero(rows[s : s + n] == e)[0] for s, n, e in zip(starts, sizes, edges)], dtype=np.int64
+        )
         good = np.asarray(good, bool)
         return cls(inv[rows], label_of, starts, chosen, good, good | (live_actions(g, states) > 1))
 
@@ -115,8 +117,9 @@ def optimal_bad_actions(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence:
     return aq[evidence.chosen[bad]] >= top[bad] - tie
 
 
-def contradicted_labels(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence,
-                        rejected: list[np.ndarray]) -> np.ndarray:
+def contradicted_labels(
+    g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence, rejected: list[np.ndarray]
+) -> np.ndarray:
     """(C,) how far each column's reward contradicts the critiques, lexicographically: (number of
     rejected guidances that are still a least-cost route) · (L+1) + (number of counted D− actions
     still optimal, :func:`optimal_bad_actions`). Zero means no labelled-bad edge is the best
@@ -126,12 +129,16 @@ def contradicted_labels(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence:
     inv = np.empty(g.n_edges, dtype=np.int64)
     inv[g.dp.perm] = np.arange(g.n_edges)
     best = g.dp.values(costs_sorted)[g.dp.pos[g.start]]  # (C,) least route cost
-    repeated = sum((costs_sorted[inv[edges]].sum(axis=0) <= best + 1e-9 * np.maximum(1.0, np.abs(best))).astype(int)
-                   for edges in rejected)
+    repeated = sum(
+        (costs_sorted[inv[edges]].sum(axis=0) <= best + 1e-9 * np.maximum(1.0, np.abs(best))).astype(int)
+        for edges in rejected
+    )
     return repeated * (len(evidence.chosen) + 1) + optimal_bad
 
 
-def raise_contradicted(g: ConnectedRoadmap, costs: np.ndarray, evidence: Evidence, cost: float) -> tuple[np.ndarray, int]:
+def raise_contradicted(
+    g: ConnectedRoadmap, costs: np.ndarray, evidence: Evidence, cost: float
+) -> tuple[np.ndarray, int]:
     """``costs`` (E,) with ``cost`` added to every D− edge that is still an optimal action at its
     state, again until none newly is (raising one edge changes the cost-to-go upstream); returns
     the new costs and how many edges were raised. What the linear reward cannot honour of the
@@ -222,31 +229,43 @@ class BIRL:
 
     class Options(BaseModel):
         model_config = ConfigDict(extra="forbid")
-        alpha: float = Field(default=5.0, gt=0, description="confidence α of the softmax policy (both presets; 20 tried, "
-                                                            "not adopted)")
-        step: float = Field(default=0.02, gt=0, description="PolicyWalk grid step δ on each weight (blind: 0.02; paper: 0.2)")
-        bound: float = Field(default=0.1, gt=0, description="weights lie in [-bound, bound] (uniform prior on the grid; "
-                                                            "blind: 0.1; paper: 1, with which the features' metres drown "
-                                                            "the base cost)")
+        alpha: float = Field(
+            default=5.0, gt=0, description="confidence α of the softmax policy (both presets; 20 tried, not adopted)"
+        )
+        step: float = Field(
+            default=0.02, gt=0, description="PolicyWalk grid step δ on each weight (blind: 0.02; paper: 0.2)"
+        )
+        bound: float = Field(
+            default=0.1,
+            gt=0,
+            description="weights lie in [-bound, bound] (uniform prior on the grid; "
+            "blind: 0.1; paper: 1, with which the features' metres drown "
+            "the base cost)",
+        )
         chains: int = Field(default=32, ge=1, description="MCMC chains run together (one DP pass per step)")
         samples: int = Field(default=50, ge=1, description="MCMC steps kept per chain after burn-in")
         burn_in: int = Field(default=50, ge=0, description="MCMC steps discarded per chain at every update")
         estimate: Literal["mean", "sample", "map", "consistent", "least-change"] = Field(
             default="consistent",
             description="edge costs from a random posterior sample whose reward honours the critiques (no edge "
-                        "labelled bad optimal at its state, no rejected guidance a least-cost route; measured best "
-                        "on fetch_box; both presets); experimental (tried, not adopted): from the sample among those "
-                        "that honour them that changes the base costs least (least-change), from any posterior sample "
-                        "(Thompson sampling), from the posterior mean, or from the most probable sample (MAP)")
+            "labelled bad optimal at its state, no rejected guidance a least-cost route; measured best "
+            "on fetch_box; both presets); experimental (tried, not adopted): from the sample among those "
+            "that honour them that changes the base costs least (least-change), from any posterior sample "
+            "(Thompson sampling), from the posterior mean, or from the most probable sample (MAP)",
+        )
         seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
         bad_edge_cost: float = Field(
-            default=0.0, ge=0,
+            default=0.0,
+            ge=0,
             description="experimental (method blind+, tried, not adopted): also add this cost to every edge labelled "
-                        "bad (P-BLIND's penalty on top of the learned reward); 0: BLIND (both presets)")
+            "bad (P-BLIND's penalty on top of the learned reward); 0: BLIND (both presets)",
+        )
         contradicted_cost: float = Field(
-            default=100.0, ge=0,
+            default=100.0,
+            ge=0,
             description="add this cost to the edges labelled bad that the chosen reward still makes the best "
-                        "action at their state (what no linear reward honours; blind: 100); 0: none (paper)")
+            "action at their state (what no linear reward honours; blind: 100); 0: none (paper)",
+        )
 
     def __init__(self, options: BIRL.Options | None = None):
         self.options = options or self.Options()
@@ -312,8 +331,9 @@ class BIRL:
             return log_likelihood(g, edge_costs(base_s, phi_s, z * o.step), evidence, o.alpha)
 
         assert self.z is not None  # (reset above)
-        samples, lls, self.z, acceptance, evaluations = policy_walk(log_post, self.z, self.n_grid, o.samples, o.burn_in,
-                                                                    self.rng)
+        samples, lls, self.z, acceptance, evaluations = policy_walk(
+            log_post, self.z, self.n_grid, o.samples, o.burn_in, self.rng
+        )
         self.samples = samples * o.step
         if o.estimate == "mean":
             self.weights = self.samples.mean(axis=0)
@@ -357,7 +377,7 @@ class BIRL:
         C = self.options.chains
         best, best_score = int(order[0]), np.inf
         for lo in range(0, len(order), C):
-            idx = order[lo: lo + C]
+            idx = order[lo : lo + C]
             score = contradicted_labels(g, edge_costs(base_s, phi_s, self.samples[idx].T), evidence, self._rejected)
             k = int(np.argmin(score))
             if score[k] < best_score:

@@ -1,2 +1,1 @@
 """Trajectory planners (``blind.planners`` plugins)."""
-

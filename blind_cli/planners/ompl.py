@@ -180,10 +180,21 @@ class JointPlan:
     checks: int = 0  # validity checks (configurations and motions) inside OMPL's solves
 
 
-def solve_joint_path(lower, upper, start, goal, is_valid: Callable, planner: str = "RRTConnect",
-                     timeout: float = 2.0, n_waypoints: int = 21, seed: int = 0,
-                     check_resolution: float = 0.02, segment_valid: Callable | None = None,
-                     attempts: int = 3, max_checks: int | None = None) -> JointPlan:
+def solve_joint_path(
+    lower,
+    upper,
+    start,
+    goal,
+    is_valid: Callable,
+    planner: str = "RRTConnect",
+    timeout: float = 2.0,
+    n_waypoints: int = 21,
+    seed: int = 0,
+    check_resolution: float = 0.02,
+    segment_valid: Callable | None = None,
+    attempts: int = 3,
+    max_checks: int | None = None,
+) -> JointPlan:
     """Plan start → goal in the box [lower, upper] with an OMPL geometric planner.
 
     ``is_valid(q) -> bool`` tests one configuration; ``segment_valid(q0, q1) -> bool``, if given,
@@ -276,16 +287,27 @@ def _termination(planner: str, timeout: float, max_checks: int | None, counter: 
     return ob.plannerOrTerminationCondition(work, wall)
 
 
-def plan_joint_path(lower, upper, start, goal, is_valid: Callable, planner: str = "RRTConnect",
-                    timeout: float = 2.0, n_waypoints: int = 21, seed: int = 0,
-                    check_resolution: float = 0.02, segment_valid: Callable | None = None) -> np.ndarray | None:
+def plan_joint_path(
+    lower,
+    upper,
+    start,
+    goal,
+    is_valid: Callable,
+    planner: str = "RRTConnect",
+    timeout: float = 2.0,
+    n_waypoints: int = 21,
+    seed: int = 0,
+    check_resolution: float = 0.02,
+    segment_valid: Callable | None = None,
+) -> np.ndarray | None:
     """(n_waypoints, d) joint path start → goal, valid at ``check_resolution``, or None.
 
     See :func:`solve_joint_path` for the procedure and the module docstring for what ``seed``
     guarantees.
     """
-    return solve_joint_path(lower, upper, start, goal, is_valid, planner, timeout, n_waypoints, seed,
-                            check_resolution, segment_valid).path
+    return solve_joint_path(
+        lower, upper, start, goal, is_valid, planner, timeout, n_waypoints, seed, check_resolution, segment_valid
+    ).path
 
 
 # --- validity on the sensed map ----------------------------------------------------------------
@@ -320,8 +342,9 @@ class SensedValidity:
     calls: int = 0
 
     def __post_init__(self):
-        self.compiled = CompiledValidity(self.robot, self.boxes, self.margin, self.self_margin, self.joint_step,
-                                         self.bend)
+        self.compiled = CompiledValidity(
+            self.robot, self.boxes, self.margin, self.self_margin, self.joint_step, self.bend
+        )
 
     @property
     def margin(self) -> float:
@@ -359,13 +382,33 @@ class SensedValidity:
         return out
 
 
-def plan_on_sensed_map(problem: PlanningProblem, start, goal, n_waypoints: int, validity: SensedValidity,
-                       planner: str = "RRTConnect", timeout: float = 2.0, seed: int = 0,
-                       max_checks: int | None = None) -> JointPlan:
+def plan_on_sensed_map(
+    problem: PlanningProblem,
+    start,
+    goal,
+    n_waypoints: int,
+    validity: SensedValidity,
+    planner: str = "RRTConnect",
+    timeout: float = 2.0,
+    seed: int = 0,
+    max_checks: int | None = None,
+) -> JointPlan:
     """:func:`solve_joint_path` for a planning problem: its robot's limits, the sensed map's validity."""
     robot = problem.robot
-    return solve_joint_path(robot.lower, robot.upper, start, goal, validity.is_valid, planner, timeout,
-                            n_waypoints, seed, validity.joint_step, validity.segment_valid, max_checks=max_checks)
+    return solve_joint_path(
+        robot.lower,
+        robot.upper,
+        start,
+        goal,
+        validity.is_valid,
+        planner,
+        timeout,
+        n_waypoints,
+        seed,
+        validity.joint_step,
+        validity.segment_valid,
+        max_checks=max_checks,
+    )
 
 
 # --- the guided planner ------------------------------------------------------------------------
@@ -408,8 +451,9 @@ class GuidedOMPL:
     def __init__(self, options: GuidedOMPL.Options | None = None):
         self.options = options if options is not None else GuidedOMPL.Options()
 
-    def anchors(self, problem: PlanningProblem, guidance: Guidance | None, validity: SensedValidity,
-                rng: np.random.Generator) -> tuple[list[np.ndarray], list[int]]:
+    def anchors(
+        self, problem: PlanningProblem, guidance: Guidance | None, validity: SensedValidity, rng: np.random.Generator
+    ) -> tuple[list[np.ndarray], list[int]]:
         """Configurations to pass and their timesteps, start and goal included (skipped poses left out)."""
         T = problem.waypoints - 1
         if guidance is None:
@@ -417,8 +461,13 @@ class GuidedOMPL:
         tau = guidance.timesteps_for(T)
         qs, ts = [np.asarray(problem.start, float)], [0]
         for k in range(1, len(tau) - 1):
-            q = problem.robot.ik(guidance.poses[k], rng, seed_q=guidance.configurations[k],
-                                 position_only=self.options.position_only, attempts=self.options.ik_attempts)
+            q = problem.robot.ik(
+                guidance.poses[k],
+                rng,
+                seed_q=guidance.configurations[k],
+                position_only=self.options.position_only,
+                attempts=self.options.ik_attempts,
+            )
             if q is None or not validity.is_valid(q):
                 continue
             qs.append(np.asarray(q, float))
@@ -427,8 +476,13 @@ class GuidedOMPL:
         ts.append(T)
         return qs, ts
 
-    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator,
-             budget: TimeBudget | None = None) -> PlanResult:
+    def plan(
+        self,
+        problem: PlanningProblem,
+        guidance: Guidance | None,
+        rng: np.random.Generator,
+        budget: TimeBudget | None = None,
+    ) -> PlanResult:
         """T+1 waypoints through the guidance (see the class docstring), validated densely on the
         sensed map. ``solver_failure``: no path to the goal was found (the straight line start →
         goal is returned, for the record); ``collision``: the path is not free on the
@@ -450,8 +504,9 @@ class GuidedOMPL:
                 if timeout <= 0.0:
                     timed_out = True
                     break
-                jp = plan_on_sensed_map(problem, qs[i], qs[j], ts[j] - ts[i] + 1, validity, o.planner, timeout,
-                                        int(rng.integers(2**31 - 1)))
+                jp = plan_on_sensed_map(
+                    problem, qs[i], qs[j], ts[j] - ts[i] + 1, validity, o.planner, timeout, int(rng.integers(2**31 - 1))
+                )
                 ompl_s += jp.solve_seconds
                 simplify_s += jp.simplify_seconds
                 if jp.path is None and budget is not None and budget.expired():
@@ -475,7 +530,9 @@ class GuidedOMPL:
         violations = {
             "collision": max(0.0, o.clearance - float(obstacle.min(initial=np.inf))),
             "self_collision": max(0.0, -float(self_d.min(initial=np.inf))),
-            "joint_limits": float(np.max(np.maximum(problem.robot.lower - W, 0) + np.maximum(W - problem.robot.upper, 0))),
+            "joint_limits": float(
+                np.max(np.maximum(problem.robot.lower - W, 0) + np.maximum(W - problem.robot.upper, 0))
+            ),
         }
         if guidance is not None and len(guidance) > 2:
             tau = np.asarray(guidance.timesteps, dtype=int)[1:-1]
@@ -485,12 +542,17 @@ class GuidedOMPL:
             if not o.position_only:
                 violations["pose_orientation"] = float(_rotation_angle(target[:, :3, :3], F[:, :3, :3]).max())
         valid = bool(np.all(obstacle >= o.clearance) and np.all(self_d >= 0.0))
-        status = ((PlanResult.TIMEOUT if timed_out else PlanResult.FAILURE) if failed
-                  else (PlanResult.CONVERGED if valid else PlanResult.VIOLATION))
+        status = (
+            (PlanResult.TIMEOUT if timed_out else PlanResult.FAILURE)
+            if failed
+            else (PlanResult.CONVERGED if valid else PlanResult.VIOLATION)
+        )
         total = time.perf_counter() - t0
         return PlanResult(
-            waypoints=W, status=status, violations=violations, iterations=len(legs),
-            timings={"total": total, "ik": t_ik, "ompl": ompl_s, "simplify": simplify_s,
-                     "collision": validity.seconds},
+            waypoints=W,
+            status=status,
+            violations=violations,
+            iterations=len(legs),
+            timings={"total": total, "ik": t_ik, "ompl": ompl_s, "simplify": simplify_s, "collision": validity.seconds},
             valid_on_sensed_map=valid,
         )

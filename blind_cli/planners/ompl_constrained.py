@@ -144,9 +144,18 @@ class EndEffector:
         """(n,3) end-effector positions of configurations (n,d)."""
         return np.array([self(q)[0][:3, 3] for q in np.atleast_2d(Q)])
 
-    def reach(self, target: np.ndarray, seed: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-              iterations: int = 100, damping: float = 1e-4, max_step: float = 0.5,
-              tol_pos: float = 1e-3, tol_rot: float = 1e-2) -> tuple[np.ndarray, float, float]:
+    def reach(
+        self,
+        target: np.ndarray,
+        seed: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        iterations: int = 100,
+        damping: float = 1e-4,
+        max_step: float = 0.5,
+        tol_pos: float = 1e-3,
+        tol_rot: float = 1e-2,
+    ) -> tuple[np.ndarray, float, float]:
         """The configuration nearest ``target`` (4,4) that damped Gauss–Newton finds from ``seed``
         within the joint limits, with its position (m) and orientation (rad) errors: an exact IK
         solution when both are within tolerance, else the closest it came (a pose just out of
@@ -176,8 +185,15 @@ class TubeConstraint(ob.Constraint):
     """The leg's tube (module docstring): f(q) = 0 is the segment's line (and the slerped
     orientation); OMPL's tolerance, the tube radius, is how far a state may be from it."""
 
-    def __init__(self, robot, start_pose: np.ndarray, end_pose: np.ndarray, radius: float,
-                 orientation_tolerance: float | None = None, kinematics: EndEffector | None = None):
+    def __init__(
+        self,
+        robot,
+        start_pose: np.ndarray,
+        end_pose: np.ndarray,
+        radius: float,
+        orientation_tolerance: float | None = None,
+        kinematics: EndEffector | None = None,
+    ):
         self.robot = robot
         self.kinematics = kinematics if kinematics is not None else EndEffector(robot)
         self.a = np.asarray(start_pose, float)[:3, 3].copy()
@@ -286,8 +302,16 @@ class Leg:
     tube: TubeConstraint | None = None  # the tube it was planned in
 
     def record(self, start: int, end: int) -> dict:
-        return {"from": start, "to": end, "mode": self.mode, "radius": self.radius, "status": self.status,
-                "seconds": round(self.seconds, 6), "work": self.work, "tries": self.tries}
+        return {
+            "from": start,
+            "to": end,
+            "mode": self.mode,
+            "radius": self.radius,
+            "status": self.status,
+            "seconds": round(self.seconds, 6),
+            "work": self.work,
+            "tries": self.tries,
+        }
 
 
 def _resample(states: np.ndarray, n: int) -> np.ndarray:
@@ -358,16 +382,36 @@ def work_termination(done, limit: int, wall: float = math.inf):
     or after ``wall`` seconds of wall time (a plan's time budget), whichever comes first. Work,
     not time: a loaded machine runs the same search as an idle one, to the same state."""
     work = ob.PlannerTerminationCondition(lambda: done() >= limit)
-    return work if math.isinf(wall) else ob.plannerOrTerminationCondition(work, ob.timedPlannerTerminationCondition(wall))
+    return (
+        work if math.isinf(wall) else ob.plannerOrTerminationCondition(work, ob.timedPlannerTerminationCondition(wall))
+    )
 
 
-def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray, n: int, validity: SensedValidity,
-                  *, radius: float, orientation_tolerance: float | None, space: str = "atlas",
-                  planner: str = "RRTConnect", work: int = 1000, timeout: float = 0.1, wall: float = math.inf,
-                  delta: float = 0.05,
-                  first_solution: bool = True,
-                  direct_first: bool = True, attempts: int = 2, margin: float = np.inf, samples: int = 50,
-                  resolution: float = 0.02, seed: int = 0, kinematics: EndEffector | None = None) -> Leg:
+def plan_tube_leg(
+    robot,
+    qa: np.ndarray,
+    goals: np.ndarray,
+    end_pose: np.ndarray,
+    n: int,
+    validity: SensedValidity,
+    *,
+    radius: float,
+    orientation_tolerance: float | None,
+    space: str = "atlas",
+    planner: str = "RRTConnect",
+    work: int = 1000,
+    timeout: float = 0.1,
+    wall: float = math.inf,
+    delta: float = 0.05,
+    first_solution: bool = True,
+    direct_first: bool = True,
+    attempts: int = 2,
+    margin: float = np.inf,
+    samples: int = 50,
+    resolution: float = 0.02,
+    seed: int = 0,
+    kinematics: EndEffector | None = None,
+) -> Leg:
     """qa → any of ``goals`` (m,d), configurations at ``end_pose``, in ``n`` waypoints, the end
     effector in the tube of ``radius`` m around FK(qa) → end_pose.
 
@@ -403,8 +447,11 @@ def plan_tube_leg(robot, qa: np.ndarray, goals: np.ndarray, end_pose: np.ndarray
     def valid(s) -> bool:  # projections onto the manifold may leave the ambient box: limits are checked here
         checks[0] += 1
         q = np.array([s[j] for j in range(d)])
-        return (bool(np.all(q >= lower) and np.all(q <= upper))
-                and bool(constraint.segment_distance(ee(q)[0][:3, 3]) <= radius) and validity.is_valid(q))
+        return (
+            bool(np.all(q >= lower) and np.all(q <= upper))
+            and bool(constraint.segment_distance(ee(q)[0][:3, 3]) <= radius)
+            and validity.is_valid(q)
+        )
 
     ss = og.SimpleSetup(sp.si)
     ss.setStateValidityChecker(valid)
@@ -481,60 +528,101 @@ class ConstrainedOMPL:
         model_config = ConfigDict(extra="forbid")
 
         space: Literal["projected", "atlas", "tangent-bundle"] = Field(
-            default="atlas", description="OMPL's constrained state space: projection, atlas or tangent bundle")
+            default="atlas", description="OMPL's constrained state space: projection, atlas or tangent bundle"
+        )
         planner: str = Field(default="RRTConnect", description="OMPL geometric planner (class name), any bound one")
         tube_radius: float = Field(
-            default=0.03, gt=0, description="radius of the tube around each guidance segment the end effector keeps "
-                                            "to (m): OMPL's constraint tolerance")
+            default=0.03,
+            gt=0,
+            description="radius of the tube around each guidance segment the end effector keeps "
+            "to (m): OMPL's constraint tolerance",
+        )
         orientation: bool = Field(
-            default=True, description="also hold the end effector's orientation near the guidance orientation "
-                                      "(slerped along the leg)")
+            default=True,
+            description="also hold the end effector's orientation near the guidance orientation "
+            "(slerped along the leg)",
+        )
         orientation_tolerance: float = Field(
-            default=0.3, gt=0, description="largest angle from the slerped guidance orientation (rad), with orientation")
+            default=0.3, gt=0, description="largest angle from the slerped guidance orientation (rad), with orientation"
+        )
         work_per_leg: int = Field(
-            default=1000, ge=1, description="work of one OMPL solve of one leg: validity checks plus constraint "
-                                            "evaluations (work, not time: the same seed gives the same leg at any load)")
+            default=1000,
+            ge=1,
+            description="work of one OMPL solve of one leg: validity checks plus constraint "
+            "evaluations (work, not time: the same seed gives the same leg at any load)",
+        )
         time_per_leg: float = Field(
-            default=0.1, gt=0, description="PRM and PRMstar only: wall seconds per OMPL solve of one leg (their "
-                                           "solution thread makes them time-bounded and not reproducible)")
+            default=0.1,
+            gt=0,
+            description="PRM and PRMstar only: wall seconds per OMPL solve of one leg (their "
+            "solution thread makes them time-bounded and not reproducible)",
+        )
         fallback: Literal["none", "relax", "unconstrained", "relax-then-unconstrained"] = Field(
             default="unconstrained",
             description="a leg not planned in its tube: given up (none), planned in wider tubes (relax), planned "
-                        "without the tube (unconstrained), or wider tubes first, then without")
+            "without the tube (unconstrained), or wider tubes first, then without",
+        )
         relax_factor: float = Field(default=2.0, gt=1, description="tube radius factor of each relaxation")
         relax_steps: int = Field(default=1, ge=1, description="relaxations before giving up or going unconstrained")
         direct_first: bool = Field(
-            default=True, description="take the straight joint segment of a leg when it is valid and in the tube")
+            default=True, description="take the straight joint segment of a leg when it is valid and in the tube"
+        )
         first_solution: bool = Field(
-            default=True, description="optimising planners (RRTstar, BITstar...) stop at their first solution "
-                                      "instead of using the whole time per leg")
+            default=True,
+            description="optimising planners (RRTstar, BITstar...) stop at their first solution "
+            "instead of using the whole time per leg",
+        )
         delta: float = Field(default=0.05, gt=0, description="step of OMPL's discrete geodesics (rad)")
         samples: int = Field(
-            default=50, ge=2, description="FMT and BFMT: states they sample up front (each projected onto the "
-                                          "manifold through Python callbacks: OMPL's 1000 take seconds)")
+            default=50,
+            ge=2,
+            description="FMT and BFMT: states they sample up front (each projected onto the "
+            "manifold through Python callbacks: OMPL's 1000 take seconds)",
+        )
         leg_margin: float = Field(
-            default=0.5, gt=0, description="each leg is planned in the joint box spanned by its ends, this much wider "
-                                           "(rad): projections start near the manifold's useful part")
+            default=0.5,
+            gt=0,
+            description="each leg is planned in the joint box spanned by its ends, this much wider "
+            "(rad): projections start near the manifold's useful part",
+        )
         attempts: int = Field(default=2, ge=1, description="OMPL solves per leg and tube while re-checks fail")
         switch_cost: float = Field(
-            default=100.0, ge=0, description="cost, in the choice of each leg's end configuration, of a leg whose "
-                                             "straight joint segment leaves the tube (rad²): fewest such legs first")
+            default=100.0,
+            ge=0,
+            description="cost, in the choice of each leg's end configuration, of a leg whose "
+            "straight joint segment leaves the tube (rad²): fewest such legs first",
+        )
         switch_early: float = Field(
-            default=0.5, ge=0, description="each later leg makes a switch this much dearer (× switch_cost): the arm "
-                                           "reconfigures early, before it reaches in among the obstacles near the goal")
+            default=0.5,
+            ge=0,
+            description="each later leg makes a switch this much dearer (× switch_cost): the arm "
+            "reconfigures early, before it reaches in among the obstacles near the goal",
+        )
         tube_samples: int = Field(default=5, ge=1, description="interior points at which that choice tests a segment")
         goal_candidates: int = Field(
-            default=6, ge=1, description="configurations at a leg's end pose it may end in (IK solutions and their "
-                                         "twins, nearest first): OMPL plans toward all of them at once")
+            default=6,
+            ge=1,
+            description="configurations at a leg's end pose it may end in (IK solutions and their "
+            "twins, nearest first): OMPL plans toward all of them at once",
+        )
         unconstrained_work: int = Field(
-            default=150, ge=1, description="validity checks (states and swept segments) of an unconstrained "
-                                            "fallback leg's solve, and of the unguided plan's")
+            default=150,
+            ge=1,
+            description="validity checks (states and swept segments) of an unconstrained "
+            "fallback leg's solve, and of the unguided plan's",
+        )
         unconstrained_timeout: float = Field(
-            default=0.5, gt=0, description="PRM and PRMstar only: wall seconds of an unconstrained solve")
-        ik_attempts: int = Field(default=3, gt=0, description="IK random restarts for a guidance pose no seeded IK reaches")
+            default=0.5, gt=0, description="PRM and PRMstar only: wall seconds of an unconstrained solve"
+        )
+        ik_attempts: int = Field(
+            default=3, gt=0, description="IK random restarts for a guidance pose no seeded IK reaches"
+        )
         reach_tolerance: float = Field(
-            default=0.03, ge=0, description="a guidance pose no IK reaches is approached when the closest "
-                                            "configuration comes this near (m; and within orientation_tolerance)")
+            default=0.03,
+            ge=0,
+            description="a guidance pose no IK reaches is approached when the closest "
+            "configuration comes this near (m; and within orientation_tolerance)",
+        )
         clearance: float = Field(default=0.0, ge=0, description="distance kept from sensed obstacles (m)")
         check_resolution: float = Field(default=0.02, gt=0, description="joint step of every validity check (rad)")
 
@@ -553,8 +641,9 @@ class ConstrainedOMPL:
 
     # -- the legs' ends --------------------------------------------------------------------
 
-    def candidates(self, problem: PlanningProblem, guidance: Guidance, validity: SensedValidity,
-                   rng: np.random.Generator) -> tuple[list[np.ndarray], list[np.ndarray], dict[int, float]]:
+    def candidates(
+        self, problem: PlanningProblem, guidance: Guidance, validity: SensedValidity, rng: np.random.Generator
+    ) -> tuple[list[np.ndarray], list[np.ndarray], dict[int, float]]:
         """Per guidance pose, configurations reaching it that are valid on the sensed map, (m_k,d)
         (start and goal: themselves alone; a pose without any: (0,d)), the pose each leg there
         ends at, and the timesteps of poses only approached, with the distance left (m).
@@ -601,7 +690,9 @@ class ConstrainedOMPL:
                 if memo[key] is not None:
                     solutions = [memo[key]]
             if not solutions:
-                q, position, angle = min(found[k], key=lambda r: r[1] / o.reach_tolerance + r[2] / o.orientation_tolerance)
+                q, position, angle = min(
+                    found[k], key=lambda r: r[1] / o.reach_tolerance + r[2] / o.orientation_tolerance
+                )
                 if position <= o.reach_tolerance and angle <= o.orientation_tolerance:
                     solutions, end_pose = [q], self.ee(q)[0].copy()
                     approached[int(tau[k])] = position
@@ -646,8 +737,14 @@ class ConstrainedOMPL:
             return cost
         s = np.linspace(0.0, 1.0, o.tube_samples + 2)[1:-1]
         for i, a in enumerate(A):
-            tube = TubeConstraint(robot, self.ee(a)[0], end_pose, o.tube_radius,
-                                  o.orientation_tolerance if o.orientation else None, self.ee)
+            tube = TubeConstraint(
+                robot,
+                self.ee(a)[0],
+                end_pose,
+                o.tube_radius,
+                o.orientation_tolerance if o.orientation else None,
+                self.ee,
+            )
             Q = (a[None, None] + s[None, :, None] * (B - a)[:, None]).reshape(-1, robot.dof)
             outside = ~tube.within(Q).reshape(len(B), len(s)).all(axis=1)
             cost[i] += o.switch_cost * (1.0 + o.switch_early * k) * outside
@@ -655,8 +752,17 @@ class ConstrainedOMPL:
 
     # -- one leg and its fallbacks ---------------------------------------------------------
 
-    def leg(self, problem: PlanningProblem, qa, goals: np.ndarray, end_pose: np.ndarray, n: int,
-            validity: SensedValidity, rng, budget: TimeBudget | None = None) -> Leg:
+    def leg(
+        self,
+        problem: PlanningProblem,
+        qa,
+        goals: np.ndarray,
+        end_pose: np.ndarray,
+        n: int,
+        validity: SensedValidity,
+        rng,
+        budget: TimeBudget | None = None,
+    ) -> Leg:
         """The leg from qa to one of ``goals`` (best first) in its tube, else as ``fallback`` says;
         each OMPL solve gets at most what is left of ``budget``, none once it has run out."""
         o = self.options
@@ -671,16 +777,30 @@ class ConstrainedOMPL:
         for i, radius in enumerate(radii):
             if budget.expired():
                 return leg
-            leg = plan_tube_leg(problem.robot, qa, goals, end_pose, n, validity, radius=radius,
-                                orientation_tolerance=(o.orientation_tolerance * radius / o.tube_radius
-                                                       if o.orientation else None),
-                                space=o.space, planner=o.planner, work=o.work_per_leg, timeout=o.time_per_leg,
-                                wall=budget.remaining(),
-                                delta=o.delta,
-                                first_solution=o.first_solution, direct_first=o.direct_first, attempts=o.attempts,
-                                margin=o.leg_margin, samples=o.samples, resolution=o.check_resolution,
-                                seed=int(rng.integers(2**31 - 1)),
-                                kinematics=self.ee)
+            leg = plan_tube_leg(
+                problem.robot,
+                qa,
+                goals,
+                end_pose,
+                n,
+                validity,
+                radius=radius,
+                orientation_tolerance=(o.orientation_tolerance * radius / o.tube_radius if o.orientation else None),
+                space=o.space,
+                planner=o.planner,
+                work=o.work_per_leg,
+                timeout=o.time_per_leg,
+                wall=budget.remaining(),
+                delta=o.delta,
+                first_solution=o.first_solution,
+                direct_first=o.direct_first,
+                attempts=o.attempts,
+                margin=o.leg_margin,
+                samples=o.samples,
+                resolution=o.check_resolution,
+                seed=int(rng.integers(2**31 - 1)),
+                kinematics=self.ee,
+            )
             spent, work = spent + leg.seconds, work + leg.work
             tries.append((radius, leg.mode if leg.path is not None else leg.status, round(leg.seconds, 4)))
             if leg.path is not None:
@@ -699,8 +819,16 @@ class ConstrainedOMPL:
         leg.seconds, leg.work, leg.tries = spent, work, tries
         return leg
 
-    def unconstrained(self, problem: PlanningProblem, qa, qb, n: int, validity: SensedValidity, seed: int,
-                      budget: TimeBudget | None = None):
+    def unconstrained(
+        self,
+        problem: PlanningProblem,
+        qa,
+        qb,
+        n: int,
+        validity: SensedValidity,
+        seed: int,
+        budget: TimeBudget | None = None,
+    ):
         """OMPL without the tube qa → qb (a fallback leg, or the unguided plan), in ``unconstrained_work``
         validity checks (:data:`THREADED` planners: ``unconstrained_timeout`` wall seconds), within
         what is left of ``budget``; OMPL re-seeded with ``seed``."""
@@ -709,11 +837,26 @@ class ConstrainedOMPL:
         qa, qb = (np.clip(q, problem.robot.lower, problem.robot.upper) for q in (qa, qb))  # OMPL refuses ends 1 ulp out
         reseed_ompl(seed)
         timeout = o.unconstrained_timeout if o.planner in THREADED else BACKSTOP
-        return plan_on_sensed_map(problem, qa, qb, n, validity, o.planner, max(min(timeout, left), 1e-3), seed,
-                                  max_checks=o.unconstrained_work)
+        return plan_on_sensed_map(
+            problem,
+            qa,
+            qb,
+            n,
+            validity,
+            o.planner,
+            max(min(timeout, left), 1e-3),
+            seed,
+            max_checks=o.unconstrained_work,
+        )
 
-    def walk(self, problem: PlanningProblem, guidance: Guidance, validity: SensedValidity,
-             rng: np.random.Generator, budget: TimeBudget | None = None) -> tuple[list[Leg], list[dict], list[int]]:
+    def walk(
+        self,
+        problem: PlanningProblem,
+        guidance: Guidance,
+        validity: SensedValidity,
+        rng: np.random.Generator,
+        budget: TimeBudget | None = None,
+    ) -> tuple[list[Leg], list[dict], list[int]]:
         """The legs start → goal through the guidance poses in order.
 
         Which configuration each leg should end in is a shortest path over the candidates
@@ -748,8 +891,12 @@ class ConstrainedOMPL:
             # on a shorter leg (the last ones into the goal are one or two segments)
             goals = options[j][best[order[best] <= order[best[0]] + END_SLACK]]
             leg = self.leg(problem, q, goals, end_poses[j], int(tau[j] - tau[i]) + 1, validity, rng, budget)
-            records.append({**leg.record(int(tau[i]), int(tau[j])),
-                            "switch": bool(order[best[0]] - to_go[j][best[0]] >= self.options.switch_cost)})
+            records.append(
+                {
+                    **leg.record(int(tau[i]), int(tau[j])),
+                    "switch": bool(order[best[0]] - to_go[j][best[0]] >= self.options.switch_cost),
+                }
+            )
             if leg.path is None and j < K - 1 and not (budget is not None and budget.expired()):
                 skipped.append(int(tau[j]))
                 continue
@@ -773,8 +920,13 @@ class ConstrainedOMPL:
 
     # -- the plan --------------------------------------------------------------------------
 
-    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator,
-             budget: TimeBudget | None = None) -> PlanResult:
+    def plan(
+        self,
+        problem: PlanningProblem,
+        guidance: Guidance | None,
+        rng: np.random.Generator,
+        budget: TimeBudget | None = None,
+    ) -> PlanResult:
         """T+1 waypoints through the guidance, each leg in its tube (or as its fallback says),
         validated densely on the sensed map. ``solver_failure``: no path to the goal was found (the
         straight line start → goal is returned, for the record); ``collision``: the path
@@ -788,10 +940,19 @@ class ConstrainedOMPL:
         validity = SensedValidity(robot, problem.sensed.boxes, o.clearance, o.check_resolution)
         self.ee = EndEffector(robot)
         if guidance is None:
-            jp = self.unconstrained(problem, problem.start, problem.goal, T + 1, validity,
-                                    int(rng.integers(2**31 - 1)), budget)
-            legs = [Leg(jp.path, "unconstrained" if jp.path is not None else "failed", None, jp.status,
-                        jp.seconds, jp.solve_seconds)]
+            jp = self.unconstrained(
+                problem, problem.start, problem.goal, T + 1, validity, int(rng.integers(2**31 - 1)), budget
+            )
+            legs = [
+                Leg(
+                    jp.path,
+                    "unconstrained" if jp.path is not None else "failed",
+                    None,
+                    jp.status,
+                    jp.seconds,
+                    jp.solve_seconds,
+                )
+            ]
             records, approached = [legs[0].record(0, T)], {}
             skipped: list[int] = []
         else:
@@ -820,16 +981,29 @@ class ConstrainedOMPL:
             violations["tube"] = self.tube_excess(legs, validity)
         valid = bool(np.all(obstacle >= o.clearance) and np.all(self_d >= 0.0))
         timed_out = failed and budget is not None and budget.expired()
-        status = ((PlanResult.TIMEOUT if timed_out else PlanResult.FAILURE) if failed
-                  else (PlanResult.CONVERGED if valid else PlanResult.VIOLATION))
+        status = (
+            (PlanResult.TIMEOUT if timed_out else PlanResult.FAILURE)
+            if failed
+            else (PlanResult.CONVERGED if valid else PlanResult.VIOLATION)
+        )
         modes = [r["mode"] for r in records]
         total = time.perf_counter() - t0
         return PlanResult(
-            waypoints=W, status=status, violations=violations, iterations=len(records),
-            timings={"total": total, "cpu": time.process_time() - cpu0,
-                     "ompl": sum(leg.solve_seconds for leg in legs), "collision": validity.seconds},
+            waypoints=W,
+            status=status,
+            violations=violations,
+            iterations=len(records),
+            timings={
+                "total": total,
+                "cpu": time.process_time() - cpu0,
+                "ompl": sum(leg.solve_seconds for leg in legs),
+                "collision": validity.seconds,
+            },
             valid_on_sensed_map=valid,
-            details={"legs": records, "skipped_poses": sorted(skipped),
-                     "approached_poses": {str(t): round(d, 5) for t, d in approached.items()},
-                     "modes": {m: modes.count(m) for m in sorted(set(modes))}},
+            details={
+                "legs": records,
+                "skipped_poses": sorted(skipped),
+                "approached_poses": {str(t): round(d, 5) for t, d in approached.items()},
+                "modes": {m: modes.count(m) for m in sorted(set(modes))},
+            },
         )

@@ -189,8 +189,10 @@ def connect(roadmap: Roadmap, problem: PlanningProblem, spec: RoadmapSpec) -> Co
     if spec.register_demos:
         frames = roadmap.metadata.get("demo_frames")
         if frames is None or len(frames) != roadmap.n_demos:
-            raise RoadmapError("roadmap.register_demos needs the sensed footprint of every demo's scene, and this roadmap has "
-                               "none; rebuild it (blind build-roadmap)")
+            raise RoadmapError(
+                "roadmap.register_demos needs the sensed footprint of every demo's scene, and this roadmap has "
+                "none; rebuild it (blind build-roadmap)"
+            )
         roadmap = registered(roadmap, frames, problem.sensed)
     return connect_poses(
         roadmap,

@@ -55,7 +55,9 @@ def write(path: str | Path, arrays: dict[str, np.ndarray], joint_names, metadata
         members = {"header": np.frombuffer(text.encode("utf-8"), dtype=np.uint8), **arrays}
         with open(tmp, "wb") as f, zipfile.ZipFile(f, "w", zipfile.ZIP_STORED) as z:  # what np.savez writes
             for name, a in members.items():
-                with z.open(zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0)), "w", force_zip64=True) as out:
+                with z.open(
+                    zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0)), "w", force_zip64=True
+                ) as out:
                     np.lib.format.write_array(out, np.asanyarray(a), allow_pickle=False)
         os.replace(tmp, path)
     except OSError as exc:
@@ -68,7 +70,9 @@ def read(path: str | Path) -> tuple[dict[str, np.ndarray], list, dict]:
     raises :class:`RoadmapError` naming it and what is wrong."""
     path = Path(path)
     if not path.is_file():
-        raise RoadmapError(f"{path}: {'is a directory' if path.is_dir() else 'file not found'}, expected a roadmap .npz")
+        raise RoadmapError(
+            f"{path}: {'is a directory' if path.is_dir() else 'file not found'}, expected a roadmap .npz"
+        )
     try:
         z = np.load(path, allow_pickle=False)
         if not hasattr(z, "files"):

@@ -149,7 +149,9 @@ class Roadmap(KeyposeGraph):
         """
         if len(poses) == 0:
             raise RoadmapError("a roadmap needs at least one demo")
-        parts: dict[str, list] = {name: [] for name in ("positions", "quaternions", "t", "demo", "index", "configurations")}
+        parts: dict[str, list] = {
+            name: [] for name in ("positions", "quaternions", "t", "demo", "index", "configurations")
+        }
         edges, offset = [], 0
         for d, pose in enumerate(poses):
             pose = np.asarray(pose, dtype=float)
@@ -207,7 +209,9 @@ class Roadmap(KeyposeGraph):
         if self.configurations.ndim != 2 or len(self.configurations) != V:
             raise RoadmapError(f"{source}: configurations has shape {self.configurations.shape}, expected ({V}, d)")
         if self.joint_names and len(self.joint_names) != self.configurations.shape[1]:
-            raise RoadmapError(f"{source}: {len(self.joint_names)} joint names for {self.configurations.shape[1]} joints")
+            raise RoadmapError(
+                f"{source}: {len(self.joint_names)} joint names for {self.configurations.shape[1]} joints"
+            )
         if self.edges.ndim != 2 or self.edges.shape[1] != 2:
             raise RoadmapError(f"{source}: edges has shape {self.edges.shape}, expected (E, 2)")
         if not all(np.isfinite(a).all() for a in (self.positions, self.quaternions, self.t, self.configurations)):

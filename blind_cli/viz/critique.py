@@ -43,8 +43,17 @@ def unit_colors(units: LabelUnits, critique: Critique | None) -> list[str]:
     return [GOOD if good else BAD for good in units.labels(critique.segment_labels)]
 
 
-def _draw(ax, problem: Problem, ee_dense: np.ndarray, per: int, ee_way: np.ndarray, units: LabelUnits, colors,
-          guidance, dims: tuple[int, ...]):
+def _draw(
+    ax,
+    problem: Problem,
+    ee_dense: np.ndarray,
+    per: int,
+    ee_way: np.ndarray,
+    units: LabelUnits,
+    colors,
+    guidance,
+    dims: tuple[int, ...],
+):
     """Draw on a 3-D axis (dims = (0,1,2)) or a 2-D projection (dims = two axes)."""
     pick = lambda p: [p[:, d] for d in dims]
     for ob in problem.scene.obstacles:
@@ -53,8 +62,11 @@ def _draw(ax, problem: Problem, ee_dense: np.ndarray, per: int, ee_way: np.ndarr
         if len(dims) == 3 and faces:
             ax.add_collection3d(Poly3DCollection(faces, facecolors=color, edgecolors="none", alpha=0.08))
         elif faces:
-            ax.add_collection(PatchCollection([Polygon(f[:, list(dims)]) for f in faces], facecolor=color,
-                                              edgecolor="none", alpha=0.08))
+            ax.add_collection(
+                PatchCollection(
+                    [Polygon(f[:, list(dims)]) for f in faces], facecolor=color, edgecolor="none", alpha=0.08
+                )
+            )
         for line in obstacle_lines(ob, 32):
             ax.plot(*pick(line), color=color, lw=0.9, alpha=0.85, gid=f"scene:{ob.name}")
     sensed = problem.planning.sensed
@@ -68,7 +80,7 @@ def _draw(ax, problem: Problem, ee_dense: np.ndarray, per: int, ee_way: np.ndarr
     nudge[dims[-1]] = spacing
     for k, color in enumerate(colors):
         first, last = units.segments(k)
-        path = ee_dense[first * per:(last + 1) * per + 1]
+        path = ee_dense[first * per : (last + 1) * per + 1]
         ax.plot(*pick(path), color=color, lw=2.4, solid_capstyle="round")
         at = path_midpoint(path)
         for _ in range(len(placed)):
@@ -76,9 +88,17 @@ def _draw(ax, problem: Problem, ee_dense: np.ndarray, per: int, ee_way: np.ndarr
                 break
             at = at + nudge
         placed.append(at)
-        ax.text(*[at[d] for d in dims], f"{k + 1}", color=color, fontsize=7, fontweight="bold", ha="center",
-                va="center", bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": color, "lw": 0.6, "alpha": 0.85},
-                zorder=7)
+        ax.text(
+            *[at[d] for d in dims],
+            f"{k + 1}",
+            color=color,
+            fontsize=7,
+            fontweight="bold",
+            ha="center",
+            va="center",
+            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": color, "lw": 0.6, "alpha": 0.85},
+            zorder=7,
+        )
     ax.scatter(*pick(ee_way), s=8, c="k", zorder=5)
     ax.scatter(*pick(ee_way[[0]]), s=60, c="k", marker="o", zorder=6)
     ax.scatter(*pick(ee_way[[-1]]), s=90, c="gold", edgecolors="k", marker="*", zorder=6)
@@ -104,20 +124,46 @@ def _draw_strip(ax, units: LabelUnits, colors: list[str]):
     for k, color in enumerate(colors):
         first, last = units.segments(k)
         ax.axvspan(first, last + 1, color=color, alpha=0.85, lw=0)
-        ax.text((first + last + 1) / 2, 0.5, f"{k + 1}", color="white", fontsize=7, fontweight="bold",
-                ha="center", va="center", transform=ax.get_xaxis_transform())
-    ax.vlines([units.segments(k)[0] for k in range(1, len(units))], 0, 1, colors="white", lw=1.5,
-              transform=ax.get_xaxis_transform())
+        ax.text(
+            (first + last + 1) / 2,
+            0.5,
+            f"{k + 1}",
+            color="white",
+            fontsize=7,
+            fontweight="bold",
+            ha="center",
+            va="center",
+            transform=ax.get_xaxis_transform(),
+        )
+    ax.vlines(
+        [units.segments(k)[0] for k in range(1, len(units))],
+        0,
+        1,
+        colors="white",
+        lw=1.5,
+        transform=ax.get_xaxis_transform(),
+    )
     ax.set_xlim(0, T)
     ax.set_yticks([])
     ax.set_xticks(range(0, T + 1, 1 if T <= 25 else 5))
     ax.tick_params(axis="x", labelsize=6, length=2, pad=1)
-    ax.set_xlabel(f"waypoint; numbered blocks: the {len(units)} segments labelled"
-                  + (" (one per guidance edge)" if units.kind == "guidance edge" else ""), fontsize=7, labelpad=1)
+    ax.set_xlabel(
+        f"waypoint; numbered blocks: the {len(units)} segments labelled"
+        + (" (one per guidance edge)" if units.kind == "guidance edge" else ""),
+        fontsize=7,
+        labelpad=1,
+    )
 
 
-def plot_critique(path, problem: Problem, trajectory: np.ndarray, guidance: Guidance | None = None,
-                  critique: Critique | None = None, title: str | None = None, per_segment: int = 8) -> Path:
+def plot_critique(
+    path,
+    problem: Problem,
+    trajectory: np.ndarray,
+    guidance: Guidance | None = None,
+    critique: Critique | None = None,
+    title: str | None = None,
+    per_segment: int = 8,
+) -> Path:
     """Fig. 3b–d for one query: write a PNG to ``path`` and return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -127,8 +173,14 @@ def plot_critique(path, problem: Problem, trajectory: np.ndarray, guidance: Guid
     return path
 
 
-def critique_figure(problem: Problem, trajectory: np.ndarray, guidance: Guidance | None = None,
-                    critique: Critique | None = None, title: str | None = None, per_segment: int = 8):
+def critique_figure(
+    problem: Problem,
+    trajectory: np.ndarray,
+    guidance: Guidance | None = None,
+    critique: Critique | None = None,
+    title: str | None = None,
+    per_segment: int = 8,
+):
     """The figure of :func:`plot_critique` (axes: 3-D view, top view, the strip of units).
 
     Numbers are those of :class:`~blind_cli.contracts.LabelUnits`: one per unit the person labels
@@ -157,8 +209,10 @@ def critique_figure(problem: Problem, trajectory: np.ndarray, guidance: Guidance
     fig.subplots_adjust(left=0.03, right=0.98, top=0.9, bottom=0.13)
     ax3 = fig.add_subplot(grid[0, 0], projection="3d")
     _draw(ax3, problem, ee_dense, per_segment, ee_way, units, colors, guidance, (0, 1, 2))
-    set_equal_axes(ax3, np.vstack([ee_dense, bones.reshape(-1, 3)]
-                                  + [np.vstack(obstacle_lines(ob)) for ob in problem.scene.obstacles]))
+    set_equal_axes(
+        ax3,
+        np.vstack([ee_dense, bones.reshape(-1, 3)] + [np.vstack(obstacle_lines(ob)) for ob in problem.scene.obstacles]),
+    )
     ax3.view_init(elev=28, azim=-130)
     _draw_arms(ax3, bones, pose_colors, (0, 1, 2))
     ax3.set_title("3-D view", fontsize=10)
@@ -181,15 +235,22 @@ def critique_figure(problem: Problem, trajectory: np.ndarray, guidance: Guidance
     if critique is None:
         handles.append(plt.Line2D([], [], color=UNLABELLED, lw=2.4, label="EE path (not labelled)"))
     else:
-        handles += [plt.Line2D([], [], color=GOOD, lw=2.4, label="good segment"),
-                    plt.Line2D([], [], color=BAD, lw=2.4, label="bad segment")]
-    handles.append(plt.Line2D([], [], color="0.3", marker=".", lw=1.6, alpha=0.6,
-                              label="arm (joints) at a segment's start and middle"))
+        handles += [
+            plt.Line2D([], [], color=GOOD, lw=2.4, label="good segment"),
+            plt.Line2D([], [], color=BAD, lw=2.4, label="bad segment"),
+        ]
+    handles.append(
+        plt.Line2D(
+            [], [], color="0.3", marker=".", lw=1.6, alpha=0.6, label="arm (joints) at a segment's start and middle"
+        )
+    )
     handles.append(plt.Line2D([], [], color="k", marker=".", ls="", label="waypoint"))
     if guidance is not None:
         handles.append(plt.Line2D([], [], color="k", marker="D", mfc="none", ls="", label="guidance pose"))
-    handles += [plt.Line2D([], [], color="k", marker="o", ls="", label="start"),
-                plt.Line2D([], [], color="gold", mec="k", marker="*", ms=10, ls="", label="goal")]
+    handles += [
+        plt.Line2D([], [], color="k", marker="o", ls="", label="start"),
+        plt.Line2D([], [], color="gold", mec="k", marker="*", ms=10, ls="", label="goal"),
+    ]
     fig.legend(handles=handles, loc="lower center", ncol=(len(handles) + 1) // 2, fontsize=8, frameon=False)
     if title is None:
         title = f"problem {problem.planning.seed}"

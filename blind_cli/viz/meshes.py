@@ -21,9 +21,13 @@ import numpy as np
 
 def _rpy(r: float, p: float, y: float) -> np.ndarray:
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def collision_meshes(urdf: Path, packages: dict[str, Path]) -> dict[str, tuple[Path, np.ndarray]]:
@@ -36,7 +40,7 @@ def collision_meshes(urdf: Path, packages: dict[str, Path]) -> dict[str, tuple[P
             continue
         name = mesh.get("filename", "")
         if name.startswith("package://"):
-            package, _, rest = name[len("package://"):].partition("/")
+            package, _, rest = name[len("package://") :].partition("/")
             if package not in packages:
                 continue
             path = packages[package] / rest
@@ -92,8 +96,10 @@ def _mesh_sources(robot_name: str) -> dict[str, tuple[Path, np.ndarray]]:
             return {}
         root = Path(spec.submodule_search_locations[0]) / "xacro" / "fetch_description"
         packages = {"fetch_description": root}
-        return {**collision_meshes(root / "robots" / "fetch.urdf", packages),
-                **collision_meshes(root / "robots" / "fetch_camera.urdf", packages)}
+        return {
+            **collision_meshes(root / "robots" / "fetch.urdf", packages),
+            **collision_meshes(root / "robots" / "fetch_camera.urdf", packages),
+        }
     if robot_name == "panda":
         try:
             share = Path(str(distribution("example-robot-data").locate_file("cmeel.prefix/share/example-robot-data")))

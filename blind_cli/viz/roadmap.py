@@ -53,8 +53,9 @@ def _draw(ax, g, guidance, labels, obstacles, dims):
     return sc
 
 
-def plot_roadmap(path, roadmap, guidance: Guidance | None = None, obstacles=None, edge_labels=None,
-                 title: str | None = None) -> Path:
+def plot_roadmap(
+    path, roadmap, guidance: Guidance | None = None, obstacles=None, edge_labels=None, title: str | None = None
+) -> Path:
     """Write a PNG of a :class:`~blind_cli.roadmap.Roadmap` or
     :class:`~blind_cli.roadmap.ConnectedRoadmap` to ``path``; returns the path.
 
@@ -97,15 +98,20 @@ def plot_roadmap(path, roadmap, guidance: Guidance | None = None, obstacles=None
     if guidance is not None and labels is None:
         handles.append(plt.Line2D([], [], color=GUIDE, lw=2.6, label="guidance"))
     if labels is not None:
-        handles += [plt.Line2D([], [], color=GOOD, lw=2.6, label="good edge"),
-                    plt.Line2D([], [], color=BAD, lw=2.6, label="bad edge")]
+        handles += [
+            plt.Line2D([], [], color=GOOD, lw=2.6, label="good edge"),
+            plt.Line2D([], [], color=BAD, lw=2.6, label="bad edge"),
+        ]
     if obstacles:
-        handles += [plt.Line2D([], [], color=SENSED, lw=1, label="obstacle, sensed"),
-                    plt.Line2D([], [], color=UNSEEN, lw=1, label="obstacle, unseen")]
+        handles += [
+            plt.Line2D([], [], color=SENSED, lw=1, label="obstacle, sensed"),
+            plt.Line2D([], [], color=UNSEEN, lw=1, label="obstacle, unseen"),
+        ]
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
     n_demos = len(np.unique(roadmap.demo[roadmap.demo >= 0]))
-    fig.suptitle(title or f"task model: {n_demos} demos, {len(roadmap.t)} vertices, {len(roadmap.edges)} edges",
-                 fontsize=11)
+    fig.suptitle(
+        title or f"task model: {n_demos} demos, {len(roadmap.t)} vertices, {len(roadmap.edges)} edges", fontsize=11
+    )
     fig.tight_layout(rect=(0, 0.06, 1, 0.96))
     fig.savefig(path)
     plt.close(fig)

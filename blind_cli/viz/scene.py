@@ -56,8 +56,10 @@ def obstacle_lines(obstacle: Obstacle, circle_points: int = 24) -> list[np.ndarr
     elif obstacle.type == "cylinder":
         r, half = size[0], size[1] / 2
         local = [ring * r + [0, 0, -half], ring * r + [0, 0, half]]
-        local += [np.array([[r * np.cos(t), r * np.sin(t), -half], [r * np.cos(t), r * np.sin(t), half]])
-                  for t in np.linspace(0, 2 * np.pi, 4, endpoint=False)]
+        local += [
+            np.array([[r * np.cos(t), r * np.sin(t), -half], [r * np.cos(t), r * np.sin(t), half]])
+            for t in np.linspace(0, 2 * np.pi, 4, endpoint=False)
+        ]
     else:
         r = size[0]
         local = [ring * r, ring[:, [0, 2, 1]] * r, ring[:, [2, 0, 1]] * r]
@@ -115,8 +117,14 @@ def path_midpoint(path: np.ndarray) -> np.ndarray:
     return path[i - 1] + a * (path[i] - path[i - 1])
 
 
-def draw_boxes_wireframe(ax, obstacles: Iterable[Obstacle] | Boxes, color: str | None = None,
-                         lw: float = 1.0, alpha: float = 0.9, label: bool = False):
+def draw_boxes_wireframe(
+    ax,
+    obstacles: Iterable[Obstacle] | Boxes,
+    color: str | None = None,
+    lw: float = 1.0,
+    alpha: float = 0.9,
+    label: bool = False,
+):
     """Edges of obstacles (orange if sensed, purple if not, unless ``color``) or of a Boxes set."""
     if isinstance(obstacles, Boxes):
         corners = obstacles.corners()
@@ -131,8 +139,7 @@ def draw_boxes_wireframe(ax, obstacles: Iterable[Obstacle] | Boxes, color: str |
             ax.text(*ob.pose[:3, 3], f" {ob.name}", color=c, fontsize=6)
 
 
-def draw_voxels(ax, centres: np.ndarray, res: float, color: str = VOXEL, alpha: float = 0.35,
-                max_cubes: int = 4000):
+def draw_voxels(ax, centres: np.ndarray, res: float, color: str = VOXEL, alpha: float = 0.35, max_cubes: int = 4000):
     """Voxels as shaded cubes of edge ``res`` (as points when there are more than ``max_cubes``)."""
     centres = np.asarray(centres, dtype=float).reshape(-1, 3)
     if len(centres) == 0:
@@ -142,8 +149,7 @@ def draw_voxels(ax, centres: np.ndarray, res: float, color: str = VOXEL, alpha: 
         return
     corners = centres[:, None, :] + _CUBE[None] * (res / 2)  # (N,8,3)
     faces = corners[:, _FACES].reshape(-1, 4, 3)
-    ax.add_collection3d(Poly3DCollection(faces, facecolors=color, edgecolors="0.25", linewidths=0.1,
-                                         alpha=alpha))
+    ax.add_collection3d(Poly3DCollection(faces, facecolors=color, edgecolors="0.25", linewidths=0.1, alpha=alpha))
 
 
 def _sphere_mesh(n: int = 8):
@@ -152,8 +158,15 @@ def _sphere_mesh(n: int = 8):
     return np.outer(np.cos(u), np.sin(v)), np.outer(np.sin(u), np.sin(v)), np.outer(np.ones_like(u), np.cos(v))
 
 
-def draw_robot_spheres(ax, robot: Robot, q, color: str = "#1f77b4", alpha: float = 0.25, resolution: int = 8,
-                       only: np.ndarray | None = None):
+def draw_robot_spheres(
+    ax,
+    robot: Robot,
+    q,
+    color: str = "#1f77b4",
+    alpha: float = 0.25,
+    resolution: int = 8,
+    only: np.ndarray | None = None,
+):
     """The robot's collision spheres at configuration q, as light surfaces (``only``: a mask of spheres)."""
     centres = robot.sphere_centers(np.asarray(q, dtype=float)[None])[0]
     radii = robot.sphere_radii
@@ -161,8 +174,7 @@ def draw_robot_spheres(ax, robot: Robot, q, color: str = "#1f77b4", alpha: float
         centres, radii = centres[only], radii[only]
     x, y, z = _sphere_mesh(resolution)
     for c, r in zip(centres, radii):
-        ax.plot_surface(c[0] + r * x, c[1] + r * y, c[2] + r * z, color=color, alpha=alpha,
-                        linewidth=0, shade=False)
+        ax.plot_surface(c[0] + r * x, c[1] + r * y, c[2] + r * z, color=color, alpha=alpha, linewidth=0, shade=False)
 
 
 def frustum_corners(camera_pose: np.ndarray, sensor: SensorSpec, depth: float) -> np.ndarray:

@@ -21,8 +21,17 @@ def learning_curve_plot(curve: dict[str, Any], path: Path, title: str = "") -> P
         q = np.array([b["queries_mean"] for b in blocks])
         se = np.array([b["queries_se"] if b["queries_se"] is not None else 0.0 for b in blocks])
         colour = COLOURS.get(m)
-        top.errorbar(x, q, yerr=se, marker="o", ms=4, capsize=2, lw=1.6, color=colour,
-                     label=f"{m} (all {v['overall']['queries_mean']:.2f})")
+        top.errorbar(
+            x,
+            q,
+            yerr=se,
+            marker="o",
+            ms=4,
+            capsize=2,
+            lw=1.6,
+            color=colour,
+            label=f"{m} (all {v['overall']['queries_mean']:.2f})",
+        )
         bottom.plot(x, [b["first_query_acceptance"] for b in blocks], marker="o", ms=4, lw=1.6, color=colour, label=m)
     top.set_ylabel(f"mean queries per {curve['block']} problems\n(a failure at the cap)")
     top.set_ylim(bottom=0.8)

@@ -19,9 +19,24 @@ from blind_cli.errors import BlindError
 POINT_SUFFIXES = (".ply", ".pcd", ".npy")
 DEPTH_SUFFIXES = (".npy", ".png")
 
-_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
-              "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-              "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
+_PLY_TYPES = {
+    "char": "i1",
+    "int8": "i1",
+    "uchar": "u1",
+    "uint8": "u1",
+    "short": "i2",
+    "int16": "i2",
+    "ushort": "u2",
+    "uint16": "u2",
+    "int": "i4",
+    "int32": "i4",
+    "uint": "u4",
+    "uint32": "u4",
+    "float": "f4",
+    "float32": "f4",
+    "double": "f8",
+    "float64": "f8",
+}
 
 
 def read_points(path: str | Path) -> np.ndarray:
@@ -53,8 +68,10 @@ def checked_points(points, where: str) -> np.ndarray:
         raise BlindError(f"{where}: expected points of shape (N, 3), got {points.shape}")
     bad = ~np.all(np.isfinite(points), axis=1)
     if bad.any():
-        raise BlindError(f"{where}: {int(bad.sum())} of {len(points)} points are NaN or infinite "
-                         f"(the first at row {int(np.argmax(bad))}); remove invalid readings before loading")
+        raise BlindError(
+            f"{where}: {int(bad.sum())} of {len(points)} points are NaN or infinite "
+            f"(the first at row {int(np.argmax(bad))}); remove invalid readings before loading"
+        )
     return points
 
 
@@ -68,8 +85,9 @@ def checked_pose(pose, where: str) -> np.ndarray:
     R = T[:3, :3]
     err = np.abs(R.T @ R - np.eye(3)).max()
     if err > 1e-6 or np.linalg.det(R) < 0:
-        raise BlindError(f"{where}: the upper-left 3x3 block is not a rotation (|RᵀR − I| = {err:.3g}, "
-                         f"det = {np.linalg.det(R):.3g})")
+        raise BlindError(
+            f"{where}: the upper-left 3x3 block is not a rotation (|RᵀR − I| = {err:.3g}, det = {np.linalg.det(R):.3g})"
+        )
     return T
 
 
@@ -100,7 +118,9 @@ def _read_ply(path: Path) -> np.ndarray:
             raise BlindError(f"{path}: not a PLY file (the first line is not 'ply')")
         header = _header_lines(f, b"END_HEADER")
         fmt = None
-        elements: list[tuple[str, int, list[tuple[str, str | None]]]] = []  # (name, count, [(prop, dtype or None: a list)])
+        elements: list[
+            tuple[str, int, list[tuple[str, str | None]]]
+        ] = []  # (name, count, [(prop, dtype or None: a list)])
         for line in header:
             words = line.split()
             if not words:
@@ -113,8 +133,10 @@ def _read_ply(path: Path) -> np.ndarray:
                 if words[1] == "list":
                     elements[-1][2].append((words[-1], None))
                 elif words[1] not in _PLY_TYPES:
-                    raise BlindError(f"{path}: PLY property {words[-1]!r} has type {words[1]!r}; expected one of "
-                                     f"{', '.join(_PLY_TYPES)}")
+                    raise BlindError(
+                        f"{path}: PLY property {words[-1]!r} has type {words[1]!r}; expected one of "
+                        f"{', '.join(_PLY_TYPES)}"
+                    )
                 else:
                     elements[-1][2].append((words[2], _PLY_TYPES[words[1]]))
         if not elements or elements[0][0] != "vertex":
@@ -160,14 +182,18 @@ def _read_pcd(path: Path) -> np.ndarray:
         counts = [int(c) for c in fields.get("COUNT", ["1"] * len(names))]
         n = int(fields["POINTS"][0])
         mode = fields["DATA"][0].lower()
-        columns = [(name, {"F": "f", "I": "i", "U": "u"}[t] + str(s), c) for name, s, t, c in zip(names, sizes, types, counts)]
+        columns = [
+            (name, {"F": "f", "I": "i", "U": "u"}[t] + str(s), c) for name, s, t, c in zip(names, sizes, types, counts)
+        ]
         if mode == "ascii":
             data = np.loadtxt(f, max_rows=n, ndmin=2)
             offsets = np.cumsum([0] + counts)
             return data[:, [offsets[names.index(k)] for k in "xyz"]]
         if mode != "binary":
-            raise BlindError(f"{path}: PCD DATA {mode} is not supported; save it as ascii or binary "
-                             "(pcl_convert_pcd_ascii_binary IN OUT 1)")
+            raise BlindError(
+                f"{path}: PCD DATA {mode} is not supported; save it as ascii or binary "
+                "(pcl_convert_pcd_ascii_binary IN OUT 1)"
+            )
         dtype = np.dtype([(name, "<" + t, (c,)) if c > 1 else (name, "<" + t) for name, t, c in columns])
         raw = f.read(dtype.itemsize * n)
         if len(raw) < dtype.itemsize * n:

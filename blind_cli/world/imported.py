@@ -40,8 +40,9 @@ def _default_robot(name: str):
     return _load(name, RobotSpec(name=name).model_dump_json())
 
 
-def robot_spec(scene: ImportedScene, request: MotionRequest | None, robot: str | None = None,
-               source: str = "") -> RobotSpec:
+def robot_spec(
+    scene: ImportedScene, request: MotionRequest | None, robot: str | None = None, source: str = ""
+) -> RobotSpec:
     """The robot of a MoveIt problem: name, planning joints, fixed joints (see the module docstring)."""
     name = robot or scene.robot_model
     if not name:
@@ -52,8 +53,9 @@ def robot_spec(scene: ImportedScene, request: MotionRequest | None, robot: str |
         planned = list(request.goal)
     state = request.start if request is not None else scene.joint_state
     fixed = {j: float(v) for j, v in state.items() if j not in planned and default.model.existFrame(j)}
-    return RobotSpec(name=name, planning_joints=None if planned == list(default.joint_names) else planned,
-                     fixed_joints=fixed)
+    return RobotSpec(
+        name=name, planning_joints=None if planned == list(default.joint_names) else planned, fixed_joints=fixed
+    )
 
 
 def configurations(spec: RobotSpec, request: MotionRequest, source: str) -> tuple[list[float], list[float]]:
@@ -69,8 +71,12 @@ def configurations(spec: RobotSpec, request: MotionRequest, source: str) -> tupl
 def primitive_entry(o: Obstacle) -> dict:
     """One ``scene.objects`` entry of a scenario file."""
     rpy = Rotation.from_matrix(o.pose[:3, :3]).as_euler("xyz")  # pose_matrix's convention
-    entry: dict[str, object] = {"name": o.name, "type": o.type, "size": [float(s) for s in o.size],
-             "pose": {"position": [float(v) for v in o.pose[:3, 3]], "rpy": [float(v) for v in rpy]}}
+    entry: dict[str, object] = {
+        "name": o.name,
+        "type": o.type,
+        "size": [float(s) for s in o.size],
+        "pose": {"position": [float(v) for v in o.pose[:3, 3]], "rpy": [float(v) for v in rpy]},
+    }
     if not o.sensed:
         entry["sensed"] = False
     return entry
@@ -81,8 +87,9 @@ def _hide(obstacles: tuple[Obstacle, ...], hidden, source: str) -> tuple[Obstacl
     names = {o.name for o in obstacles}
     unknown = [h for h in hidden if h not in names and not any(n.startswith(h + "/") for n in names)]
     if unknown:
-        raise BlindError(f"--hidden: no object {', '.join(map(repr, unknown))} in {source} "
-                         f"(objects: {', '.join(sorted(names))})")
+        raise BlindError(
+            f"--hidden: no object {', '.join(map(repr, unknown))} in {source} (objects: {', '.join(sorted(names))})"
+        )
     out = []
     for o in obstacles:
         if o.name in hidden or o.name.split("/")[0] in hidden:
@@ -91,9 +98,16 @@ def _hide(obstacles: tuple[Obstacle, ...], hidden, source: str) -> tuple[Obstacl
     return tuple(out)
 
 
-def scenario_data(scene_path: str | Path, request_path: str | Path | None = None, *, hidden=(),
-                  mesh_boxes: bool = False, template: Scenario | None = None, name: str | None = None,
-                  robot: str | None = None) -> tuple[dict, list[str]]:
+def scenario_data(
+    scene_path: str | Path,
+    request_path: str | Path | None = None,
+    *,
+    hidden=(),
+    mesh_boxes: bool = False,
+    template: Scenario | None = None,
+    name: str | None = None,
+    robot: str | None = None,
+) -> tuple[dict, list[str]]:
     """A scenario (as data) of a MoveIt scene and, optionally, a request; and the import's notes.
 
     Without a request the problems (start and goal regions) come from ``template`` (e.g. the
@@ -106,11 +120,14 @@ def scenario_data(scene_path: str | Path, request_path: str | Path | None = None
     spec = robot_spec(scene, request, robot, str(request_path or scene_path))
     obstacles = _hide(scene.obstacles, hidden, str(scene_path))
     notes = list(scene.notes) + (list(request.notes) if request else [])
-    data: dict = {"name": name or Path(scene_path).stem,
-                  "description": f"imported from {Path(scene_path).name}"
-                                 + (f" and {Path(request_path).name}" if request_path else "") + " (blind import-scene)",
-                  "robot": {"name": spec.name, **spec.model_dump(mode="json", exclude_defaults=True)},
-                  "scene": {"objects": [primitive_entry(o) for o in obstacles]}}
+    data: dict = {
+        "name": name or Path(scene_path).stem,
+        "description": f"imported from {Path(scene_path).name}"
+        + (f" and {Path(request_path).name}" if request_path else "")
+        + " (blind import-scene)",
+        "robot": {"name": spec.name, **spec.model_dump(mode="json", exclude_defaults=True)},
+        "scene": {"objects": [primitive_entry(o) for o in obstacles]},
+    }
     if request is not None:
         start, goal = configurations(spec, request, str(request_path))
         data["problems"] = {"start": {"configuration": start}, "goal": {"configuration": goal}}
@@ -148,8 +165,9 @@ def full_map(obstacles, resolution: float = FULL_MAP_RESOLUTION) -> SensedMap:
     return SensedMap.from_boxes(planner_boxes(obstacles), resolution)
 
 
-def imported_problem(scenario: Scenario, robot, waypoints: int | None = None, safe_distance: float | None = None,
-                     seed: int = 0) -> Problem:
+def imported_problem(
+    scenario: Scenario, robot, waypoints: int | None = None, safe_distance: float | None = None, seed: int = 0
+) -> Problem:
     """The scenario's one scene (no variation) with its given start and goal, the planner told the
     whole scene (:func:`full_map`), as a :class:`Problem`."""
     from blind_cli.world.problems import given_configuration
@@ -157,12 +175,18 @@ def imported_problem(scenario: Scenario, robot, waypoints: int | None = None, sa
 
     for which in ("start", "goal"):
         if getattr(scenario.problems, which).configuration is None:
-            raise BlindError(f"{scenario.source or scenario.name}: problems.{which}: a configuration is needed "
-                             "(an imported MoveIt request), not a region")
+            raise BlindError(
+                f"{scenario.source or scenario.name}: problems.{which}: a configuration is needed "
+                "(an imported MoveIt request), not a region"
+            )
     scene: Scene = nominal_scene(scenario)
-    planning = PlanningProblem(robot=robot, start=given_configuration(scenario, robot, "start"),
-                               goal=given_configuration(scenario, robot, "goal"), sensed=full_map(scene.obstacles),
-                               waypoints=int(waypoints or scenario.planner.waypoints),
-                               safe_distance=float(scenario.planner.safe_distance if safe_distance is None else safe_distance),
-                               seed=int(seed))
+    planning = PlanningProblem(
+        robot=robot,
+        start=given_configuration(scenario, robot, "start"),
+        goal=given_configuration(scenario, robot, "goal"),
+        sensed=full_map(scene.obstacles),
+        waypoints=int(waypoints or scenario.planner.waypoints),
+        safe_distance=float(scenario.planner.safe_distance if safe_distance is None else safe_distance),
+        seed=int(seed),
+    )
     return Problem(planning=planning, scene=scene)

@@ -173,8 +173,10 @@ def _frame(header, frames: dict[str, np.ndarray], at: _At) -> np.ndarray:
     frame_id = str(_mapping(header or {}, at).get("frame_id", "") or "")
     if frame_id not in frames:
         known = ", ".join(repr(f) for f in frames if f and not f.startswith("/"))
-        raise (at / "frame_id").error(f"unknown frame {frame_id!r}; poses must be in {known} "
-                                      f"(or a frame fixed_frame_transforms places relative to it)")
+        raise (at / "frame_id").error(
+            f"unknown frame {frame_id!r}; poses must be in {known} "
+            f"(or a frame fixed_frame_transforms places relative to it)"
+        )
     return frames[frame_id]
 
 
@@ -232,13 +234,17 @@ def _object_obstacles(obj: dict, frames, mesh_boxes: bool, at: _At) -> tuple[lis
             out.append(Obstacle(label, "box", (2 * r, 2 * r, h), T))
             notes.append(f"{label}: cone (height {h:g}, radius {r:g}) replaced by its bounding box")
         else:
-            raise here.error("a cone: blind has box, sphere and cylinder obstacles "
-                             "(import with --mesh-boxes to use its bounding box instead)")
+            raise here.error(
+                "a cone: blind has box, sphere and cylinder obstacles "
+                "(import with --mesh-boxes to use its bounding box instead)"
+            )
     meshes = _sequence(obj.get("meshes"), at / "meshes")
     mesh_poses = _sequence(obj.get("mesh_poses"), at / "mesh_poses")
     if meshes and not mesh_boxes:
-        raise (at / "meshes").error(f"object {name!r} is a mesh: blind has box, sphere and cylinder obstacles "
-                                    "(import with --mesh-boxes to use each mesh's bounding box instead)")
+        raise (at / "meshes").error(
+            f"object {name!r} is a mesh: blind has box, sphere and cylinder obstacles "
+            "(import with --mesh-boxes to use each mesh's bounding box instead)"
+        )
     if len(mesh_poses) != len(meshes):
         raise (at / "mesh_poses").error(f"{len(mesh_poses)} poses for {len(meshes)} meshes")
     for i, (mesh, p) in enumerate(zip(meshes, mesh_poses)):
@@ -247,8 +253,10 @@ def _object_obstacles(obj: dict, frames, mesh_boxes: bool, at: _At) -> tuple[lis
         T[:3, 3] = T[:3, :3] @ centre + T[:3, 3]
         label = f"{name}/mesh{i}"
         out.append(Obstacle(label, "box", tuple(size), T))
-        notes.append(f"{label}: mesh ({len(mesh.get('triangles') or [])} triangles) replaced by its "
-                     f"{size[0]:.3f} x {size[1]:.3f} x {size[2]:.3f} m bounding box")
+        notes.append(
+            f"{label}: mesh ({len(mesh.get('triangles') or [])} triangles) replaced by its "
+            f"{size[0]:.3f} x {size[1]:.3f} x {size[2]:.3f} m bounding box"
+        )
     if _sequence(obj.get("planes"), at / "planes"):
         raise (at / "planes").error(f"object {name!r} has a plane (an infinite half-space): not supported")
     return out, notes
@@ -297,9 +305,14 @@ def read_planning_scene(path: str | Path, mesh_boxes: bool = False, base_frame: 
     state = _mapping(data.get("robot_state") or {}, at / "robot_state")
     if _sequence(state.get("attached_collision_objects"), at / "robot_state" / "attached_collision_objects"):
         raise (at / "robot_state" / "attached_collision_objects").error(
-            "objects attached to the robot are not supported (blind's robot carries nothing)")
-    return ImportedScene(tuple(obstacles), str(data.get("robot_model_name", "") or ""), tuple(notes),
-                         _joint_state(state.get("joint_state"), at / "robot_state" / "joint_state"))
+            "objects attached to the robot are not supported (blind's robot carries nothing)"
+        )
+    return ImportedScene(
+        tuple(obstacles),
+        str(data.get("robot_model_name", "") or ""),
+        tuple(notes),
+        _joint_state(state.get("joint_state"), at / "robot_state" / "joint_state"),
+    )
 
 
 # --- the request -----------------------------------------------------------------------------------
@@ -325,7 +338,9 @@ def read_motion_plan_request(path: str | Path) -> MotionRequest:
     if not joints:
         kinds = [k for k in ("position_constraints", "orientation_constraints") if first.get(k)]
         what = f" (it has {' and '.join(kinds)}: a pose goal)" if kinds else ""
-        raise (at / "goal_constraints" / 0 / "joint_constraints").error(f"no joint constraints{what}; blind reads joint goals only")
+        raise (at / "goal_constraints" / 0 / "joint_constraints").error(
+            f"no joint constraints{what}; blind reads joint goals only"
+        )
     goal = {}
     for i, c in enumerate(joints):
         here = at / "goal_constraints" / 0 / "joint_constraints" / i
@@ -334,6 +349,11 @@ def read_motion_plan_request(path: str | Path) -> MotionRequest:
             raise here.error("expected joint_name and position")
         goal[str(c["joint_name"])] = float(_numbers([c["position"]], 1, here / "position")[0])
     t = data.get("allowed_planning_time")
-    return MotionRequest(group=str(data.get("group_name", "") or ""), start=start, goal=goal,
-                         planner_id=str(data.get("planner_id", "") or ""),
-                         allowed_planning_time=float(t) if isinstance(t, (int, float)) else None, notes=tuple(notes))
+    return MotionRequest(
+        group=str(data.get("group_name", "") or ""),
+        start=start,
+        goal=goal,
+        planner_id=str(data.get("planner_id", "") or ""),
+        allowed_planning_time=float(t) if isinstance(t, (int, float)) else None,
+        notes=tuple(notes),
+    )

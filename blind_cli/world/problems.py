@@ -81,8 +81,10 @@ def _assert_disjoint(scenario: Scenario, n: int) -> None:
     a, b = scenario.seeds.train, scenario.seeds.test
     lo, hi = min(a, b), max(a, b)
     if hi < lo + max(n, 1):
-        raise BlindError(f"{scenario.source}: seeds: train ({a}) and test ({b}) seeds overlap for {n} problems; "
-                         "move them further apart")
+        raise BlindError(
+            f"{scenario.source}: seeds: train ({a}) and test ({b}) seeds overlap for {n} problems; "
+            "move them further apart"
+        )
 
 
 # --- collision against the true scene ----------------------------------------------------------
@@ -112,8 +114,9 @@ def region_pose(region: RegionSpec, scene: Scene, rng: np.random.Generator, tilt
     return scene.transform @ T if region.frame == "scene" else T
 
 
-def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.random.Generator,
-                  accept, confirm=None) -> tuple[np.ndarray, int]:
+def _ik_in_region(
+    scenario: Scenario, robot, scene: Scene, which: str, rng: np.random.Generator, accept, confirm=None
+) -> tuple[np.ndarray, int]:
     """A configuration whose end effector lies in the ``which`` region that ``accept`` and
     ``confirm`` take (``confirm``: a costlier test, e.g. sensing, asked only of the best candidates).
 
@@ -144,7 +147,8 @@ def _ik_in_region(scenario: Scenario, robot, scene: Scene, which: str, rng: np.r
     raise UnreachableRegion(
         f"{scenario.source or scenario.name}: problems.{which}: no collision-free IK solution in "
         f"{spec.ik_attempts} attempts (region centre {list(region.center)} ± {list(region.tolerance)}, "
-        f"frame {region.frame}, clearance {scenario.planner.safe_distance} m)")
+        f"frame {region.frame}, clearance {scenario.planner.safe_distance} m)"
+    )
 
 
 def given_configuration(scenario: Scenario, robot, which: str) -> np.ndarray:
@@ -152,9 +156,14 @@ def given_configuration(scenario: Scenario, robot, which: str) -> np.ndarray:
     q = np.asarray(getattr(scenario.problems, which).configuration, dtype=float)
     where = f"{scenario.source or scenario.name}: problems.{which}.configuration"
     if len(q) != robot.dof:
-        raise BlindError(f"{where}: {len(q)} values for the {robot.dof} planning joints ({', '.join(robot.joint_names)})")
-    outside = [f"{n} = {v:g} not in [{lo:g}, {hi:g}]" for n, v, lo, hi in zip(robot.joint_names, q, robot.lower, robot.upper)
-               if not lo - 1e-9 <= v <= hi + 1e-9]
+        raise BlindError(
+            f"{where}: {len(q)} values for the {robot.dof} planning joints ({', '.join(robot.joint_names)})"
+        )
+    outside = [
+        f"{n} = {v:g} not in [{lo:g}, {hi:g}]"
+        for n, v, lo, hi in zip(robot.joint_names, q, robot.lower, robot.upper)
+        if not lo - 1e-9 <= v <= hi + 1e-9
+    ]
     if outside:
         raise BlindError(f"{where}: outside the joint limits: {'; '.join(outside)}")
     return q
@@ -185,8 +194,15 @@ def sample_problem(scenario: Scenario, robot, seed: int) -> Problem:
         except UnreachableRegion as exc:  # this pose of the scene leaves no room: the next draw of it
             if draw == draws:
                 raise UnreachableRegion(f"{exc}; in every one of {draws} scene draws (problems.scene_draws)") from None
-    planning = PlanningProblem(robot=robot, start=start, goal=goal, sensed=sensed, waypoints=scenario.planner.waypoints,
-                               safe_distance=scenario.planner.safe_distance, seed=int(seed))
+    planning = PlanningProblem(
+        robot=robot,
+        start=start,
+        goal=goal,
+        sensed=sensed,
+        waypoints=scenario.planner.waypoints,
+        safe_distance=scenario.planner.safe_distance,
+        seed=int(seed),
+    )
     return Problem(planning=planning, scene=scene)
 
 

@@ -46,15 +46,23 @@ class Obstacle:
         object.__setattr__(self, "pose", _frozen(self.pose))
 
     def __eq__(self, other) -> bool:
-        return (isinstance(other, Obstacle) and (self.name, self.type, self.size, self.sensed)
-                == (other.name, other.type, other.size, other.sensed) and np.array_equal(self.pose, other.pose))
+        return (
+            isinstance(other, Obstacle)
+            and (self.name, self.type, self.size, self.sensed) == (other.name, other.type, other.size, other.sensed)
+            and np.array_equal(self.pose, other.pose)
+        )
 
     # (an __eq__ of its own makes instances unhashable, as they hold arrays)
 
     @classmethod
     def from_spec(cls, spec: Primitive, index: int = 0) -> Obstacle:
-        return cls(spec.name or f"{spec.type}{index}", spec.type, tuple(spec.size),
-                   pose_matrix(spec.pose.position, spec.pose.rpy), spec.sensed)
+        return cls(
+            spec.name or f"{spec.type}{index}",
+            spec.type,
+            tuple(spec.size),
+            pose_matrix(spec.pose.position, spec.pose.rpy),
+            spec.sensed,
+        )
 
     def moved(self, transform: np.ndarray) -> Obstacle:
         """The same obstacle with ``transform`` applied on the left (base ← moved base)."""
@@ -83,8 +91,9 @@ class Obstacle:
             side = rng.random(n) < length / (length + r)  # side area 2πrL vs caps 2πr²
             phi = rng.uniform(0, 2 * np.pi, n)
             rho = np.where(side, r, r * np.sqrt(rng.random(n)))
-            z = np.where(side, rng.uniform(-length / 2, length / 2, n),
-                         np.where(rng.random(n) < 0.5, -length / 2, length / 2))
+            z = np.where(
+                side, rng.uniform(-length / 2, length / 2, n), np.where(rng.random(n) < 0.5, -length / 2, length / 2)
+            )
             local = np.stack([rho * np.cos(phi), rho * np.sin(phi), z], axis=1)
         else:
             v = rng.normal(size=(n, 3))
@@ -114,8 +123,11 @@ class Scene:
         object.__setattr__(self, "transform", _frozen(self.transform))
 
     def __eq__(self, other) -> bool:
-        return (isinstance(other, Scene) and self.obstacles == other.obstacles
-                and np.array_equal(self.transform, other.transform))
+        return (
+            isinstance(other, Scene)
+            and self.obstacles == other.obstacles
+            and np.array_equal(self.transform, other.transform)
+        )
 
     # (an __eq__ of its own makes instances unhashable, as they hold arrays)
 
@@ -134,8 +146,9 @@ class Scene:
         """The sampled yaw of the scene (rad)."""
         return float(np.arctan2(self.transform[1, 0], self.transform[0, 0]))
 
-    def surface_points(self, n: int, rng: np.random.Generator, sensed: bool | None = None
-                       ) -> tuple[np.ndarray, np.ndarray]:
+    def surface_points(
+        self, n: int, rng: np.random.Generator, sensed: bool | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """About n points spread uniformly by area over the obstacles' surfaces.
 
         ``sensed``: None = all obstacles, True/False = only those with that flag. Returns the

@@ -101,8 +101,16 @@ class SensedMap:
     # --- building a map: from OctoMap cells, and from a user's own data -------------------------
 
     @classmethod
-    def from_cells(cls, occupied: np.ndarray, free: np.ndarray, resolution: float, camera_poses=None, hits=None,
-                   hit_views=None, boxes: Boxes | None = None) -> SensedMap:
+    def from_cells(
+        cls,
+        occupied: np.ndarray,
+        free: np.ndarray,
+        resolution: float,
+        camera_poses=None,
+        hits=None,
+        hit_views=None,
+        boxes: Boxes | None = None,
+    ) -> SensedMap:
         """The map of an OctoMap's occupied and free cells (integer indices (n,3)); the planner's
         boxes are the occupied cells merged (``merge_voxels``) unless ``boxes`` are given."""
         occupied = np.asarray(occupied, dtype=np.int64).reshape(-1, 3)
@@ -117,10 +125,17 @@ class SensedMap:
             lo, grid = np.zeros(3, dtype=np.int64), np.zeros((0, 0, 0), dtype=np.uint8)
         poses = np.eye(4)[None] if camera_poses is None else np.asarray(camera_poses, dtype=float).reshape(-1, 4, 4)
         hits = np.zeros((0, 3)) if hits is None else np.asarray(hits, dtype=float).reshape(-1, 3)
-        return cls(resolution=float(resolution), occupied=(occupied + 0.5) * resolution,
-                   boxes=merge_voxels(occupied, resolution) if boxes is None else boxes,
-                   camera_pose=poses[0], grid_origin=lo, grid=grid, hits=hits, camera_poses=poses,
-                   hit_views=np.zeros(len(hits), dtype=int) if hit_views is None else np.asarray(hit_views))
+        return cls(
+            resolution=float(resolution),
+            occupied=(occupied + 0.5) * resolution,
+            boxes=merge_voxels(occupied, resolution) if boxes is None else boxes,
+            camera_pose=poses[0],
+            grid_origin=lo,
+            grid=grid,
+            hits=hits,
+            camera_poses=poses,
+            hit_views=np.zeros(len(hits), dtype=int) if hit_views is None else np.asarray(hit_views),
+        )
 
     @classmethod
     def from_points(cls, points, origin, resolution: float = 0.04, max_range: float | None = None) -> SensedMap:
@@ -133,12 +148,19 @@ class SensedMap:
             clouds = [(p[np.linalg.norm(p - o, axis=1) <= max_range], o) for p, o in clouds]
         occ, free = fused_cells(clouds, resolution)
         poses = np.array([_translation(o) for _, o in clouds])
-        return cls.from_cells(occ, free, resolution, poses, np.concatenate([p for p, _ in clouds]),
-                              np.repeat(np.arange(len(clouds)), [len(p) for p, _ in clouds]))
+        return cls.from_cells(
+            occ,
+            free,
+            resolution,
+            poses,
+            np.concatenate([p for p, _ in clouds]),
+            np.repeat(np.arange(len(clouds)), [len(p) for p, _ in clouds]),
+        )
 
     @classmethod
-    def from_depth(cls, depth, intrinsics, camera_pose, resolution: float = 0.04, min_range: float = 0.0,
-                   max_range: float = np.inf) -> SensedMap:
+    def from_depth(
+        cls, depth, intrinsics, camera_pose, resolution: float = 0.04, min_range: float = 0.0, max_range: float = np.inf
+    ) -> SensedMap:
         """A depth image (H, W) in metres, pinhole ``intrinsics`` (fx, fy, cx, cy) or a 3×3 K, from
         a camera whose OPTICAL frame (z forward, x right, y down: ROS's ``*_optical_frame``,
         OpenCV's) is at ``camera_pose`` (4,4) in the base frame. Pixels of depth 0, NaN or inf, or
@@ -155,8 +177,9 @@ class SensedMap:
             tree = read_octree(tree)
         resolution = float(tree.getResolution())
         occ, free = _tree_cells(tree, resolution)
-        return cls.from_cells(occ, free, resolution, None if camera_pose is None
-                              else checked_pose(camera_pose, "camera_pose")[None])
+        return cls.from_cells(
+            occ, free, resolution, None if camera_pose is None else checked_pose(camera_pose, "camera_pose")[None]
+        )
 
     @classmethod
     def from_boxes(cls, boxes: Boxes, resolution: float = 0.04, bounds=None) -> SensedMap:
@@ -175,9 +198,17 @@ class SensedMap:
             local = boxes.to_local((cells + 0.5) * resolution)  # (n, B, 3)
             inside = np.all(np.abs(local) <= boxes.half[None], axis=2).any(axis=1)
         grid = np.where(inside, OCCUPIED, FREE).astype(np.uint8).reshape(shape)
-        return cls(resolution=float(resolution), occupied=(cells[inside] + 0.5) * resolution, boxes=boxes,
-                   camera_pose=np.eye(4), grid_origin=lo, grid=grid, hits=np.zeros((0, 3)),
-                   camera_poses=np.eye(4)[None], hit_views=np.zeros(0, dtype=int))
+        return cls(
+            resolution=float(resolution),
+            occupied=(cells[inside] + 0.5) * resolution,
+            boxes=boxes,
+            camera_pose=np.eye(4),
+            grid_origin=lo,
+            grid=grid,
+            hits=np.zeros((0, 3)),
+            camera_poses=np.eye(4)[None],
+            hit_views=np.zeros(0, dtype=int),
+        )
 
     def _replace_camera(self, pose: np.ndarray) -> SensedMap:
         from dataclasses import replace
@@ -256,8 +287,9 @@ def ray_cast(origin, directions, obstacles: Iterable[Obstacle]) -> np.ndarray:
             t0, t1 = np.maximum(c0, z0), np.minimum(c1, z1)
         else:
             oo = np.broadcast_to(o_loc, d_loc.shape)
-            t0, t1 = _quadratic_interval(np.ones(d_loc.shape[:-1]), 2 * np.sum(oo * d_loc, -1),
-                                         np.sum(o_loc**2, -1) - size[:, 0] ** 2)
+            t0, t1 = _quadratic_interval(
+                np.ones(d_loc.shape[:-1]), 2 * np.sum(oo * d_loc, -1), np.sum(o_loc**2, -1) - size[:, 0] ** 2
+            )
         t = np.where((t0 <= t1) & (t0 > 0), t0, np.inf)
         best = np.minimum(best, t.min(axis=1))
     return best
@@ -294,8 +326,9 @@ def fused_cells(clouds, resolution: float) -> tuple[np.ndarray, np.ndarray]:
     tree = octomap.OcTree(resolution)
     for points, origin in clouds:
         if len(points):
-            tree.insertPointCloud(np.ascontiguousarray(points, dtype=float), np.asarray(origin, dtype=float),
-                                  maxrange=-1.0)  # every reading kept is within range already
+            tree.insertPointCloud(
+                np.ascontiguousarray(points, dtype=float), np.asarray(origin, dtype=float), maxrange=-1.0
+            )  # every reading kept is within range already
     return _tree_cells(tree, resolution)
 
 
@@ -379,9 +412,11 @@ def check_mapping(scenario: Scenario, readings: list[np.ndarray], poses: np.ndar
     assert scenario.sensor.type == "camera", "the simulated camera's readings"
     res = scenario.sensor.resolution
     cells = sum(float(np.sum(np.linalg.norm(r - p[:3, 3], axis=1))) / res + len(r) for r, p in zip(readings, poses))
-    resources.check(resources.octree_bytes(cells),
-                    f"{scenario.source or scenario.name}: sensor.resolution: mapping {sum(map(len, readings))} depth "
-                    f"readings at {res:g} m (up to {cells:.3g} cells)")
+    resources.check(
+        resources.octree_bytes(cells),
+        f"{scenario.source or scenario.name}: sensor.resolution: mapping {sum(map(len, readings))} depth "
+        f"readings at {res:g} m (up to {cells:.3g} cells)",
+    )
 
 
 def sense(scenario: Scenario, camera_pose: np.ndarray, scene: Scene) -> SensedMap:
@@ -398,8 +433,10 @@ def sense(scenario: Scenario, camera_pose: np.ndarray, scene: Scene) -> SensedMa
     known = np.concatenate([occ, free])
     if len(known):
         shape = tuple(known.max(axis=0) - known.min(axis=0) + 1)
-        resources.check(3.0 * np.prod(shape, dtype=float),  # the grid and merge_voxels' two boolean copies
-                        f"{scenario.source or scenario.name}: sensor.resolution: a {' × '.join(map(str, shape))} known-cell grid")
+        resources.check(
+            3.0 * np.prod(shape, dtype=float),  # the grid and merge_voxels' two boolean copies
+            f"{scenario.source or scenario.name}: sensor.resolution: a {' × '.join(map(str, shape))} known-cell grid",
+        )
     return SensedMap.from_cells(occ, free, sensor.resolution, poses, np.concatenate(readings), hit_views)
 
 
@@ -428,7 +465,9 @@ def _clouds(points, origin) -> list[tuple[np.ndarray, np.ndarray]]:
         origins = np.asarray(origin, dtype=float).reshape(-1, 3)
         if len(origins) != len(points):
             raise BlindError(f"from_points: {len(points)} clouds but {len(origins)} origins")
-        return [(checked_points(p, f"points[{i}]"), _checked_origin(o)) for i, (p, o) in enumerate(zip(points, origins))]
+        return [
+            (checked_points(p, f"points[{i}]"), _checked_origin(o)) for i, (p, o) in enumerate(zip(points, origins))
+        ]
     return [(checked_points(points, "points"), _checked_origin(origin))]
 
 
@@ -445,11 +484,15 @@ def intrinsic_matrix(intrinsics) -> np.ndarray:
     if K.shape == (4,):
         K = np.array([[K[0], 0, K[2]], [0, K[1], K[3]], [0, 0, 1]])
     if K.shape != (3, 3) or not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
-        raise BlindError(f"intrinsics: expected fx, fy, cx, cy (fx, fy > 0) or a 3x3 camera matrix, got {np.asarray(intrinsics).tolist()}")
+        raise BlindError(
+            f"intrinsics: expected fx, fy, cx, cy (fx, fy > 0) or a 3x3 camera matrix, got {np.asarray(intrinsics).tolist()}"
+        )
     return K
 
 
-def depth_points(depth, intrinsics, camera_pose: np.ndarray, min_range: float = 0.0, max_range: float = np.inf) -> np.ndarray:
+def depth_points(
+    depth, intrinsics, camera_pose: np.ndarray, min_range: float = 0.0, max_range: float = np.inf
+) -> np.ndarray:
     """The 3-D points (n,3, base frame) of a depth image: pixel (u, v) at depth z (along the
     optical axis) is z · K⁻¹ (u, v, 1) in the optical frame (pixel centres at integer u, v)."""
     depth = np.asarray(depth, dtype=float)
@@ -531,8 +574,14 @@ def recorded_map(scenario: Scenario) -> SensedMap:
             origin = frame[:3, :3] @ np.asarray(spec.origin) + frame[:3, 3]
             sensed = SensedMap.from_points(points, origin, spec.resolution, spec.max_range)
         else:
-            sensed = SensedMap.from_depth(read_depth(path, spec.depth_scale), spec.intrinsics, _matrix(spec.camera_pose),
-                                          spec.resolution, spec.min_range, spec.max_range)
+            sensed = SensedMap.from_depth(
+                read_depth(path, spec.depth_scale),
+                spec.intrinsics,
+                _matrix(spec.camera_pose),
+                spec.resolution,
+                spec.min_range,
+                spec.max_range,
+            )
         _RECORDED.clear()  # one scenario's data at a time
         _RECORDED[key] = sensed
     return _RECORDED[key]

@@ -17,8 +17,10 @@ def main() -> None:
     wall = Obstacle("wall", "box", (0.1, 0.8, 0.55), pose_matrix((0.45, 0.0, 0.275)))
     camera = pose_matrix(ORIGIN, (0.0, 0.6, np.pi))  # turned to face -x, tilted down
     points = depth_readings(CameraSensor(width=120, height=90, fov_deg=70.0), camera, [wall]).astype("<f4")
-    header = (f"ply\nformat binary_little_endian 1.0\ncomment sensor origin {ORIGIN}\nelement vertex {len(points)}\n"
-              "property float x\nproperty float y\nproperty float z\nend_header\n")
+    header = (
+        f"ply\nformat binary_little_endian 1.0\ncomment sensor origin {ORIGIN}\nelement vertex {len(points)}\n"
+        "property float x\nproperty float y\nproperty float z\nend_header\n"
+    )
     path = Path(__file__).with_name("wall.ply")
     path.write_bytes(header.encode() + points.tobytes())
     print(f"wrote {path}: {len(points)} points")

@@ -56,8 +56,10 @@ class Linear:
 
     def penalties(self, hinge: np.ndarray, absolute: np.ndarray) -> tuple[float, float]:
         """(the costs' part, the constraints' part) of Σ w·max(0, hinge) + Σ u·|absolute|."""
+
         def part(w_rows, u_rows):
             return float(self.w[w_rows] @ np.maximum(hinge[w_rows], 0.0) + self.u[u_rows] @ np.abs(absolute[u_rows]))
+
         return part(~self.w_mu, ~self.u_mu), part(self.w_mu, self.u_mu)
 
     def model_penalty(self, delta: np.ndarray, mu: float = 1.0) -> float:
@@ -90,9 +92,16 @@ class Terms:
     """The costs and constraints of one problem (eq. (1) by default, :func:`eq1_terms`, plus any
     ``extra`` terms): evaluate and linearise them at X, and the QP's constant Hessian."""
 
-    def __init__(self, problem: PlanningProblem, guidance: Guidance | None, options: TrajOpt.Options, timer: Timer,
-                 reference: np.ndarray | None = None, terms: tuple[Sequence[QuadraticCost], Sequence[Term]] | None = None,
-                 extra: Sequence[Term] = ()):
+    def __init__(
+        self,
+        problem: PlanningProblem,
+        guidance: Guidance | None,
+        options: TrajOpt.Options,
+        timer: Timer,
+        reference: np.ndarray | None = None,
+        terms: tuple[Sequence[QuadraticCost], Sequence[Term]] | None = None,
+        extra: Sequence[Term] = (),
+    ):
         self.robot = problem.robot
         self.timer = timer
         self.T = problem.waypoints - 1
@@ -146,7 +155,7 @@ class Terms:
 
     def gradient(self, H: sp.csc_matrix, X: np.ndarray) -> np.ndarray:
         """The quadratic costs' gradient at X over the free waypoints, 2HX̄ + b."""
-        grad = 2.0 * (H @ X[1:self.T].ravel())
+        grad = 2.0 * (H @ X[1 : self.T].ravel())
         for q in self.quadratic:
             q.add_linear(grad, X)
         return grad
@@ -170,7 +179,7 @@ class Terms:
         e, g, ts = [], [], []
         for term in terms:
             r = self.rows(point, term)
-            (t, grad), = r.parts  # one waypoint per row
+            ((t, grad),) = r.parts  # one waypoint per row
             _, first, end = linear.blocks[term.name]
             e.append(r.values - model[first:end])
             g.append(grad)

@@ -17,8 +17,13 @@ def straight_line(start: np.ndarray, goal: np.ndarray, n: int) -> np.ndarray:
     return (1.0 - s) * start + s * goal
 
 
-def guided_initial(problem: PlanningProblem, guidance: Guidance, rng: np.random.Generator,
-                   init_ik: str = "line", position_only: bool = False) -> np.ndarray:
+def guided_initial(
+    problem: PlanningProblem,
+    guidance: Guidance,
+    rng: np.random.Generator,
+    init_ik: str = "line",
+    position_only: bool = False,
+) -> np.ndarray:
     """Through one configuration per guidance pose at its timestep, linearly in between.
 
     The vertices' stored configurations come from other demonstrations, often on another IK
@@ -35,8 +40,7 @@ def guided_initial(problem: PlanningProblem, guidance: Guidance, rng: np.random.
     if init_ik == "line":
         line = straight_line(Q[0], Q[-1], T + 1)
         for k in range(1, len(tau) - 1):  # one IK per guidance pose, K is small
-            q = problem.robot.ik(guidance.poses[k], rng, seed_q=line[tau[k]],
-                                 position_only=position_only, attempts=1)
+            q = problem.robot.ik(guidance.poses[k], rng, seed_q=line[tau[k]], position_only=position_only, attempts=1)
             if q is not None:
                 Q[k] = q
     elif init_ik == "chain":
@@ -47,8 +51,14 @@ def guided_initial(problem: PlanningProblem, guidance: Guidance, rng: np.random.
     return (1.0 - s) * Q[seg] + s * Q[seg + 1]
 
 
-def chained(problem: PlanningProblem, guidance: Guidance, Q: np.ndarray, tau: np.ndarray,
-            rng: np.random.Generator, position_only: bool = False) -> np.ndarray:
+def chained(
+    problem: PlanningProblem,
+    guidance: Guidance,
+    Q: np.ndarray,
+    tau: np.ndarray,
+    rng: np.random.Generator,
+    position_only: bool = False,
+) -> np.ndarray:
     """Each inner guidance pose solved by IK twice, along a chain from the start (seeded at the
     previous pose's solution) and along one back from the goal; per pose the candidates are
     those two and the stored configuration's twins, and the shortest trajectory through them
@@ -66,13 +76,20 @@ def chained(problem: PlanningProblem, guidance: Guidance, Q: np.ndarray, tau: np
     for k in range(K - 2, 0, -1):
         q = solve(k, backward[k + 1])
         backward[k] = q if q is not None else Q[k]
-    candidates = [Q[:1]] + [np.vstack([forward[k], backward[k], twins_of(robot, Q[k])])
-                            for k in range(1, K - 1)] + [Q[-1:]]
+    candidates = (
+        [Q[:1]] + [np.vstack([forward[k], backward[k], twins_of(robot, Q[k])]) for k in range(1, K - 1)] + [Q[-1:]]
+    )
     return shortest_through(candidates, tau)
 
 
-def perturbed(problem: PlanningProblem, X: np.ndarray, rng: np.random.Generator, blend: float,
-              self_safe_distance: float, tries: int = 20) -> np.ndarray:
+def perturbed(
+    problem: PlanningProblem,
+    X: np.ndarray,
+    rng: np.random.Generator,
+    blend: float,
+    self_safe_distance: float,
+    tries: int = 20,
+) -> np.ndarray:
     """X with its mid-time waypoint pulled ``blend`` of the way toward a random configuration, a hat in between.
 
     The moved waypoint is drawn again (up to ``tries`` times) while it collides on the sensed
@@ -83,8 +100,10 @@ def perturbed(problem: PlanningProblem, X: np.ndarray, rng: np.random.Generator,
     for _ in range(tries):
         shift = blend * (robot.random_configuration(rng) - X[T // 2])
         mid = np.clip(X[T // 2] + shift, robot.lower, robot.upper)[None]
-        if (robot_clearance(robot, mid, problem.sensed.boxes)[0] >= problem.safe_distance
-                and self_clearance(robot, mid)[0] >= self_safe_distance):
+        if (
+            robot_clearance(robot, mid, problem.sensed.boxes)[0] >= problem.safe_distance
+            and self_clearance(robot, mid)[0] >= self_safe_distance
+        ):
             break
     return X + hat[:, None] * shift
 

@@ -32,7 +32,8 @@ class TrajOpt:
         trust_shrink_ratio: float = Field(default=0.1, gt=0, lt=1, description="δ factor after a rejected step")
         trust_expand_ratio: float = Field(default=1.5, ge=1, description="δ factor after an accepted step")
         improve_ratio_threshold: float = Field(
-            default=0.25, gt=0, lt=1, description="accept a step when true/model merit improvement exceeds this")
+            default=0.25, gt=0, lt=1, description="accept a step when true/model merit improvement exceeds this"
+        )
         min_approx_improve: float = Field(default=1e-4, ge=0, description="converged once the model improves less")
         max_iterations: int = Field(default=40, gt=0, description="linearisations (SCP iterations) per attempt")
         initial_penalty: float = Field(default=20.0, gt=0, description="μ₀, penalty coefficient of the constraints")
@@ -44,34 +45,50 @@ class TrajOpt:
         orientation_weight: float = Field(default=1.0, ge=0, description="weight of the orientation error (m per rad)")
         position_only: bool = Field(default=False, description="enforce guidance positions only, not orientations")
         check_distance: float = Field(
-            default=0.04, ge=0, description="pairs closer than d_s + this enter the QP (TrajOpt: dist_pen + 0.04)")
+            default=0.04, ge=0, description="pairs closer than d_s + this enter the QP (TrajOpt: dist_pen + 0.04)"
+        )
         end_ramp: float = Field(
-            default=2.0, ge=0, description="next to a start or goal closer to the map than d_s, the clearance asked "
-                                           "rises from half of the end's own back to d_s over this many segments (0: d_s)")
+            default=2.0,
+            ge=0,
+            description="next to a start or goal closer to the map than d_s, the clearance asked "
+            "rises from half of the end's own back to d_s over this many segments (0: d_s)",
+        )
         self_safe_distance: float = Field(default=0.01, ge=0, description="clearance between robot spheres (m)")
         swept: bool = Field(default=True, description="continuous collision between waypoints (swept spheres)")
         swept_self: bool = Field(default=True, description="swept: self-collision between waypoints too")
         swept_joint_step: float = Field(
-            default=0.05, gt=0, description="swept terms: segments cut into sub-steps moving no joint more than this "
-                                            "(rad; inf: one capsule per segment, TrajOpt's continuous collision)")
+            default=0.05,
+            gt=0,
+            description="swept terms: segments cut into sub-steps moving no joint more than this "
+            "(rad; inf: one capsule per segment, TrajOpt's continuous collision)",
+        )
         swept_point_step: float = Field(
-            default=0.03, gt=0, description="swept terms: ... and no sphere centre more than this (m)")
+            default=0.03, gt=0, description="swept terms: ... and no sphere centre more than this (m)"
+        )
         qp_solver: str = Field(default="piqp", description="qpsolvers solver name")
         pose_correction: bool = Field(
-            default=True, description="second-order correction: a Gauss-Newton step back onto the guidance poses after each QP step")
+            default=True,
+            description="second-order correction: a Gauss-Newton step back onto the guidance poses after each QP step",
+        )
         reference_weight: float = Field(
-            default=0.0, ge=0,
+            default=0.0,
+            ge=0,
             description="experimental (tried, not adopted): guided: weight of Σ‖x_t − x̄_t‖² toward the initial trajectory through the "
-                        "vertices' demonstrated configurations (0: eq. (1a) alone)")
+            "vertices' demonstrated configurations (0: eq. (1a) alone)",
+        )
         init_ik: Literal["off", "line", "chain"] = Field(
             default="chain",
             description="guided initial trajectory: the vertices' stored configurations (off), or each guidance pose "
-                        "re-solved by IK seeded on the start-goal line (line; preset paper) or at the previous pose's "
-                        "configuration, from the start and back from the goal (chain; preset blind)")
+            "re-solved by IK seeded on the start-goal line (line; preset paper) or at the previous pose's "
+            "configuration, from the start and back from the goal (chain; preset blind)",
+        )
         restarts: int = Field(default=2, ge=0, description="retries from a perturbed initial trajectory")
         random_init_blend: float = Field(
-            default=0.5, ge=0, le=1,
-            description="plain mode / restarts: mid-time waypoint moved this far toward a random configuration")
+            default=0.5,
+            ge=0,
+            le=1,
+            description="plain mode / restarts: mid-time waypoint moved this far toward a random configuration",
+        )
         validate_joint_step: float = Field(default=0.05, gt=0, description="dense validation joint step (rad)")
         validate_point_step: float = Field(default=0.03, gt=0, description="dense validation sphere step (m)")
 
@@ -80,8 +97,10 @@ class TrajOpt:
 
         self.options = options if options is not None else TrajOpt.Options()
         if self.options.qp_solver not in qpsolvers.available_solvers:
-            raise BlindError(f"planner.options.qp_solver: {self.options.qp_solver!r} is not installed; "
-                             f"available: {', '.join(sorted(qpsolvers.available_solvers))}")
+            raise BlindError(
+                f"planner.options.qp_solver: {self.options.qp_solver!r} is not installed; "
+                f"available: {', '.join(sorted(qpsolvers.available_solvers))}"
+            )
 
     # -- the parts, also callable on their own -----------------------------------------------
 
@@ -91,8 +110,9 @@ class TrajOpt:
         """:func:`.initial.guided_initial` with this planner's ``init_ik`` and ``position_only``."""
         return initial.guided_initial(problem, guidance, rng, self.options.init_ik, self.options.position_only)
 
-    def chained(self, problem: PlanningProblem, guidance: Guidance, Q: np.ndarray, tau: np.ndarray,
-                rng: np.random.Generator) -> np.ndarray:
+    def chained(
+        self, problem: PlanningProblem, guidance: Guidance, Q: np.ndarray, tau: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
         """:func:`.initial.chained` with this planner's ``position_only``."""
         return initial.chained(problem, guidance, Q, tau, rng, self.options.position_only)
 
@@ -100,8 +120,9 @@ class TrajOpt:
         """:func:`.initial.perturbed` with this planner's ``random_init_blend`` and ``self_safe_distance``."""
         return initial.perturbed(problem, X, rng, self.options.random_init_blend, self.options.self_safe_distance)
 
-    def problem_terms(self, problem: PlanningProblem, guidance: Guidance | None,
-                      reference: np.ndarray) -> tuple[list[QuadraticCost], list[Term]]:
+    def problem_terms(
+        self, problem: PlanningProblem, guidance: Guidance | None, reference: np.ndarray
+    ) -> tuple[list[QuadraticCost], list[Term]]:
         """The costs and constraints this planner optimises: eq. (1) (:func:`.terms.eq1_terms`).
         A planner with more terms (a joint-velocity limit, another cost) overrides this and
         appends them; the evaluation, the QP and the SQP take any list."""
@@ -111,8 +132,13 @@ class TrajOpt:
         """:func:`.sqp.optimise` with this planner's options."""
         return optimise(terms, X0, self.options, timer, budget)
 
-    def plan(self, problem: PlanningProblem, guidance: Guidance | None, rng: np.random.Generator,
-             budget: TimeBudget | None = None) -> PlanResult:
+    def plan(
+        self,
+        problem: PlanningProblem,
+        guidance: Guidance | None,
+        rng: np.random.Generator,
+        budget: TimeBudget | None = None,
+    ) -> PlanResult:
         """Eq. (1) for one problem (guided when ``guidance`` is given), from the sensed map only.
 
         Plain mode starts from a seeded random trajectory (the straight line with its middle
@@ -131,8 +157,9 @@ class TrajOpt:
         n = int(problem.waypoints)
         if n < 3:
             raise BlindError(f"planner.waypoints must be at least 3, got {n}")
-        base = (self.guided_initial(problem, guidance, rng) if guidance is not None
-                else self.straight_line(start, goal, n))
+        base = (
+            self.guided_initial(problem, guidance, rng) if guidance is not None else self.straight_line(start, goal, n)
+        )
         terms = Terms(problem, guidance, o, timer, terms=self.problem_terms(problem, guidance, base))
         best: Attempt | None = None
         best_valid, iterations = False, 0
@@ -146,8 +173,14 @@ class TrajOpt:
             timed_out = timed_out or result.timed_out
             iterations += result.iterations
             tic = time.perf_counter()
-            valid, _ = collision.path_is_free(problem.robot, result.evaluation.X, problem.sensed.boxes, 0.0,
-                                              o.validate_joint_step, o.validate_point_step)
+            valid, _ = collision.path_is_free(
+                problem.robot,
+                result.evaluation.X,
+                problem.sensed.boxes,
+                0.0,
+                o.validate_joint_step,
+                o.validate_point_step,
+            )
             timer.collision += time.perf_counter() - tic
             if best is None or better(result, valid, best, best_valid, o.constraint_tolerance):
                 best, best_valid = result, bool(valid)
@@ -158,5 +191,11 @@ class TrajOpt:
         status = best.status(best_valid, o.constraint_tolerance)
         if timed_out and status != PlanResult.CONVERGED:  # the budget ended the search, if not this attempt
             status = PlanResult.TIMEOUT
-        return PlanResult(waypoints=ev.X, status=status, violations=dict(ev.violations),
-                          iterations=iterations, timings=timer.totals(), valid_on_sensed_map=best_valid)
+        return PlanResult(
+            waypoints=ev.X,
+            status=status,
+            violations=dict(ev.violations),
+            iterations=iterations,
+            timings=timer.totals(),
+            valid_on_sensed_map=best_valid,
+        )

@@ -26,17 +26,24 @@ class ConvexQP:
         nz = nf + mh + me
         self.nf = nf
         # the slack columns of P are empty: pad the constant Hessian's column pointers
-        self.P = sp.csc_matrix((H2.data, H2.indices, np.concatenate([H2.indptr, np.full(mh + me, H2.nnz)])),
-                               shape=(nz, nz))
+        self.P = sp.csc_matrix(
+            (H2.data, H2.indices, np.concatenate([H2.indptr, np.full(mh + me, H2.nnz)])), shape=(nz, nz)
+        )
         self.q = np.concatenate([grad, *linear.weights(mu)])  # constraints weighted ×μ, costs as they are
         th = nf + np.arange(mh)
         te = nf + mh + np.arange(me)
-        rows = np.concatenate([linear.a_rows, np.arange(mh),
-                               mh + linear.b_rows, mh + np.arange(me),
-                               mh + me + linear.b_rows, mh + me + np.arange(me)])
+        rows = np.concatenate(
+            [
+                linear.a_rows,
+                np.arange(mh),
+                mh + linear.b_rows,
+                mh + np.arange(me),
+                mh + me + linear.b_rows,
+                mh + me + np.arange(me),
+            ]
+        )
         cols = np.concatenate([linear.a_cols, th, linear.b_cols, te, linear.b_cols, te])
-        vals = np.concatenate([linear.a_vals, -np.ones(mh), linear.b_vals, -np.ones(me),
-                               -linear.b_vals, -np.ones(me)])
+        vals = np.concatenate([linear.a_vals, -np.ones(mh), linear.b_vals, -np.ones(me), -linear.b_vals, -np.ones(me)])
         self.G = sp.csc_matrix((vals, (rows, cols)), shape=(mh + 2 * me, nz))
         self.hvec = np.concatenate([-linear.v, -linear.h, linear.h])
         self.slack_lb = np.zeros(mh + me)

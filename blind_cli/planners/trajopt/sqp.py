@@ -51,8 +51,9 @@ class Attempt:
         return PlanResult.ITERATION_LIMIT if self.iteration_limit else PlanResult.COLLISION
 
 
-def optimise(terms: Terms, X0: np.ndarray, options: TrajOpt.Options, timer: Timer,
-             budget: TimeBudget | None = None) -> Attempt:
+def optimise(
+    terms: Terms, X0: np.ndarray, options: TrajOpt.Options, timer: Timer, budget: TimeBudget | None = None
+) -> Attempt:
     """TrajOpt's penalty / trust-region SCP from X0 (x_0 and x_T are never moved); with a
     ``budget``, no linearisation starts after it has expired."""
     o = options
@@ -86,8 +87,7 @@ def optimise(terms: Terms, X0: np.ndarray, options: TrajOpt.Options, timer: Time
                     delta *= o.trust_shrink_ratio
                     continue
                 failed = False
-                model = (current.quadratic + grad @ step + step @ (H @ step)
-                         + current.linear.model_penalty(step, mu))
+                model = current.quadratic + grad @ step + step @ (H @ step) + current.linear.model_penalty(step, mu)
                 approx = merit - model
                 if approx < o.min_approx_improve:
                     converged = True
@@ -105,8 +105,7 @@ def optimise(terms: Terms, X0: np.ndarray, options: TrajOpt.Options, timer: Time
                     break
             if converged or not accepted:
                 break
-        if (max(current.violations.values()) <= o.constraint_tolerance or iterations >= o.max_iterations
-                or timed_out):
+        if max(current.violations.values()) <= o.constraint_tolerance or iterations >= o.max_iterations or timed_out:
             break
         mu *= o.penalty_increase
         delta = max(delta, o.min_trust_box_size / o.trust_shrink_ratio * 1.5)

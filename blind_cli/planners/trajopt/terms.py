@@ -41,8 +41,15 @@ if TYPE_CHECKING:  # pragma: no cover
     from blind_cli.collision import Boxes
     from blind_cli.planners.trajopt.planner import TrajOpt
 
-KINDS = ("collision", "swept_collision", "self_collision", "swept_self_collision", "pose_position", "pose_orientation",
-         "joint_limits")
+KINDS = (
+    "collision",
+    "swept_collision",
+    "self_collision",
+    "swept_self_collision",
+    "pose_position",
+    "pose_orientation",
+    "joint_limits",
+)
 #: the constraints that keep the robot clear of the map and of itself (a plan meeting them is free)
 CLEARANCE_KINDS = ("collision", "swept_collision", "self_collision", "swept_self_collision", "joint_limits")
 #: the guidance poses, eq. (1e)
@@ -60,8 +67,13 @@ class Timer:
 
     def totals(self) -> dict[str, float]:
         total = time.perf_counter() - self.start
-        return {"total": total, "qp": self.qp, "collision": self.collision, "fk": self.fk,
-                "other": max(total - self.qp - self.collision - self.fk, 0.0)}
+        return {
+            "total": total,
+            "qp": self.qp,
+            "collision": self.collision,
+            "fk": self.fk,
+            "other": max(total - self.qp - self.collision - self.fk, 0.0),
+        }
 
 
 def sphere_jacobians(robot, Q: np.ndarray, centers: np.ndarray) -> np.ndarray:
@@ -73,8 +85,18 @@ def sphere_jacobians(robot, Q: np.ndarray, centers: np.ndarray) -> np.ndarray:
     chain = robot.chain
     Q = np.ascontiguousarray(Q, dtype=float)
     out = np.zeros((len(Q), len(chain.sphere_joint), 3, Q.shape[1]))
-    _sphere_jacobians_into(Q, np.ascontiguousarray(centers, dtype=float), chain.parents, chain.placement_R,
-                           chain.placement_p, chain.axis, chain.prismatic, chain.q_index, chain.sphere_joint, out)
+    _sphere_jacobians_into(
+        Q,
+        np.ascontiguousarray(centers, dtype=float),
+        chain.parents,
+        chain.placement_R,
+        chain.placement_p,
+        chain.axis,
+        chain.prismatic,
+        chain.q_index,
+        chain.sphere_joint,
+        out,
+    )
     return out
 
 
@@ -117,12 +139,14 @@ class Point:
 
     def spheres(self) -> tuple[np.ndarray, np.ndarray]:
         """Collision-sphere centres (T+1,S,3) and their Jacobians (T+1,S,3,d) at every waypoint."""
+
         def compute():
             tic = time.perf_counter()
             C = self.robot.sphere_centers(self.X)
             out = C, sphere_jacobians(self.robot, self.X, C)
             self.timer.fk += time.perf_counter() - tic
             return out
+
         return self.memo("spheres", compute)
 
     def chain(self, joint_step: float, point_step: float) -> Chain:
@@ -131,6 +155,7 @@ class Point:
 
     def end_effector(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """End-effector poses (K,4,4) and Jacobians (K,6,d) [v; ω] (world-aligned) at waypoints t."""
+
         def compute():
             tic = time.perf_counter()
             Q = self.X[t]
@@ -138,6 +163,7 @@ class Point:
             Jee = np.array([self.robot.jacobian(q) for q in Q])  # K is small
             self.timer.fk += time.perf_counter() - tic
             return F, Jee
+
         return self.memo(("end_effector", t.tobytes()), compute)
 
 
@@ -195,7 +221,11 @@ class Chain:
     def intervals(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every interval of the segments ``t`` (m,): (which entry of ``t`` (n,), interval k (n,))."""
         r = np.repeat(np.arange(len(t)), self.counts[t])
-        k = self.opening[t][r] + np.arange(len(r)) - np.repeat(np.cumsum(self.counts[t]) - self.counts[t], self.counts[t])
+        k = (
+            self.opening[t][r]
+            + np.arange(len(r))
+            - np.repeat(np.cumsum(self.counts[t]) - self.counts[t], self.counts[t])
+        )
         return r, k
 
     def segment_bound(self, at_waypoints: np.ndarray, travel: np.ndarray) -> np.ndarray:
@@ -214,8 +244,9 @@ class Chain:
             self._has_J[missing] = True
         return self._J[points, spheres]
 
-    def interval_gradients(self, k: np.ndarray, sigma: np.ndarray, na: np.ndarray, nb: np.ndarray
-                           ) -> list[tuple[np.ndarray, np.ndarray]]:
+    def interval_gradients(
+        self, k: np.ndarray, sigma: np.ndarray, na: np.ndarray, nb: np.ndarray
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
         """Rows' parts for a quantity at σ ∈ [0, 1] along intervals ``k``, (1 − σ)·(its value at the
         interval's first point a) + σ·(at its last point b), whose gradients at a and b are
         ``na``, ``nb`` (m,d): by the chain rule through x(t, s),
@@ -315,7 +346,7 @@ class JointVelocityCost(QuadraticCost):
 
     def add_linear(self, grad: np.ndarray, X: np.ndarray) -> None:
         grad[: self.d] -= 2.0 * X[0]  # the fixed ends enter (1a) linearly
-        grad[-self.d:] -= 2.0 * X[self.T]
+        grad[-self.d :] -= 2.0 * X[self.T]
 
 
 class ReferenceCost(QuadraticCost):
@@ -336,7 +367,7 @@ class ReferenceCost(QuadraticCost):
         return self.weight * sp.identity((self.T - 1) * self.reference.shape[1], format="csc")
 
     def add_linear(self, grad: np.ndarray, X: np.ndarray) -> None:
-        grad -= 2.0 * self.weight * self.reference[1:self.T].ravel()
+        grad -= 2.0 * self.weight * self.reference[1 : self.T].ravel()
 
 
 # ---------------------------------------------------------------------------------- constraints
@@ -354,7 +385,11 @@ def jlog3(R: np.ndarray) -> np.ndarray:
 
 def distances(points: np.ndarray, centers: np.ndarray) -> np.ndarray:
     """|p − c| for points (...,3) × centres (B,3) → (...,B), as √(|p|² − 2p·c + |c|²) (one matmul)."""
-    sq = np.einsum("...k,...k->...", points, points)[..., None] - 2.0 * points @ centers.T + np.einsum("bk,bk->b", centers, centers)
+    sq = (
+        np.einsum("...k,...k->...", points, points)[..., None]
+        - 2.0 * points @ centers.T
+        + np.einsum("bk,bk->b", centers, centers)
+    )
     return np.sqrt(np.maximum(sq, 0.0))
 
 
@@ -386,8 +421,9 @@ class SphereBoxes:
     def n_boxes(self) -> int:
         return len(np.asarray(self.boxes.centers))
 
-    def asked(self, sd: np.ndarray, tau: np.ndarray, i: np.ndarray | None = None, b: np.ndarray | None = None
-              ) -> np.ndarray:
+    def asked(
+        self, sd: np.ndarray, tau: np.ndarray, i: np.ndarray | None = None, b: np.ndarray | None = None
+    ) -> np.ndarray:
         """The clearance (1d) asks at times ``tau`` (m,) in segments: of every (sphere, box), (m,S,B),
         or of the pairs (i, b) alone, (m,). d_s, except next to a fixed end x_0 or x_T that is itself
         closer than d_s (MotionBenchMaker's goals sit 2–7 mm from the shelf): there half the end's
@@ -395,7 +431,7 @@ class SphereBoxes:
         the waypoints' distances (the ends' are constants: (1b), (1c) fix them). ``end_ramp`` 0: d_s."""
         ds, T = self.safe_distance, len(sd) - 1
         tau = np.asarray(tau, dtype=float)
-        ends = (sd[[0, T]] if i is None else sd[[0, T]][:, i, b])  # (2,S,B) or (2,m)
+        ends = sd[[0, T]] if i is None else sd[[0, T]][:, i, b]  # (2,S,B) or (2,m)
         out = np.full(tau.shape + sd.shape[1:] if i is None else tau.shape, ds)
         if self.end_ramp <= 0:
             return out
@@ -465,8 +501,15 @@ class SweptBoxCollision(SphereBoxTerm):
 
     name = "swept_collision"
 
-    def __init__(self, shared: SphereBoxes, T: int, d: int, coeff: float = 1.0,
-                 joint_step: float = np.inf, point_step: float = np.inf):
+    def __init__(
+        self,
+        shared: SphereBoxes,
+        T: int,
+        d: int,
+        coeff: float = 1.0,
+        joint_step: float = np.inf,
+        point_step: float = np.inf,
+    ):
         super().__init__(shared, T, d, coeff)
         self.joint_step, self.point_step = float(joint_step), float(point_step)
 
@@ -488,8 +531,13 @@ class SweptBoxCollision(SphereBoxTerm):
         a, i_r, b_r = chain.first[k], i[r], b[r]
         sw, sigma, normal = swept_pairs_sd(C[a, i_r], C[a + 1, i_r], radii[i_r], self.shared.boxes, b_r)
         # each interval asks the least of what its two ends ask (the ramp is linear in between)
-        thr = np.minimum(np.minimum(self.shared.asked(sd, t[r] + chain.s[a], i_r, b_r),
-                                    self.shared.asked(sd, t[r] + chain.s[a + 1], i_r, b_r)), seg_thr[t[r], i_r, b_r])
+        thr = np.minimum(
+            np.minimum(
+                self.shared.asked(sd, t[r] + chain.s[a], i_r, b_r),
+                self.shared.asked(sd, t[r] + chain.s[a + 1], i_r, b_r),
+            ),
+            seg_thr[t[r], i_r, b_r],
+        )
         worst = worst_per_group(r, sw - thr)  # one row per (segment, sphere, box): its closest interval
         thr = thr[worst]
         near_enough = sw[worst] - thr < near - ds
@@ -507,8 +555,16 @@ class SelfCollision(Term):
 
     name = "self_collision"
 
-    def __init__(self, pairs: np.ndarray, radii: np.ndarray, threshold: np.ndarray, check_distance: float,
-                 T: int, d: int, coeff: float = 1.0):
+    def __init__(
+        self,
+        pairs: np.ndarray,
+        radii: np.ndarray,
+        threshold: np.ndarray,
+        check_distance: float,
+        T: int,
+        d: int,
+        coeff: float = 1.0,
+    ):
         self.pairs, self.radii, self.threshold = pairs, radii, threshold
         self.check_distance, self.T, self.d, self.coeff = float(check_distance), T, d, float(coeff)
 
@@ -532,8 +588,9 @@ def closest_on_motion(e0: np.ndarray, e1: np.ndarray) -> np.ndarray:
     """τ* ∈ [0, 1] minimising |e0 + τ(e1 − e0)| for stacks of vectors (...,3): the closest
     approach of two points that move linearly (τ* = clip(−e0·Δ / |Δ|², 0, 1), Δ = e1 − e0)."""
     delta = e1 - e0
-    return np.clip(-np.einsum("...k,...k->...", e0, delta) / np.maximum(np.einsum("...k,...k->...", delta, delta), 1e-18),
-                   0.0, 1.0)
+    return np.clip(
+        -np.einsum("...k,...k->...", e0, delta) / np.maximum(np.einsum("...k,...k->...", delta, delta), 1e-18), 0.0, 1.0
+    )
 
 
 class SweptSelfCollision(SelfCollision):
@@ -547,8 +604,18 @@ class SweptSelfCollision(SelfCollision):
 
     name = "swept_self_collision"
 
-    def __init__(self, pairs: np.ndarray, radii: np.ndarray, threshold: np.ndarray, check_distance: float,
-                 T: int, d: int, coeff: float = 1.0, joint_step: float = np.inf, point_step: float = np.inf):
+    def __init__(
+        self,
+        pairs: np.ndarray,
+        radii: np.ndarray,
+        threshold: np.ndarray,
+        check_distance: float,
+        T: int,
+        d: int,
+        coeff: float = 1.0,
+        joint_step: float = np.inf,
+        point_step: float = np.inf,
+    ):
         super().__init__(pairs, radii, threshold, check_distance, T, d, coeff)
         self.joint_step, self.point_step = float(joint_step), float(point_step)
 
@@ -597,8 +664,11 @@ class PosePosition(Term):
         F, Jee = point.end_effector(self.timesteps)
         ep = F[:, :3, 3] - self.targets[:, :3, 3]
         K = len(self.timesteps)
-        return Rows(ep.ravel(), [(np.repeat(self.timesteps, 3), Jee[:, :3].reshape(3 * K, self.d))],
-                    float(np.linalg.norm(ep, axis=1).max()))
+        return Rows(
+            ep.ravel(),
+            [(np.repeat(self.timesteps, 3), Jee[:, :3].reshape(3 * K, self.d))],
+            float(np.linalg.norm(ep, axis=1).max()),
+        )
 
 
 class PoseOrientation(Term):
@@ -620,8 +690,11 @@ class PoseOrientation(Term):
         Jr = np.einsum("kab,kcb,kcd->kad", jlog3(E), F[:, :3, :3], Jee[:, 3:])
         er = log3(E)
         K, w = len(self.timesteps), self.weight
-        return Rows(w * er.ravel(), [(np.repeat(self.timesteps, 3), w * Jr.reshape(3 * K, self.d))],
-                    float(np.linalg.norm(er, axis=1).max()))
+        return Rows(
+            w * er.ravel(),
+            [(np.repeat(self.timesteps, 3), w * Jr.reshape(3 * K, self.d))],
+            float(np.linalg.norm(er, axis=1).max()),
+        )
 
 
 class JointLimits(Term):
@@ -659,8 +732,9 @@ class JointVelocityLimit(Term):
         return Rows(values, [(t + 1, g), (t, -g)], max(0.0, float(values.max(initial=0.0))))
 
 
-def eq1_terms(problem: PlanningProblem, guidance: Guidance | None, options: TrajOpt.Options,
-              reference: np.ndarray | None = None) -> tuple[list[QuadraticCost], list[Term]]:
+def eq1_terms(
+    problem: PlanningProblem, guidance: Guidance | None, options: TrajOpt.Options, reference: np.ndarray | None = None
+) -> tuple[list[QuadraticCost], list[Term]]:
     """The costs and constraints of eq. (1) for one problem (and guidance) with ``options``: (1a)
     and, guided with ``reference_weight``, the pull toward ``reference``; (1d) at and between the
     waypoints and between the robot's own spheres; (1e) at the inner guidance waypoints (x_0 and
@@ -682,8 +756,9 @@ def eq1_terms(problem: PlanningProblem, guidance: Guidance | None, options: Traj
     ends = robot.self_distances(np.stack([problem.start, problem.goal])) if len(pairs) else np.zeros((2, 0))
     threshold = np.minimum(float(options.self_safe_distance), ends.min(axis=0))
     self_args = (pairs, radii, threshold, options.check_distance, T, d, options.collision_coeff)
-    terms.append(SweptSelfCollision(*self_args, *steps) if options.swept and options.swept_self
-                 else SelfCollision(*self_args))
+    terms.append(
+        SweptSelfCollision(*self_args, *steps) if options.swept and options.swept_self else SelfCollision(*self_args)
+    )
     if guidance is not None:
         tau = np.asarray(guidance.timesteps, dtype=int)
         inner = (tau > 0) & (tau < T)

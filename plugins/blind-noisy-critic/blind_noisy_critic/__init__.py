@@ -27,7 +27,9 @@ class NoisyOracle:
     """The oracle's labels, each flipped with probability ``flip_probability`` (seeded per problem)."""
 
     class Options(Oracle.Options):
-        flip_probability: float = Field(default=0.1, ge=0, le=1, description="chance that each segment label is flipped")
+        flip_probability: float = Field(
+            default=0.1, ge=0, le=1, description="chance that each segment label is flipped"
+        )
         seed: int = Field(default=0, ge=0, description="seed of the flips (combined with the problem's seed)")
 
     def __init__(self, options: NoisyOracle.Options | None = None):
