@@ -138,7 +138,9 @@ def main() -> None:
         reps_before = max(3, args.repeats // 20)
         tb = median_seconds(lambda fn=fn: fn(before), reps_before, warmup=True) / n
         ta = median_seconds(lambda fn=fn: fn(after), args.repeats, warmup=True) / n
-        rows.append((name, tb, ta))
+        cb = median_seconds(lambda fn=fn: fn(before), reps_before, clock=time.process_time) / n
+        ca = median_seconds(lambda fn=fn: fn(after), args.repeats, clock=time.process_time) / n
+        rows.append((name, tb, ta, cb, ca))
 
     def solve(v, seed):
         return plan_on_sensed_map(
@@ -159,11 +161,16 @@ def main() -> None:
     solves_before = [solve(before, s) for s in range(max(1, args.solves // 2))]
     sb = float(np.median([p.seconds for p in solves_before]))
     sa = float(np.median([p.seconds for p in solves_after]))
-    rows.append(("one OMPL plan (RRTConnect, solve + simplify + re-check)", sb, sa))
+    rows.append(("one OMPL plan (RRTConnect, solve + simplify + re-check)", sb, sa, float("nan"), float("nan")))
 
-    print(f"{'check':56s} {'before':>11s} {'after':>11s} {'ratio':>7s}")
-    for name, tb, ta in rows:
-        print(f"{name:56s} {_fmt(tb):>11s} {_fmt(ta):>11s} {tb / ta:7.1f}")
+    print("wall: median wall time; CPU: median CPU time of this process (less inflated by other load)")
+    print(
+        f"{'check':56s} {'before':>10s} {'after':>10s} {'ratio':>6s} {'before CPU':>11s} {'after CPU':>10s} {'ratio':>6s}"
+    )
+    for name, tb, ta, cb, ca in rows:
+        print(
+            f"{name:56s} {_fmt(tb):>10s} {_fmt(ta):>10s} {tb / ta:6.1f} {_fmt(cb):>11s} {_fmt(ca):>10s} {cb / ca:6.1f}"
+        )
     print(
         f"plans found: before {sum(p.path is not None for p in solves_before)}/{len(solves_before)}, "
         f"after {sum(p.path is not None for p in solves_after)}/{len(solves_after)}; load {os.getloadavg()[0]:.1f}"
@@ -171,6 +178,8 @@ def main() -> None:
 
 
 def _fmt(seconds: float) -> str:
+    if seconds != seconds:
+        return "-"
     return f"{seconds * 1e6:.1f} µs" if seconds < 1e-3 else f"{seconds * 1e3:.2f} ms"
 
 
