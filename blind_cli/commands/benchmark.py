@@ -113,8 +113,14 @@ def report(
             write_study_report(directory, console=console)
             return
     with ResultsStore.open(directory) as store:
-        write_report(store, store.path.parent, console=console)
-        if store.get_meta("session") is not None:
-            from blind_cli.benchmark.session import write_learning_curve
+        if store.get_meta("session") is None:
+            write_report(store, store.path.parent, console=console)
+            return
+        from blind_cli.benchmark.session import write_learning_curve
+        from blind_cli.errors import BlindError
 
-            write_learning_curve(store, store.path.parent, console=console)
+        try:  # Table I of what the store holds; a session still running has journalled more
+            write_report(store, store.path.parent, console=console)
+        except BlindError as exc:
+            console.print(f"[yellow]{exc}[/]")
+        write_learning_curve(store, store.path.parent, console=console)
