@@ -56,8 +56,18 @@ class SessionJob:
         return self.seeds[len(self.finished)] if len(self.finished) < len(self.seeds) else -1
 
     def arguments(self) -> tuple:
-        return (self.scenario, self.roadmap_path, self.method, self.seeds, self.max_queries, self.critic,
-                self.config_hash, self.journal, self.finished, self.carry)
+        return (
+            self.scenario,
+            self.roadmap_path,
+            self.method,
+            self.seeds,
+            self.max_queries,
+            self.critic,
+            self.config_hash,
+            self.journal,
+            self.finished,
+            self.carry,
+        )
 
 
 def evidence_rows(query_rows: list[dict]) -> list[dict]:
@@ -75,9 +85,18 @@ def _end_line(path: str) -> None:
                 f.write(b"\n")
 
 
-def run_session(scenario: Scenario, roadmap_path: str | None, method: str, seeds: tuple[int, ...], max_queries: int,
-                critic: str | None, config_hash: str, journal: str, finished: tuple,
-                carry: str = "evidence") -> dict[str, Any]:
+def run_session(
+    scenario: Scenario,
+    roadmap_path: str | None,
+    method: str,
+    seeds: tuple[int, ...],
+    max_queries: int,
+    critic: str | None,
+    config_hash: str,
+    journal: str,
+    finished: tuple,
+    carry: str = "evidence",
+) -> dict[str, Any]:
     """Worker: the rest of one method's session, problem after problem, the memory growing from
     each problem's stored form (:func:`evidence_rows`); every row is journalled as it finishes."""
     from blind_cli.benchmark.worker import run_episode
@@ -90,8 +109,15 @@ def run_session(scenario: Scenario, roadmap_path: str | None, method: str, seeds
     _end_line(journal)
     with open(journal, "a", encoding="utf-8") as out:
         for k, seed in enumerate(seeds[done:], start=done):
-            row = run_episode(scenario, roadmap_path, method, int(seed), max_queries, critic,
-                              carry=lambda learner: Carried(learner, memory, how))
+            row = run_episode(
+                scenario,
+                roadmap_path,
+                method,
+                int(seed),
+                max_queries,
+                critic,
+                carry=lambda learner: Carried(learner, memory, how),
+            )
             row.update(scenario=scenario.name, config_hash=config_hash, session_index=k)
             memory.add_rows(evidence_rows(row["query_rows"]))
             out.write(json.dumps(row) + "\n")
@@ -125,11 +151,14 @@ def journal_rows(directory: Path, method: str, config: str) -> dict[int, dict[st
     return rows
 
 
-def _import_journals(store, directory: Path, scenario: str, configs: dict[str, str], exp_id: int,
-                     planner_ids: dict[str, int]) -> int:
+def _import_journals(
+    store, directory: Path, scenario: str, configs: dict[str, str], exp_id: int, planner_ids: dict[str, int]
+) -> int:
     """Store the journalled rows of this run's configurations that the store does not hold yet."""
-    held = store.finished(scenario) | {(e["seed"], e["method"], e["config_hash"])
-                                       for e in store.episodes("scenario = ? AND error IS NOT NULL", (scenario,))}
+    held = store.finished(scenario) | {
+        (e["seed"], e["method"], e["config_hash"])
+        for e in store.episodes("scenario = ? AND error IS NOT NULL", (scenario,))
+    }
     moved = 0
     for method, h in configs.items():
         for seed, row in journal_rows(directory, method, h).items():
@@ -149,8 +178,14 @@ def finished_prefix(rows: dict[int, dict[str, Any]], seeds: list[int]) -> list[l
     return prefix
 
 
-def run_session_benchmark(run, jobs: int | None = None, executor: str = "process", address: str | None = None,
-                          console=None, carry: str = "evidence") -> dict[str, Any]:
+def run_session_benchmark(
+    run,
+    jobs: int | None = None,
+    executor: str = "process",
+    address: str | None = None,
+    console=None,
+    carry: str = "evidence",
+) -> dict[str, Any]:
     """Every method's session of ``run`` (a :class:`~blind_cli.benchmark.runner.BenchmarkRun`),
     resumed where the store and the journals leave it; then Table I and the learning curve."""
     from blind_cli.benchmark.executors import check_executor, execute
@@ -166,13 +201,32 @@ def run_session_benchmark(run, jobs: int | None = None, executor: str = "process
     (run.directory / JOURNAL).mkdir(parents=True, exist_ok=True)
     with ResultsStore.create(run.directory, sc.name) as store:
         base_hash = digest({"session": run.configs, "seeds": run.seeds})
-        exp_id = store.experiment_id(Experiment(f"{sc.name}-session-{base_hash[:8]}", base_hash, run.max_queries,
-                                                run.critic, run.seeds[0] if run.seeds else 0,
-                                                json.dumps(sc.model_dump(mode="json", exclude={"source"}))))
-        planner_ids = {m: store.planner_id(m, {**sc.methods[m].model_dump(mode="json"), "config_hash": configs[m],
-                                               "session": True}) for m in run.methods}
-        store.set_meta("last_run", {"methods": run.methods, "configs": configs, "seeds": run.seeds,
-                                    "max_queries": run.max_queries, "critic": run.critic})
+        exp_id = store.experiment_id(
+            Experiment(
+                f"{sc.name}-session-{base_hash[:8]}",
+                base_hash,
+                run.max_queries,
+                run.critic,
+                run.seeds[0] if run.seeds else 0,
+                json.dumps(sc.model_dump(mode="json", exclude={"source"})),
+            )
+        )
+        planner_ids = {
+            m: store.planner_id(
+                m, {**sc.methods[m].model_dump(mode="json"), "config_hash": configs[m], "session": True}
+            )
+            for m in run.methods
+        }
+        store.set_meta(
+            "last_run",
+            {
+                "methods": run.methods,
+                "configs": configs,
+                "seeds": run.seeds,
+                "max_queries": run.max_queries,
+                "critic": run.critic,
+            },
+        )
         store.set_meta("session", {"seeds": run.seeds, "block": BLOCK, "carry": carry})
         _import_journals(store, run.directory, sc.name, configs, exp_id, planner_ids)
         todo = []
@@ -180,57 +234,85 @@ def run_session_benchmark(run, jobs: int | None = None, executor: str = "process
             finished = finished_prefix(journal_rows(run.directory, m, configs[m]), run.seeds)
             if len(finished) < len(run.seeds):
                 rm = str(run.roadmap_path) if sc.methods[m].roadmap and run.roadmap_path is not None else None
-                todo.append(SessionJob(sc, rm, m, tuple(run.seeds), run.max_queries, run.critic, configs[m],
-                                       str(run.directory / JOURNAL / f"{m}.jsonl"), tuple(finished), carry))
+                todo.append(
+                    SessionJob(
+                        sc,
+                        rm,
+                        m,
+                        tuple(run.seeds),
+                        run.max_queries,
+                        run.critic,
+                        configs[m],
+                        str(run.directory / JOURNAL / f"{m}.jsonl"),
+                        tuple(finished),
+                        carry,
+                    )
+                )
         if console is not None:
             left = ", ".join(f"{j.method} from problem {len(j.finished) + 1}" for j in todo) or "none"
-            console.print(f"[bold]{sc.name}[/] · session of {len(run.seeds)} problems per method "
-                          f"({', '.join(run.methods)}) · carry {carry} · max {run.max_queries} queries · "
-                          f"critic {run.critic} · "
-                          f"to run: {left}")
+            console.print(
+                f"[bold]{sc.name}[/] · session of {len(run.seeds)} problems per method "
+                f"({', '.join(run.methods)}) · carry {carry} · max {run.max_queries} queries · "
+                f"critic {run.critic} · "
+                f"to run: {left}"
+            )
         try:
             for job, result in execute(todo, executor, jobs, address, work=run_session, failed=error_row):
-                moved = _import_journals(store, run.directory, sc.name, {job.method: job.config_hash}, exp_id,
-                                         planner_ids)
+                moved = _import_journals(
+                    store, run.directory, sc.name, {job.method: job.config_hash}, exp_id, planner_ids
+                )
                 if console is not None:
                     note = f" ({result['error']}; run the same command again to resume)" if result.get("error") else ""
                     console.print(f"session {job.method}: {moved} problems stored{note}")
         except KeyboardInterrupt:
             _import_journals(store, run.directory, sc.name, configs, exp_id, planner_ids)
             if console is not None:
-                console.print("[yellow]interrupted: the finished problems are stored; run the same command again to "
-                              "resume[/]")
+                console.print(
+                    "[yellow]interrupted: the finished problems are stored; run the same command again to resume[/]"
+                )
             raise
         out = write_report(store, run.directory, seeds=run.seeds, console=console)
         out["session"] = write_learning_curve(store, run.directory, console=console)
         return out
 
 
-def learning_curve(episodes: list[dict[str, Any]], methods: list[str], seeds: list[int],
-                   block: int = BLOCK) -> dict[str, Any]:
+def learning_curve(
+    episodes: list[dict[str, Any]], methods: list[str], seeds: list[int], block: int = BLOCK
+) -> dict[str, Any]:
     """Per method, in session order: per block of ``block`` problems and overall and over the
     last half, the mean queries (a failure at the cap), first-query acceptance and success;
     episodes that crashed count as failures at the cap (a session cannot skip a problem)."""
     position = {s: i for i, s in enumerate(seeds)}
     out: dict[str, Any] = {"block": block, "problems": len(seeds), "methods": {}}
     for m in methods:
-        rows = sorted((e for e in episodes if e["method"] == m and e["seed"] in position), key=lambda e: position[e["seed"]])
+        rows = sorted(
+            (e for e in episodes if e["method"] == m and e["seed"] in position), key=lambda e: position[e["seed"]]
+        )
         if not rows:
             continue
         ok = np.array([bool(e["success"]) and e["error"] is None for e in rows])
-        q = capped_queries(ok, np.array([e["queries"] for e in rows], dtype=float),
-                           np.array([e["max_queries"] for e in rows], dtype=float))
+        q = capped_queries(
+            ok,
+            np.array([e["queries"] for e in rows], dtype=float),
+            np.array([e["max_queries"] for e in rows], dtype=float),
+        )
         first = ok & (np.array([e["queries"] for e in rows]) == 1)
 
         def stats(sl: slice, q=q, first=first, ok=ok) -> dict[str, Any]:  # this method's arrays
             n = len(q[sl])
-            return {"n": n, "queries_mean": float(q[sl].mean()),
-                    "queries_se": float(q[sl].std(ddof=1) / np.sqrt(n)) if n > 1 else None,
-                    "first_query_acceptance": float(first[sl].mean()), "success_rate": float(ok[sl].mean())}
+            return {
+                "n": n,
+                "queries_mean": float(q[sl].mean()),
+                "queries_se": float(q[sl].std(ddof=1) / np.sqrt(n)) if n > 1 else None,
+                "first_query_acceptance": float(first[sl].mean()),
+                "success_rate": float(ok[sl].mean()),
+            }
 
         n = len(rows)
         out["methods"][m] = {
-            "blocks": [{"from": i + 1, "to": min(i + block, n), **stats(slice(i, i + block))} for i in range(0, n, block)],
+            "blocks": [
+                {"from": i + 1, "to": min(i + block, n), **stats(slice(i, i + block))} for i in range(0, n, block)
+            ],
             "overall": stats(slice(None)),
             "last_half": stats(slice(n - n // 2, None)) if n >= 2 else None,
         }
@@ -245,8 +327,11 @@ def write_learning_curve(store, directory: Path, console=None) -> dict[str, Any]
 
     meta, run = store.get_meta("session"), store.get_meta("last_run")
     scenario = store.meta().get("scenario", "?")
-    found = {(e["seed"], e["method"]): e for e in store.episodes("scenario = ?", (scenario,))
-             if run["configs"].get(e["method"]) == e["config_hash"]}
+    found = {
+        (e["seed"], e["method"]): e
+        for e in store.episodes("scenario = ?", (scenario,))
+        if run["configs"].get(e["method"]) == e["config_hash"]
+    }
     for m in run["methods"]:
         for seed, row in journal_rows(Path(directory), m, run["configs"][m]).items():
             found.setdefault((seed, m), row)
@@ -258,9 +343,12 @@ def write_learning_curve(store, directory: Path, console=None) -> dict[str, Any]
     summary["session"] = curve
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     done = min((v["overall"]["n"] for v in curve["methods"].values()), default=0)
-    learning_curve_plot(curve, directory / "learning_curve.png",
-                        title=f"{scenario}: lifelong session (carry {curve['carry']}), problems in order"
-                              + ("" if done == curve["problems"] else f", {done} of {curve['problems']} so far"))
+    learning_curve_plot(
+        curve,
+        directory / "learning_curve.png",
+        title=f"{scenario}: lifelong session (carry {curve['carry']}), problems in order"
+        + ("" if done == curve["problems"] else f", {done} of {curve['problems']} so far"),
+    )
     if console is not None:
         console.print(curve_table(curve, scenario))
         console.print(f"wrote {summary_path} (session), {directory / 'learning_curve.png'}")
@@ -273,20 +361,29 @@ def curve_table(curve: dict[str, Any], scenario: str):
     from rich.table import Table
 
     methods = list(curve["methods"])
-    t = Table(title=f"{scenario}: learning curve (mean queries · first-query acceptance · success)",
-              box=box.SIMPLE_HEAD, pad_edge=False)
+    t = Table(
+        title=f"{scenario}: learning curve (mean queries · first-query acceptance · success)",
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+    )
     t.add_column("problems", no_wrap=True)
     for m in methods:
         t.add_column(m, justify="right", no_wrap=True)
 
     def cell(s):
-        return "—" if s is None else f"{s['queries_mean']:.2f} · {s['first_query_acceptance']:.2f} · {s['success_rate']:.2f}"
+        return (
+            "—"
+            if s is None
+            else f"{s['queries_mean']:.2f} · {s['first_query_acceptance']:.2f} · {s['success_rate']:.2f}"
+        )
 
     longest = max(len(v["blocks"]) for v in curve["methods"].values()) if methods else 0
     for b in range(longest):
         first = next(v["blocks"][b] for v in curve["methods"].values() if len(v["blocks"]) > b)
-        t.add_row(f"{first['from']}–{first['to']}",
-                  *[cell(v["blocks"][b]) if len(v["blocks"]) > b else "—" for v in curve["methods"].values()])
+        t.add_row(
+            f"{first['from']}–{first['to']}",
+            *[cell(v["blocks"][b]) if len(v["blocks"]) > b else "—" for v in curve["methods"].values()],
+        )
     t.add_row("last half", *[cell(v["last_half"]) for v in curve["methods"].values()])
     t.add_row("all", *[cell(v["overall"]) for v in curve["methods"].values()])
     return t
