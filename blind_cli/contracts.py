@@ -151,17 +151,25 @@ class Critique:
     """The person's answer (paper Alg. 1 lines 5 and 8): accept, or good/bad per segment.
 
     ``segment_labels[t]`` is the label of the segment swept between waypoints t and t+1
-    (True = good, D+; False = bad, D-).
+    (True = good, D+; False = bad, D-). ``labelled[t]`` False says the person said NOTHING of
+    segment t (e.g. she marked the first bad segment and stopped): its ``segment_labels`` entry is
+    then True ("not called bad") and means nothing else; a learner must not read it as D+
+    (:func:`edge_labelled`). ``labelled`` None: every segment is labelled.
     """
 
     accepted: bool
     segment_labels: np.ndarray  # (T,) bool
     clearance: np.ndarray | None = None  # (T,) smallest true clearance per segment, if the critic knows it
     response: Response | None = None  # how a person gave it (a person critic only)
+    labelled: np.ndarray | None = None  # (T,) bool: which segments the person labelled; None: all
 
     def labels(self) -> Labels:
         """What a learner may see of this critique: the answer and the labels, not the clearance."""
-        return Labels(bool(self.accepted), np.asarray(self.segment_labels, dtype=bool).copy())
+        return Labels(
+            bool(self.accepted),
+            np.asarray(self.segment_labels, dtype=bool).copy(),
+            None if self.labelled is None else np.asarray(self.labelled, dtype=bool).copy(),
+        )
 
 
 @dataclass(frozen=True)
@@ -189,6 +197,7 @@ class Labels:
 
     accepted: bool
     segment_labels: np.ndarray  # (T,) bool
+    labelled: np.ndarray | None = None  # (T,) bool: which segments were labelled at all; None: all
 
 
 @runtime_checkable
@@ -221,8 +230,17 @@ class Learner(Protocol):
 
 
 def edge_labels(guidance: Guidance, critique: Critique | Labels) -> np.ndarray:
-    """Segment labels → guidance-edge labels: an edge is bad if any of its segments is."""
+    """Segment labels → guidance-edge labels: an edge is bad if any of its segments is (an
+    unlabelled edge is not bad: see :func:`edge_labelled`)."""
     return LabelUnits.of(len(critique.segment_labels), guidance).labels(critique.segment_labels)
+
+
+def edge_labelled(guidance: Guidance, critique: Critique | Labels) -> np.ndarray:
+    """(K-1,) bool: which guidance edges the critique says something about. An edge is labelled
+    when one of its segments is labelled bad (it is bad), or when every segment of it is labelled
+    (good); an edge partly unlabelled and not called bad is unlabelled, not good."""
+    units = LabelUnits.of(len(critique.segment_labels), guidance)
+    return units.labelled(critique.segment_labels, critique.labelled)
 
 
 @dataclass(frozen=True)
@@ -258,6 +276,18 @@ class LabelUnits:
         good = np.ones(len(self), dtype=bool)
         np.logical_and.at(good, self.of_segment, np.asarray(segment_labels, dtype=bool))
         return good
+
+    def labelled(self, segment_labels: np.ndarray, labelled: np.ndarray | None) -> np.ndarray:
+        """(U,) bool: a unit says something when a labelled segment of it is bad, or every segment
+        of it is labelled (``labelled`` None: every unit)."""
+        if labelled is None:
+            return np.ones(len(self), dtype=bool)
+        labelled = np.asarray(labelled, dtype=bool)
+        full = np.ones(len(self), dtype=bool)
+        np.logical_and.at(full, self.of_segment, labelled)
+        called_bad = np.zeros(len(self), dtype=bool)
+        np.logical_or.at(called_bad, self.of_segment, labelled & ~np.asarray(segment_labels, dtype=bool))
+        return full | called_bad
 
     def segment_labels(self, unit_labels: np.ndarray) -> np.ndarray:
         """(T,) the label of each trajectory segment, from its unit's."""

@@ -55,6 +55,15 @@ def build_critic(scenario: Scenario, name: str | None = None, options: dict | No
     return build_plugin(scenario, "critics", critic_section(scenario, name, options))
 
 
+def critic_spec(scenario: Scenario, name: str, options: dict | None = None) -> dict | None:
+    """The resolved options of critic ``name`` with ``options`` laid over the scenario's, when that
+    is not the scenario's own critic as the scenario sets it (None then): what a benchmark hashes."""
+    if name == scenario.critic.name and not options:
+        return None
+    resolved = validate_plugin_options(scenario, "critics", critic_section(scenario, name, options))
+    return {"name": name, "options": None if resolved is None else resolved.model_dump(mode="json")}
+
+
 def build_plugin(scenario: Scenario, kind: str, section: PluginSection):
     """The plugin a scenario section names, from its options validated against the plugin's
     ``Options`` (errors name the scenario file and field) and checked against its protocol."""

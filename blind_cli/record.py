@@ -47,6 +47,11 @@ def critique_record(q: Query) -> dict[str, Any]:
         "unit": units.kind,
         "numbers": list(range(1, len(units) + 1)),
         "good": units.labels(q.critique.segment_labels).tolist(),
+        **(
+            {}
+            if q.critique.labelled is None
+            else {"labelled": units.labelled(q.critique.segment_labels, q.critique.labelled).tolist()}
+        ),
         "waypoints": [[first, last + 1] for first, last in spans],
         "roadmap_edges": None if q.guidance is None else [int(e) for e in q.guidance.edges],
         "roadmap_vertices": None if q.guidance is None else [int(v) for v in q.guidance.vertices],
@@ -71,6 +76,14 @@ def response_record(q: Query) -> dict[str, Any] | None:
     }
 
 
+def segment_label_record(critique) -> list[bool | None]:
+    """Per trajectory segment: True good, False bad, None where the person said nothing."""
+    labels = np.asarray(critique.segment_labels, dtype=bool).tolist()
+    if critique.labelled is None:
+        return labels
+    return [label if said else None for label, said in zip(labels, np.asarray(critique.labelled, dtype=bool))]
+
+
 def query_record(q: Query) -> dict[str, Any]:
     return {
         "index": q.index,
@@ -78,7 +91,7 @@ def query_record(q: Query) -> dict[str, Any]:
         "waypoints": np.asarray(q.plan.waypoints).tolist(),
         "accepted": bool(q.critique.accepted),
         "critique": critique_record(q),
-        "labels": np.asarray(q.critique.segment_labels, dtype=bool).tolist(),  # per trajectory segment, derived
+        "labels": segment_label_record(q.critique),  # per trajectory segment, derived; null: not labelled
         "person": response_record(q),
         "plan_status": q.plan.status,
         "valid_on_sensed_map": bool(q.plan.valid_on_sensed_map),

@@ -39,6 +39,7 @@ class Route:
     vertices: np.ndarray  # (K,) int
     good: np.ndarray  # (K-1,) bool
     accepted: bool
+    labelled: np.ndarray | None = None  # (K-1,) bool: which edges the person said anything of; None: all
 
 
 @dataclass
@@ -60,8 +61,14 @@ class Memory:
             vertices = c.get("roadmap_vertices")
             if vertices is None or c.get("unit") != "guidance edge":
                 continue
+            said = c.get("labelled")  # a person who stopped at the first bad edge: the rest is no evidence
             self.routes.append(
-                Route(np.asarray(vertices, dtype=np.int64), np.asarray(c["good"], dtype=bool), bool(q["accepted"]))
+                Route(
+                    np.asarray(vertices, dtype=np.int64),
+                    np.asarray(c["good"], dtype=bool),
+                    bool(q["accepted"]),
+                    None if said is None else np.asarray(said, dtype=bool),
+                )
             )
 
     def on(self, g: ConnectedRoadmap) -> list[tuple[np.ndarray, np.ndarray, bool]]:
@@ -72,6 +79,8 @@ class Memory:
         for r in self.routes:
             ids = [index.get((int(a), int(b)), -1) for a, b in zip(r.vertices[:-1], r.vertices[1:])]
             keep = np.array([i >= 0 for i in ids], dtype=bool)
+            if r.labelled is not None:
+                keep &= r.labelled
             if keep.any():
                 out.append((np.asarray(ids, dtype=np.int64)[keep], r.good[keep], r.accepted))
         return out

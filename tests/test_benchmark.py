@@ -21,7 +21,7 @@ from typer.testing import CliRunner
 from blind_cli.app import app
 from blind_cli.benchmark.report import select, summarize
 from blind_cli.benchmark.runner import EpisodeJob, EpisodeStreams, execute, stable_hash
-from blind_cli.benchmark.store import ResultsStore
+from blind_cli.benchmark.store import Experiment, ResultsStore
 from blind_cli.errors import BlindError
 from blind_cli.scenario import BUNDLED
 
@@ -247,6 +247,7 @@ def test_store_replaces_crashed_rows_and_summary_counts_failures_at_the_cap(tmp_
                 **base,
                 "seed": 0,
                 "success": True,
+                "accepted": True,
                 "queries": 2,
                 "query_rows": [
                     {"index": 1, "accepted": False, "timings": {"plan": 1.0}},
@@ -254,8 +255,8 @@ def test_store_replaces_crashed_rows_and_summary_counts_failures_at_the_cap(tmp_
                 ],
             }
         )
-        store.insert({**base, "seed": 1, "success": False, "queries": 10})
-        store.insert({**base, "seed": 2, "success": True, "queries": 4})
+        store.insert({**base, "seed": 1, "success": False, "accepted": False, "queries": 10})
+        store.insert({**base, "seed": 2, "success": True, "accepted": True, "queries": 4})
         store.insert({**base, "seed": 3, "success": False, "queries": 0, "error": "RuntimeError: x"})
         assert store.finished("s") == {(0, "a", "h"), (1, "a", "h"), (2, "a", "h")}
         s = summarize(store, select(store))["a"]
@@ -263,9 +264,85 @@ def test_store_replaces_crashed_rows_and_summary_counts_failures_at_the_cap(tmp_
         assert s.queries_mean == pytest.approx(16 / 3) and s.queries_mean_solved == pytest.approx(3.0)
         assert s.queries_std == pytest.approx(np.std([2, 10, 4], ddof=1))
         assert s.plan_time_median_s == pytest.approx(2.0)
-        store.insert({**base, "seed": 3, "success": True, "queries": 1})  # the retry replaces the error row
+        store.insert({**base, "seed": 3, "success": True, "accepted": True, "queries": 1})  # the retry replaces it
         assert len(store.episodes()) == 4 and store.finished("s") == {(i, "a", "h") for i in range(4)}
         assert [q["query_index"] for q in store.queries()] == [1, 2]
+
+
+def test_an_accepted_colliding_trajectory_is_a_failure_counted_as_unsafe(tmp_path):
+    """Synthetic rows: success is accepted AND free; unsafe accepted apart, in Table I, summary.json,
+    Planner Arena's status and compare."""
+    from blind_cli.benchmark.compare import compare, pool
+    from blind_cli.benchmark.report import summary_json
+
+    with ResultsStore.create(tmp_path, "s") as store:
+        store.set_meta("last_run", {"methods": ["a", "b"], "configs": {"a": "h", "b": "h"}, "seeds": [0, 1, 2, 3]})
+        base = {"scenario": "s", "config_hash": "h", "max_queries": 10, "total_time": 1.0}
+        exp = store.experiment_id(Experiment("s-test", "base", 10, "noisy-oracle", 0, "{}"))
+        for method, outcomes in (("a", ["safe", "unsafe", "safe", "none"]), ("b", ["safe"] * 3 + ["unsafe"])):
+            for seed, what in enumerate(outcomes):
+                store.insert(
+                    {
+                        **base,
+                        "method": method,
+                        "seed": seed,
+                        "queries": 3,
+                        "success": what == "safe",
+                        "accepted": what != "none",
+                        "unsafe": what == "unsafe",
+                    },
+                    exp,
+                    store.planner_id(method, {}),
+                )
+        summary = summarize(store, select(store))
+        assert (summary["a"].success_rate, summary["a"].unsafe_accepted, summary["a"].unsafe_rate) == (0.5, 1, 0.25)
+        assert summary["a"].queries_mean == pytest.approx((3 + 10 + 3 + 10) / 4)  # an unsafe one counts at the cap
+        assert summary_json(summary, "s")["methods"]["b"]["unsafe_accepted"] == 1
+        assert [r[0] for r in store.conn.execute("SELECT status FROM runs ORDER BY id")] == [0, 3, 0, 1, 0, 0, 0, 3]
+        assert store.conn.execute("SELECT description FROM enums WHERE name = 'status' AND value = 3").fetchone() == (
+            "accepted but collides on the true scene",
+        )
+    c = compare(pool([tmp_path]), ["a", "b"])
+    assert [s.unsafe.mean for s in c.methods] == [0.25, 0.25]
+    assert (c.pairs[0].success.only_a, c.pairs[0].success.only_b) == (0, 1)
+    assert (c.pairs[0].unsafe.only_a, c.pairs[0].unsafe.only_b) == (1, 1)
+
+
+def test_an_older_store_gains_the_verdict_columns_and_oracle_rows_are_backfilled(tmp_path):
+    """A store written before the true-scene check: opened, it gains the columns; rows judged by the
+    oracle get accepted = success, unsafe = 0 without a re-run; others are run again (not finished)."""
+    import sqlite3
+
+    with ResultsStore.create(tmp_path, "s") as store:
+        store.insert(
+            {
+                "scenario": "s",
+                "method": "a",
+                "config_hash": "h",
+                "max_queries": 10,
+                "seed": 0,
+                "success": True,
+                "accepted": True,
+                "queries": 1,
+            }
+        )
+    with sqlite3.connect(tmp_path / "results.sqlite") as conn:  # as an older blind left it
+        from blind_cli.benchmark.store import EPISODE_COLUMNS, VERDICT_COLUMNS
+
+        kept = [c for c in EPISODE_COLUMNS if c not in dict(VERDICT_COLUMNS)]
+        conn.execute(f"CREATE TABLE old AS SELECT id, {', '.join(kept)} FROM episodes")
+        conn.execute("DROP TABLE episodes")
+        conn.execute("ALTER TABLE old RENAME TO episodes")
+        conn.execute(
+            "INSERT INTO episodes (id, scenario, seed, method, config_hash, max_queries, success, queries) "
+            "VALUES (2, 's', 1, 'a', 'other', 10, 1, 2)"
+        )
+    with ResultsStore.open(tmp_path) as store:
+        assert store.episodes()[0]["accepted"] is None
+        assert store.finished("s") == set()
+        assert store.backfill_oracle_verdicts(["h"]) == 1
+        assert store.finished("s") == {(0, "a", "h")}
+        assert store.episodes()[0]["unsafe"] == 0
 
 
 def test_episode_streams_depend_on_seed_and_method_only_and_the_planner_on_the_seed_alone():
@@ -388,3 +465,19 @@ def test_methods_on_the_same_problem_share_the_planners_first_plan(tiny, uninter
     plans = [np.asarray(row["query_rows"][0]["waypoints"]) for row in first.values()]
     assert plans[0].shape == (9, 8)
     assert all(np.array_equal(plans[0], p) for p in plans[1:])
+
+
+def test_the_critic_and_its_options_are_in_the_resume_key_and_the_oracles_key_is_unchanged(scenario):
+    from blind_cli.benchmark.config import base_config, digest
+    from blind_cli.methods import critic_spec
+
+    plain = digest(base_config(scenario, 10, "oracle"))
+    assert critic_spec(scenario, "oracle", None) is None
+    assert digest(base_config(scenario, 10, "oracle", critic_spec(scenario, "oracle", None))) == plain
+    keys = {
+        digest(
+            base_config(scenario, 10, "noisy-oracle", critic_spec(scenario, "noisy-oracle", {"flip_probability": p}))
+        )
+        for p in (0.05, 0.1, 0.2)
+    }
+    assert len(keys) == 3 and plain not in keys

@@ -169,3 +169,28 @@ def test_the_suite_uses_its_own_cache_never_the_users():
     assert str(cache_dir()) == conftest.TEST_CACHE
     if conftest.USER_CACHE:
         assert os.path.realpath(conftest.USER_CACHE) != os.path.realpath(conftest.TEST_CACHE)
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("[0.1]", "--critic-options: expected a mapping"),
+        ("{a: [", "--critic-options: not YAML"),
+        ("{flip_probability: 2}", "critic.options.flip_probability"),
+    ],
+)
+def test_critic_options_are_checked_in_one_line_before_any_work(monkeypatch, capsys, tmp_path, text, expected):
+    pytest.importorskip("blind_noisy_critic", reason="pip install -e plugins/blind-noisy-critic")
+    code, out, err = blind(
+        monkeypatch,
+        capsys,
+        "benchmark",
+        "--critic",
+        "noisy-oracle",
+        "--critic-options",
+        text,
+        "-o",
+        str(tmp_path / "x"),
+    )
+    assert code == 2 and expected in err and len(err.strip().splitlines()) == 1, (out, err)
+    assert not (tmp_path / "x").exists()

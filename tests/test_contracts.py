@@ -103,7 +103,7 @@ def test_no_learner_can_reach_what_the_critic_measured_or_the_training_truth(sce
     )
     assert len(episode.queries) == 2 and episode.queries[0].critique.clearance is not None
     labels = [x for x in given if isinstance(x, Labels)]
-    assert len(labels) == 2 and {f.name for f in fields(Labels)} == {"accepted", "segment_labels"}
+    assert len(labels) == 2 and {f.name for f in fields(Labels)} == {"accepted", "segment_labels", "labelled"}
 
     found, keys = [], []
 

@@ -7,7 +7,7 @@ import pytest
 from pydantic import ValidationError
 
 from blind_cli import registry
-from blind_cli.contracts import Critique, Guidance, edge_labels
+from blind_cli.contracts import Critique, Guidance, edge_labelled, edge_labels
 from blind_cli.learners.birl import (
     BIRL,
     Evidence,
@@ -314,3 +314,56 @@ def test_radial_basis_features_mark_where_an_edge_runs(routes):
     mid = 0.5 * (a + b)
     first, last = np.argmin(mid[:, 0]), np.argmax(mid[:, 0])
     assert np.argmax(rbf[first]) != np.argmax(rbf[last])
+
+
+# ------------------------------------------------------------------------- partial critiques
+
+
+def first_bad_only(g, guidance):
+    """The truthful critique as a person gives it who marks the first bad edge and stops: the edges
+    before it good, the rest unlabelled (``Critique.labelled``)."""
+    truth = truthful_critique(g, guidance)
+    good = edge_labels(guidance, truth)
+    first = int(np.flatnonzero(~good)[0])
+    labelled_edge = np.arange(len(good)) <= first
+    of = guidance.edge_of_segment(T)
+    return Critique(False, (good | ~labelled_edge)[of], labelled=labelled_edge[of]), first
+
+
+def test_unlabelled_edges_are_no_evidence_for_birl(routes):
+    g = routes
+    gd = guidance_search(g, base_costs(g), T + 1)
+    partial, first = first_bad_only(g, gd)
+    assert first < len(gd.edges) - 1  # edges after the first bad one are left unlabelled
+    assert np.array_equal(edge_labelled(gd, partial), np.arange(len(gd.edges)) <= first)
+    learner = BIRL(BIRL.Options(seed=2, chains=8, samples=10, burn_in=5))
+    learner.reset(g, np.random.default_rng(0))
+    learner.update(g, gd, partial)
+    said = np.concatenate(learner._edges)
+    assert set(said) <= set(gd.edges[: first + 1])  # nothing after the first bad edge became D+ or D-
+    assert learner.stats["labels"] <= first + 1
+    # the same critique with every edge labelled (what reading the blanks as good would give) counts more
+    full = BIRL(BIRL.Options(seed=2, chains=8, samples=10, burn_in=5))
+    full.reset(g, np.random.default_rng(0))
+    full.update(g, gd, Critique(False, partial.segment_labels))
+    assert len(np.concatenate(full._edges)) == len(gd.edges)
+
+
+def test_penalty_raises_only_the_marked_bad_edge_of_a_partial_critique(routes):
+    g = routes
+    learner = Penalty(Penalty.Options(penalty=50.0))
+    base = learner.reset(g, None)
+    gd = guidance_search(g, base, T + 1)
+    partial, first = first_bad_only(g, gd)
+    costs = learner.update(g, gd, partial.labels())
+    assert np.allclose(costs - base, np.isin(np.arange(g.n_edges), gd.edges[[first]]) * 50.0)
+
+
+def test_a_unit_partly_unlabelled_is_unlabelled_unless_called_bad():
+    from blind_cli.contracts import LabelUnits
+
+    units = LabelUnits(np.array([0, 0, 1, 1, 2, 2]), "guidance edge")
+    labels = np.array([True, True, False, True, True, True])
+    labelled = np.array([True, True, True, False, True, False])
+    np.testing.assert_array_equal(units.labelled(labels, labelled), [True, True, False])
+    np.testing.assert_array_equal(units.labelled(labels, None), [True, True, True])

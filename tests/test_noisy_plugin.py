@@ -108,4 +108,87 @@ def test_plugin_uses_only_the_public_api():
             if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
                 raise AssertionError(f"{path.name}: private attribute {node.attr}")
     pyproject = (PLUGIN / "pyproject.toml").read_text()
-    assert '[project.entry-points."blind.critics"]' in pyproject and "noisy-oracle" in pyproject
+    assert '[project.entry-points."blind.critics"]' in pyproject
+    for name in ("noisy-oracle", "psychometric-oracle", "first-bad-oracle"):
+        assert name in pyproject and registry.get("critics", name) is not None
+
+
+def four_edge_guidance(problem):
+    """A guidance of four edges over 20 segments (the critics read only its timesteps)."""
+    from blind_cli.contracts import Guidance
+
+    tau = np.array([0, 5, 10, 15, 20])
+    return Guidance(np.arange(5), np.arange(4), tau, np.repeat(np.eye(4)[None], 5, 0), np.zeros((5, problem.robot.dof)))
+
+
+def test_flips_are_per_label_the_person_gives(scenario, problem):
+    """With guidance she labels guidance edges: each is flipped with p, not each of its segments."""
+    from blind_cli.contracts import LabelUnits
+
+    Q = np.linspace(problem.start, problem.goal, 21)
+    gd = four_edge_guidance(problem)
+    units = LabelUnits.of(20, gd)
+    truth = units.labels(Oracle(Oracle.Options(**COARSE)).review(problem, Q, gd).segment_labels)
+    critic = build(scenario, flip_probability=0.25, seed=1)
+    answers = np.array([units.labels(critic.review(problem, Q, gd).segment_labels) for _ in range(400)])
+    assert abs(np.mean(answers != truth) - 0.25) < 4 * np.sqrt(0.25 * 0.75 / answers.size)
+    per_segment = build(scenario, flip_probability=0.25, seed=1, per="segment")
+    seg = np.array([units.labels(per_segment.review(problem, Q, gd).segment_labels) for _ in range(100)])
+    assert np.mean(seg[:, truth]) < 0.5  # a good edge of 5 segments survives with 0.75^5 = 0.24 only
+
+
+def test_psychometric_errors_grow_near_the_obstacle():
+    p = noisy.p_called_bad(np.array([-0.05, -0.01, 0.0, 0.01, 0.02, 0.05, 0.2, np.inf]), width=0.01, lapse=0.01)
+    assert p[2] == pytest.approx(0.5)
+    assert p[3] == pytest.approx(0.01 + 0.98 / (1 + np.e)) and p[3] > 0.25  # 1 cm clear: called bad 27 %
+    assert p[6] == pytest.approx(0.01) and p[7] == pytest.approx(0.01)  # 20 cm: lapses only
+    assert np.all(np.diff(p[:7]) < 0)  # the closer, the more often called bad
+    assert 1 - p[1] == pytest.approx(p[3])  # symmetric: 1 cm into it is called good as often
+
+
+def test_psychometric_oracle_draws_at_its_rate_seeded(scenario, problem):
+    Q = np.linspace(problem.start, problem.goal, 21)
+    o = Oracle(Oracle.Options(**COARSE))
+    c = o.clearances(problem, Q)
+    margin = np.minimum(c.scene, c.self)
+    options = CriticSection(name="psychometric-oracle", options=COARSE | {"width": 0.05, "seed": 3})
+    a, b = (build_plugin(scenario, "critics", options) for _ in range(2))
+    ra = np.array([a.review(problem, Q, None).segment_labels for _ in range(300)])
+    rb = np.array([b.review(problem, Q, None).segment_labels for _ in range(300)])
+    assert np.array_equal(ra, rb)
+    expected = noisy.p_called_bad(margin, 0.05, 0.01)
+    called_bad = np.mean(~ra, axis=0)
+    assert np.all(np.abs(called_bad - expected) < 4 * np.sqrt(expected * (1 - expected) / 300) + 0.02)
+    r = a.review(problem, Q, None)
+    assert r.accepted == bool(r.segment_labels.all()) and r.labelled is None
+
+
+def test_first_bad_oracle_leaves_the_rest_unlabelled(scenario, problem):
+    from blind_cli.contracts import LabelUnits, edge_labelled, edge_labels
+
+    Q = np.linspace(problem.start, problem.goal, 21)
+    gd = four_edge_guidance(problem)
+    truth = edge_labels(gd, Oracle(Oracle.Options(**COARSE)).review(problem, Q, gd))
+    assert not truth.all()
+    first = int(np.flatnonzero(~truth)[0])
+    critic = build_plugin(scenario, "critics", CriticSection(name="first-bad-oracle", options=COARSE))
+    r = critic.review(problem, Q, gd)
+    assert not r.accepted
+    said = edge_labelled(gd, r)
+    np.testing.assert_array_equal(said, np.arange(4) <= first)
+    np.testing.assert_array_equal(edge_labels(gd, r)[: first + 1], truth[: first + 1])
+    np.testing.assert_array_equal(r.labels().labelled, LabelUnits.of(20, gd).segment_labels(said))
+    only = build_plugin(
+        scenario, "critics", CriticSection(name="first-bad-oracle", options=COARSE | {"mark_before": False})
+    )
+    np.testing.assert_array_equal(edge_labelled(gd, only.review(problem, Q, gd)), np.arange(4) == first)
+    safe = np.stack([problem.start, problem.start])
+    assert critic.review(problem, safe, None).accepted
+
+
+def test_first_bad_answers():
+    good, labelled = noisy.first_bad.first_bad_answers(np.array([True, False, True, False]))
+    np.testing.assert_array_equal(good, [True, False, True, True])
+    np.testing.assert_array_equal(labelled, [True, True, False, False])
+    good, labelled = noisy.first_bad.first_bad_answers(np.array([True, True]))
+    assert good.all() and labelled.all()

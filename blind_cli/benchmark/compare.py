@@ -35,6 +35,7 @@ from blind_cli.benchmark.store import ResultsStore
 from blind_cli.errors import BlindError
 
 CONVENTION = (
+    "success: accepted and free on the true scene; unsafe: accepted but colliding; "
     "queries: a failure counted at its max_queries; ± one standard error (s/√n; success: "
     "√(p(1−p)/n)); pairs: A − B on the problems both finished, paired t-test and Wilcoxon "
     "signed-rank for queries, exact McNemar for success (two-sided p)"
@@ -47,7 +48,8 @@ Problem = tuple[str, int]  # (scenario, seed)
 class Outcome:
     """One finished episode, as a comparison reads it."""
 
-    success: bool
+    success: bool  # accepted and free on the true scene
+    unsafe: bool  # accepted, yet colliding on the true scene
     queries: float  # failures at the cap
     max_queries: int
     config_hash: str
@@ -88,7 +90,9 @@ def pool(directories: Iterable[Path]) -> Pool:
         )
         for e, queries in zip(finished, capped):
             method, problem = e["method"], (e["scenario"], int(e["seed"]))
-            outcome = Outcome(bool(e["success"]), float(queries), int(e["max_queries"]), e["config_hash"])
+            outcome = Outcome(
+                bool(e["success"]), bool(e["unsafe"]), float(queries), int(e["max_queries"]), e["config_hash"]
+            )
             seen = out.outcomes[method].get(problem)
             if seen is None:
                 out.outcomes[method][problem] = outcome
@@ -103,7 +107,8 @@ class MethodStats:
     method: str
     n: int
     errors: int
-    success: Estimate
+    success: Estimate  # accepted and free on the true scene
+    unsafe: Estimate  # accepted but colliding
     queries: Estimate  # failures at the cap
     max_queries: list[int]  # the caps met (one, normally)
     configurations: int  # distinct config hashes pooled
@@ -116,6 +121,7 @@ class PairStats:
     n: int  # common problems
     queries: PairedQueries  # a − b
     success: PairedSuccess  # a − b
+    unsafe: PairedSuccess  # a − b in accepted-but-colliding
 
 
 @dataclass
@@ -134,6 +140,7 @@ def method_stats(pool: Pool, method: str) -> MethodStats:
         n=len(rows),
         errors=pool.errors.get(method, 0),
         success=proportion_se([r.success for r in rows]),
+        unsafe=proportion_se([r.unsafe for r in rows]),
         queries=mean_se([r.queries for r in rows]),
         max_queries=sorted({r.max_queries for r in rows}),
         configurations=len({r.config_hash for r in rows}),
@@ -150,6 +157,7 @@ def pair_stats(pool: Pool, a: str, b: str) -> PairStats:
         n=len(common),
         queries=paired_queries([ra[p].queries for p in common], [rb[p].queries for p in common]),
         success=paired_success([ra[p].success for p in common], [rb[p].success for p in common]),
+        unsafe=paired_success([ra[p].unsafe for p in common], [rb[p].unsafe for p in common]),
     )
 
 
@@ -200,7 +208,7 @@ def _p(p: float | None) -> str:
 
 
 def tables(c: Comparison):
-    """Two rich tables: per method, and per pair of methods (three rows each: the two query tests, success)."""
+    """Two rich tables: per method, and per pair of methods (the two query tests, success, and unsafe when they differ)."""
     from rich import box
     from rich.console import JustifyMethod
     from rich.table import Table
@@ -209,7 +217,8 @@ def tables(c: Comparison):
         title=f"pooled over {len(c.directories)} result director{'y' if len(c.directories) == 1 else 'ies'}",
         box=box.SIMPLE_HEAD,
         pad_edge=False,
-        caption="± one standard error; queries: a failure counted at its cap",
+        caption="± one standard error; success: accepted and free on the true scene; unsafe: accepted "
+        "but colliding; queries: a failure counted at its cap",
         caption_justify="left",
     )
     columns: tuple[tuple[str, JustifyMethod], ...] = (
@@ -217,12 +226,20 @@ def tables(c: Comparison):
         ("n", "right"),
         ("errors", "right"),
         ("success", "right"),
+        ("unsafe", "right"),
         ("queries", "right"),
     )
     for name, justify in columns:
         per.add_column(name, justify=justify, no_wrap=True)
     for m in c.methods:
-        per.add_row(m.method, str(m.n), str(m.errors), _pm(m.success).lstrip("+"), _pm(m.queries).lstrip("+"))
+        per.add_row(
+            m.method,
+            str(m.n),
+            str(m.errors),
+            _pm(m.success).lstrip("+"),
+            _pm(m.unsafe, 3).lstrip("+"),
+            _pm(m.queries).lstrip("+"),
+        )
     pairs = Table(
         title="paired differences A − B on the problems both finished",
         box=box.SIMPLE_HEAD,
@@ -253,8 +270,20 @@ def tables(c: Comparison):
             _z(s.diff),
             f"McNemar {s.only_a}/{s.only_b}",
             _p(s.mcnemar_p),
-            end_section=True,
+            end_section=not (p.unsafe.only_a or p.unsafe.only_b),
         )
+        u = p.unsafe
+        if u.only_a or u.only_b:  # only where a person (model) accepted a colliding trajectory
+            pairs.add_row(
+                "",
+                "",
+                "unsafe",
+                _pm(u.diff, 3),
+                _z(u.diff),
+                f"McNemar {u.only_a}/{u.only_b}",
+                _p(u.mcnemar_p),
+                end_section=True,
+            )
     return per, pairs
 
 

@@ -30,11 +30,15 @@ def npz_digest(path: Path) -> str:
     return h.hexdigest()[:16]
 
 
-def base_config(scenario, max_queries: int, critic: str) -> dict[str, Any]:
-    """Every setting that shapes an episode, except the method and the roadmap."""
+def base_config(scenario, max_queries: int, critic: str, critic_options: dict | None = None) -> dict[str, Any]:
+    """Every setting that shapes an episode, except the method and the roadmap. ``critic_options``:
+    the critic's resolved options when it is not the scenario's own critic as the scenario sets it
+    (hashed then; the scenario's own critic is in the scenario's dump, so existing keys stay)."""
     cfg = scenario.model_dump(mode="json", exclude={"benchmark", "methods", "source", "description"})
     cfg["max_queries"] = int(max_queries)
     cfg["critic_name"] = critic
+    if critic_options is not None:
+        cfg["critic_options"] = critic_options
     return cfg
 
 

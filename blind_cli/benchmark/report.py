@@ -1,7 +1,9 @@
 """Table I and Fig. 4 of the paper from a results store: per method queries, success rate, time.
 
 Conventions (the paper's): a problem is a failure when no trajectory was accepted within
-``max_queries``; in the mean and the box plot a failure counts AT THE CAP, as Fig. 4 draws it
+``max_queries``, and (ours) when the accepted trajectory collides on the true scene: success is
+accepted AND free, and an accepted colliding trajectory is counted apart as "unsafe accepted"
+(the oracle never accepts one; a person, or a model of one, can); in the mean and the box plot a failure counts AT THE CAP, as Fig. 4 draws it
 (the paper's Table I is consistent with that: P-TrajOpt's 7.88 at 24 % success needs ~1.2
 queries on its successes). The mean over solved problems only is printed beside it when the
 two differ. ``±`` is the sample standard deviation (ddof = 1). Episodes that crashed (an
@@ -22,7 +24,10 @@ from blind_cli.benchmark.statistics import capped_queries, mean_std
 from blind_cli.benchmark.store import EPISODE_COLUMNS, ResultsStore
 from blind_cli.errors import BlindError
 
-CONVENTION = "failures counted at max_queries (as Fig. 4 draws them); std is the sample std (ddof=1)"
+CONVENTION = (
+    "success: accepted and free on the true scene; unsafe: accepted but colliding (a failure); "
+    "failures counted at max_queries (as Fig. 4 draws them); std is the sample std (ddof=1)"
+)
 
 
 @dataclass(frozen=True)
@@ -30,7 +35,9 @@ class MethodSummary:
     method: str
     n: int  # finished episodes (errors excluded)
     n_errors: int
-    success_rate: float | None
+    success_rate: float | None  # accepted and free on the true scene
+    unsafe_accepted: int  # accepted, yet colliding on the true scene (failures too)
+    unsafe_rate: float | None
     queries_mean: float | None  # failures at the cap
     queries_std: float | None
     queries_mean_solved: float | None  # solved problems only
@@ -92,6 +99,8 @@ def summarize(store: ResultsStore, selection: Selection) -> dict[str, MethodSumm
             n=len(ok),
             n_errors=len(rows) - len(ok),
             success_rate=float(success.mean()) if len(ok) else None,
+            unsafe_accepted=int(sum(bool(e["unsafe"]) for e in ok)),
+            unsafe_rate=float(np.mean([bool(e["unsafe"]) for e in ok])) if len(ok) else None,
             queries_mean=mean,
             queries_std=std,
             queries_mean_solved=mean_s,
@@ -136,7 +145,8 @@ def table(summary: dict[str, MethodSummary], scenario: str):
         box=box.SIMPLE_HEAD,
         collapse_padding=True,
         pad_edge=False,
-        caption=f"queries: mean ± sample std, a failure counted at the cap{f' ({cap})' if cap else ''}"
+        caption="success: accepted and free on the true scene; unsafe: accepted but colliding (a failure); "
+        f"queries: mean ± sample std, a failure counted at the cap{f' ({cap})' if cap else ''}"
         + ("; solved only: over accepted problems" if both else "")
         + "; times: median per planner call and per episode; memory: largest worker peak resident set",
         caption_justify="left",
@@ -147,6 +157,7 @@ def table(summary: dict[str, MethodSummary], scenario: str):
     if both:
         t.add_column("solved only", justify="right", no_wrap=True)
     t.add_column("success", justify="right")
+    t.add_column("unsafe", justify="right")
     t.add_column("plan", justify="right", no_wrap=True)
     t.add_column("episode", justify="right", no_wrap=True)
     t.add_column("errors", justify="right")
@@ -157,6 +168,7 @@ def table(summary: dict[str, MethodSummary], scenario: str):
             cells.append(_fmt(s.queries_mean_solved, s.queries_std_solved))
         cells += [
             "—" if s.success_rate is None else f"{s.success_rate:.2f}",
+            f"[red]{s.unsafe_accepted}[/]" if s.unsafe_accepted else "0",
             "—" if s.plan_time_median_s is None else f"{s.plan_time_median_s:.2f} s",
             "—" if s.episode_time_median_s is None else f"{s.episode_time_median_s:.1f} s",
             f"[red]{s.n_errors}[/]" if s.n_errors else "0",

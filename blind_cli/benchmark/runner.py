@@ -51,13 +51,27 @@ class BenchmarkRun:
     critic: str
     roadmap_path: Path | None
     configs: dict[str, str]  # method -> config hash
+    critic_options: dict | None = None  # ``--critic-options``, laid over the scenario's
+
+    @property
+    def label(self) -> str:
+        """The critic as the store and the report name it: ``noisy-oracle {flip_probability: 0.1}``."""
+        if not self.critic_options:
+            return self.critic
+        return f"{self.critic} {{{', '.join(f'{k}: {v}' for k, v in sorted(self.critic_options.items()))}}}"
 
     def jobs(self) -> list[EpisodeJob]:
         """Problem-major, so an interrupted run leaves every method with about as many problems."""
         rm = None if self.roadmap_path is None else str(self.roadmap_path)
         return [
             EpisodeJob(
-                self.scenario, rm if self.scenario.methods[m].roadmap else None, m, s, self.max_queries, self.critic
+                self.scenario,
+                rm if self.scenario.methods[m].roadmap else None,
+                m,
+                s,
+                self.max_queries,
+                self.critic,
+                self.critic_options or None,
             )
             for s in self.seeds
             for m in self.methods
@@ -113,13 +127,16 @@ def plan_benchmark(
     console=None,
     demos: int | None = None,
     preset: str | None = None,
+    critic_options: dict | None = None,
 ) -> BenchmarkRun:
     """Resolve the command's options against the scenario (read under ``preset`` when given); build
     (or reuse) the shared roadmap (of ``demos`` demonstrations when given, else the scenario's
-    ``roadmap.demos``)."""
+    ``roadmap.demos``). ``critic`` and ``critic_options`` judge the episodes only: the roadmap's
+    demonstrations are vetted by the scenario's own critic, so every critic is benchmarked on the
+    same roadmap."""
     from blind_cli import registry
     from blind_cli.benchmark.store import ResultsStore
-    from blind_cli.methods import expand_methods, resolved_options
+    from blind_cli.methods import build_critic, critic_spec, expand_methods, resolved_options
     from blind_cli.presets import DEFAULT_PRESET
     from blind_cli.scenario import load_scenario, with_demos
     from blind_cli.world.problems import test_seeds
@@ -132,6 +149,8 @@ def plan_benchmark(
     cap = max_queries or scenario.benchmark.max_queries
     critic = critic or scenario.critic.name
     registry.get("critics", critic)  # an unknown name fails here, listing the available ones
+    critic_options = dict(critic_options or {})
+    build_critic(scenario, critic, critic_options)  # a bad option fails here, in one line
     if needs_person(critic):
         raise BlindError(
             f"--critic {critic} asks a person; a benchmark needs an automatic critic "
@@ -146,13 +165,22 @@ def plan_benchmark(
     needs_roadmap = any(scenario.methods[m].roadmap for m in names)
     roadmap_path = prepare_roadmap(scenario, directory, roadmap, console) if needs_roadmap else None
     roadmap_digest = npz_digest(roadmap_path) if roadmap_path is not None else None
-    base = base_config(scenario, cap, critic)
+    base = base_config(scenario, cap, critic, critic_spec(scenario, critic, critic_options))
     configs = {
         m: config_hash(base, resolved_options(scenario, m), roadmap_digest if scenario.methods[m].roadmap else None)
         for m in names
     }
     return BenchmarkRun(
-        scenario, Path(scenario_path).resolve(), directory, names, seeds, cap, critic, roadmap_path, configs
+        scenario,
+        Path(scenario_path).resolve(),
+        directory,
+        names,
+        seeds,
+        cap,
+        critic,
+        roadmap_path,
+        configs,
+        critic_options,
     )
 
 
@@ -171,13 +199,22 @@ def run_benchmark(
     check_executor(executor)
     sc = run.scenario
     with ResultsStore.create(run.directory, sc.name) as store:
-        base_hash = digest(base_config(sc, run.max_queries, run.critic))  # one Planner Arena experiment each
+        from blind_cli.methods import critic_spec
+
+        base_hash = digest(
+            base_config(
+                sc,
+                run.max_queries,
+                run.critic,  # one Planner Arena experiment each
+                critic_spec(sc, run.critic, run.critic_options),
+            )
+        )
         exp_id = store.experiment_id(
             Experiment(
                 f"{sc.name}-{base_hash[:8]}",
                 base_hash,
                 run.max_queries,
-                run.critic,
+                run.label,
                 run.seeds[0] if run.seeds else 0,
                 json.dumps(sc.model_dump(mode="json", exclude={"source"})),
             )
@@ -195,10 +232,12 @@ def run_benchmark(
                     "configs": run.configs,
                     "seeds": run.seeds,
                     "max_queries": run.max_queries,
-                    "critic": run.critic,
+                    "critic": run.label,
                 },
             ),
         )
+        if run.critic == "oracle" and not run.critic_options:
+            store.backfill_oracle_verdicts(list(run.configs.values()))
         finished = store.finished(sc.name)
         todo = [j for j in run.jobs() if (j.seed, j.method, run.configs[j.method]) not in finished]
         total = len(run.seeds) * len(run.methods)

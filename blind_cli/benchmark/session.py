@@ -50,6 +50,7 @@ class SessionJob:
     journal: str
     finished: tuple  # per finished problem: its query rows (critique and accepted only)
     carry: str = "evidence"  # blind_cli.session.Carry.parse
+    critic_options: dict | None = None  # ``--critic-options``
 
     @property
     def seed(self) -> int:  # the executors' error rows name a job by its seed
@@ -67,6 +68,7 @@ class SessionJob:
             self.journal,
             self.finished,
             self.carry,
+            self.critic_options,
         )
 
 
@@ -96,6 +98,7 @@ def run_session(
     journal: str,
     finished: tuple,
     carry: str = "evidence",
+    critic_options: dict | None = None,
 ) -> dict[str, Any]:
     """Worker: the rest of one method's session, problem after problem, the memory growing from
     each problem's stored form (:func:`evidence_rows`); every row is journalled as it finishes."""
@@ -116,6 +119,7 @@ def run_session(
                 int(seed),
                 max_queries,
                 critic,
+                critic_options,
                 carry=lambda learner: Carried(learner, memory, how),
             )
             row.update(scenario=scenario.name, config_hash=config_hash, session_index=k)
@@ -224,7 +228,7 @@ def run_session_benchmark(
                 "configs": configs,
                 "seeds": run.seeds,
                 "max_queries": run.max_queries,
-                "critic": run.critic,
+                "critic": run.label,
             },
         )
         store.set_meta("session", {"seeds": run.seeds, "block": BLOCK, "carry": carry})
@@ -246,6 +250,7 @@ def run_session_benchmark(
                         str(run.directory / JOURNAL / f"{m}.jsonl"),
                         tuple(finished),
                         carry,
+                        run.critic_options or None,
                     )
                 )
         if console is not None:
@@ -253,7 +258,7 @@ def run_session_benchmark(
             console.print(
                 f"[bold]{sc.name}[/] · session of {len(run.seeds)} problems per method "
                 f"({', '.join(run.methods)}) · carry {carry} · max {run.max_queries} queries · "
-                f"critic {run.critic} · "
+                f"critic {run.label} · "
                 f"to run: {left}"
             )
         try:

@@ -30,7 +30,7 @@ APPLICATION = "blind"
 DB_NAME = "results.sqlite"
 
 # runs.status (Planner Arena draws an ENUM column as a stacked bar with these descriptions)
-STATUS = {0: "accepted", 1: "not accepted within max queries", 2: "crash"}
+STATUS = {0: "accepted", 1: "not accepted within max queries", 2: "crash", 3: "accepted but collides on the true scene"}
 # runs.status of a planning benchmark (``blind plan-benchmark``): why a plan failed, first cause first
 PLAN_STATUS = {
     0: "solved",
@@ -62,6 +62,7 @@ CREATE TABLE IF NOT EXISTS episodes (
     peak_memory_mb REAL,
     worker TEXT,
     finished_at TEXT,
+    accepted INTEGER, unsafe INTEGER, accepted_clearance REAL,
     UNIQUE (scenario, seed, method, config_hash)
 );
 CREATE TABLE IF NOT EXISTS queries (
@@ -176,7 +177,14 @@ EPISODE_COLUMNS = (
     "peak_memory_mb",
     "worker",
     "finished_at",
+    "accepted",
+    "unsafe",
+    "accepted_clearance",
 )
+# success = a trajectory accepted AND free on the true scene; unsafe = accepted and colliding (the
+# bookkeeping's own check, worker.true_verdict). Columns added after schema 1's first stores: an
+# older store gains them on opening (NULL: not checked, such an episode is run again, see finished)
+VERDICT_COLUMNS = (("accepted", "INTEGER"), ("unsafe", "INTEGER"), ("accepted_clearance", "REAL"))
 
 
 @dataclass(frozen=True)
@@ -223,6 +231,7 @@ class ResultsStore:
         try:
             with conn:
                 conn.executescript(SCHEMA)
+                _add_verdict_columns(conn)
                 conn.executemany(
                     "INSERT OR IGNORE INTO meta VALUES (?, ?)",
                     [
@@ -252,6 +261,16 @@ class ResultsStore:
             raise BlindError(f"{path}: empty file, not a blind results database")
         conn = _connect(path, wal=False)
         _read_meta(path, conn)
+        if not {c for c, _ in VERDICT_COLUMNS} <= _columns(conn, "episodes"):
+            try:
+                with conn:
+                    _add_verdict_columns(conn)
+            except sqlite3.DatabaseError as exc:  # a read-only copy of an older store
+                conn.close()
+                raise BlindError(
+                    f"{path}: an older results store without the true-scene verdicts, and it cannot "
+                    f"be upgraded here ({exc}); open a writable copy"
+                ) from None
         return cls(path, conn)
 
     def close(self) -> None:
@@ -319,11 +338,29 @@ class ResultsStore:
 
     # ---- episodes ------------------------------------------------------------------------
     def finished(self, scenario: str) -> set[tuple[int, str, str]]:
-        """(seed, method, config hash) of every episode that finished without an error."""
+        """(seed, method, config hash) of every episode that finished without an error and with
+        the true-scene verdict (an older store's episodes without it are run again)."""
         rows = self.conn.execute(
-            "SELECT seed, method, config_hash FROM episodes WHERE scenario = ? AND error IS NULL", (scenario,)
+            "SELECT seed, method, config_hash FROM episodes WHERE scenario = ? AND error IS NULL "
+            "AND accepted IS NOT NULL",
+            (scenario,),
         )
         return {(int(s), m, h) for s, m, h in rows}
+
+    def backfill_oracle_verdicts(self, config_hashes: list[str]) -> int:
+        """Episodes of an older store judged by the oracle itself, under ``config_hashes``, get their
+        verdict without a re-run: the oracle accepts only what its own check calls free, so
+        accepted = success and unsafe = 0. Returns how many rows were filled."""
+        if not config_hashes:
+            return 0
+        marks = ", ".join("?" * len(config_hashes))
+        with self.conn:
+            cur = self.conn.execute(
+                f"UPDATE episodes SET accepted = success, unsafe = 0 WHERE accepted IS NULL AND error IS NULL "
+                f"AND config_hash IN ({marks})",
+                tuple(config_hashes),
+            )
+        return cur.rowcount
 
     def insert(self, row: dict[str, Any], experiment_id: int | None = None, planner_id: int | None = None) -> int:
         """Store one episode (a worker's result dict) with its queries, in one transaction.
@@ -332,6 +369,8 @@ class ResultsStore:
         """
         values = {k: row.get(k) for k in EPISODE_COLUMNS}
         values["success"] = int(bool(values["success"]))
+        for k in ("accepted", "unsafe"):
+            values[k] = None if values[k] is None else int(bool(values[k]))
         values["finished_at"] = values["finished_at"] or _now()
         key = (values["scenario"], values["seed"], values["method"], values["config_hash"])
         with self.conn:
@@ -366,7 +405,7 @@ class ResultsStore:
                 ],
             )
             if experiment_id is not None and planner_id is not None:
-                status = 2 if values["error"] is not None else (0 if values["success"] else 1)
+                status = 2 if values["error"] is not None else 0 if values["success"] else 3 if values["unsafe"] else 1
                 self.conn.execute(
                     "INSERT INTO runs (id, experimentid, plannerid, solved, time, memory, status, queries, plan_time, "
                     "critic_time, learner_time, problem_seed) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
@@ -479,6 +518,18 @@ class ResultsStore:
                 q[k] = None if q[k] is None else json.loads(q[k])
             out.append(q)
         return out
+
+
+def _columns(conn: sqlite3.Connection, table: str) -> set[str]:
+    return {row[1] for row in conn.execute(f"PRAGMA table_info({table})")}
+
+
+def _add_verdict_columns(conn: sqlite3.Connection) -> None:
+    """The true-scene verdict columns, added to an older store's ``episodes`` (inside a transaction)."""
+    have = _columns(conn, "episodes")
+    for name, kind in VERDICT_COLUMNS:
+        if name not in have:
+            conn.execute(f"ALTER TABLE episodes ADD COLUMN {name} {kind}")
 
 
 def _connect(path: Path, wal: bool) -> sqlite3.Connection:

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from blind_cli.errors import BlindError
 from blind_cli.loop import EpisodeStreams
 from blind_cli.scenario import Scenario
@@ -33,9 +35,18 @@ class EpisodeJob:
     seed: int
     max_queries: int
     critic: str | None
+    critic_options: dict | None = None  # laid over the scenario's critic options (``--critic-options``)
 
     def arguments(self) -> tuple:
-        return (self.scenario, self.roadmap_path, self.method, self.seed, self.max_queries, self.critic)
+        return (
+            self.scenario,
+            self.roadmap_path,
+            self.method,
+            self.seed,
+            self.max_queries,
+            self.critic,
+            self.critic_options,
+        )
 
 
 def peak_memory_mb() -> float:
@@ -54,6 +65,19 @@ def error_message(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0] if text else ''}{at}"
 
 
+def true_verdict(scenario: Scenario, problem, trajectory) -> tuple[bool, float]:
+    """Is an accepted trajectory free on the TRUE scene, and its smallest true clearance (m)?
+
+    The bookkeeping's own check, independent of the critic that accepted it: the oracle (swept
+    volumes, the scenario's safety margin), whatever the critic was. A person, or a model of
+    one, can accept a colliding trajectory; the oracle cannot, so with the oracle as critic this
+    verdict is always "free"."""
+    from blind_cli.methods import build_critic
+
+    truth = build_critic(scenario, "oracle").review(problem, trajectory, None)
+    return bool(truth.accepted), float(np.min(truth.clearance))
+
+
 def run_episode(
     scenario: Scenario,
     roadmap_path: str | None,
@@ -61,14 +85,16 @@ def run_episode(
     seed: int,
     max_queries: int,
     critic: str | None,
+    critic_options: dict | None = None,
     carry=None,
 ) -> dict[str, Any]:
     """Worker: sample problem ``seed``, run Algorithm 1 with ``method``, return the episode as plain data.
     ``carry``: in a session, wraps the method's learner so it starts from what earlier problems
     taught (:class:`blind_cli.session.Carried`).
 
-    An exception is returned as an error row (``error`` set), never raised: one bad episode
-    does not stop the benchmark.
+    ``success`` is an accepted trajectory that is free on the true scene (:func:`true_verdict`);
+    an accepted colliding one is a failure, counted as ``unsafe``. An exception is returned as an
+    error row (``error`` set), never raised: one bad episode does not stop the benchmark.
     """
     t0 = time.perf_counter()
     row: dict[str, Any] = {
@@ -89,7 +115,7 @@ def run_episode(
         from blind_cli.world.problems import load_robot, sample_problem
 
         m = build_method(scenario, method)  # the cheap things first: a bad option fails at once
-        judge = build_critic(scenario, critic)
+        judge = build_critic(scenario, critic, critic_options)
         robot = load_robot(scenario)
         problem = sample_problem(scenario, robot, int(seed))
         roadmap = None
@@ -113,8 +139,14 @@ def run_episode(
             method=method,
         )
         t = episode.timings
+        free, clearance = (
+            true_verdict(scenario, problem, episode.final_trajectory) if episode.success else (False, None)
+        )
         row.update(
-            success=bool(episode.success),
+            success=bool(episode.success and free),
+            accepted=bool(episode.success),
+            unsafe=bool(episode.success and not free),
+            accepted_clearance=clearance,
             queries=len(episode.queries),
             total_time=t.get("total"),
             plan_time=t.get("plan"),

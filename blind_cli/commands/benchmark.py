@@ -39,6 +39,13 @@ def benchmark(
         None, "--address", help="ray: address of an existing cluster (default: start a local one)"
     ),
     critic: str = typer.Option(None, "--critic", "-c", help="an automatic critic (default: the scenario's, oracle)"),
+    critic_options: str = typer.Option(
+        None,
+        "--critic-options",
+        help="the critic's options as a YAML mapping, laid "
+        "over the scenario's, e.g. '{flip_probability: 0.1}' (the roadmap stays the "
+        "scenario's)",
+    ),
     roadmap: Path = typer.Option(
         None,
         "--roadmap",
@@ -83,7 +90,18 @@ def benchmark(
 
         output = Path("out/session") / load_scenario(path, preset).name
     run = plan_benchmark(
-        path, methods, problems, seed, max_queries, critic, roadmap, output, console=console, demos=demos, preset=preset
+        path,
+        methods,
+        problems,
+        seed,
+        max_queries,
+        critic,
+        roadmap,
+        output,
+        console=console,
+        demos=demos,
+        preset=preset,
+        critic_options=yaml_mapping(critic_options, "--critic-options"),
     )
     if session:
         from blind_cli.benchmark.session import run_session_benchmark
@@ -91,6 +109,25 @@ def benchmark(
         run_session_benchmark(run, jobs=jobs, executor=executor, address=address, console=console, carry=carry)
         return
     run_benchmark(run, jobs=jobs, executor=executor, address=address, console=console)  # Ctrl-C: exit 130 (cli.main)
+
+
+def yaml_mapping(text: str | None, option: str) -> dict | None:
+    """A command-line YAML mapping ('{a: 1, b: x}'); anything else is one line naming the option."""
+    import yaml
+
+    from blind_cli.errors import BlindError
+
+    if text is None:
+        return None
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise BlindError(
+            f"{option}: not YAML ({str(exc).splitlines()[0]}); expected a mapping like '{{flip_probability: 0.1}}'"
+        ) from None
+    if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+        raise BlindError(f"{option}: expected a mapping like '{{flip_probability: 0.1}}', got {text!r}")
+    return value
 
 
 @app.command()

@@ -30,7 +30,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from blind_cli.contracts import Guidance, Labels, edge_labels
+from blind_cli.contracts import Guidance, Labels, edge_labelled, edge_labels
 from blind_cli.roadmap import ConnectedRoadmap, base_costs
 
 LOG_HALF = -np.log(2.0)
@@ -271,7 +271,7 @@ class BIRL:
         self.options = options or self.Options()
         self.rng = np.random.default_rng(self.options.seed)
         self.n_grid = int(np.floor(self.options.bound / self.options.step + 1e-9))
-        self._edges: list[np.ndarray] = []
+        self._edges: list[np.ndarray] = []  # the labelled edges of each critique
         self._good: list[np.ndarray] = []
         self._rejected: list[np.ndarray] = []  # this problem's rejected guidances (edge ids)
         self.z: np.ndarray | None = None
@@ -307,8 +307,11 @@ class BIRL:
         if self.z is None or self.z.shape[0] != g.features.shape[1]:
             self.reset(g, self.rng)
         edges = np.asarray(guidance.edges, dtype=np.int64)
-        self._edges.append(edges)
-        self._good.append(upstream_blame(g, edges, edge_labels(guidance, labels)))
+        good = upstream_blame(g, edges, edge_labels(guidance, labels))
+        # what the person said nothing of is no evidence, neither D+ nor D- (a blamed choice is D-)
+        said = edge_labelled(guidance, labels) | ~good
+        self._edges.append(edges[said])
+        self._good.append(good[said])
         self._rejected.append(edges)
         return self._resample(g)
 

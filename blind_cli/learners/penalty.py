@@ -28,7 +28,7 @@ class Penalty:
         return self.costs(g)
 
     def update(self, g: ConnectedRoadmap, guidance: Guidance, labels: Labels) -> np.ndarray:
-        good = edge_labels(guidance, labels)
+        good = edge_labels(guidance, labels)  # an edge the person said nothing of is not bad
         self.bad[guidance.edges[~good]] = True
         return self.costs(g)
 
