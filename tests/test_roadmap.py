@@ -127,7 +127,8 @@ def test_from_demos_and_connect_with_the_real_robot(fetch):
 
     rng = np.random.default_rng(0)
     demos = [np.linspace(fetch.random_configuration(rng), fetch.random_configuration(rng), 30) for _ in range(3)]
-    spec = RoadmapSpec(keyposes=6, k=2, radius=0.3, connect_k=2)
+    # hand-built demos carry no sensed footprints to register (register_demos is the default since the presets)
+    spec = RoadmapSpec(keyposes=6, k=2, radius=0.3, connect_k=2, register_demos=False)
     rm = Roadmap.from_demos(demos, fetch, spec, metadata={"note": "test"})
     assert rm.n_vertices == 18 and rm.joint_names == list(fetch.joint_names)
     assert rm.metadata["note"] == "test" and rm.metadata["keyposes"] == 6
