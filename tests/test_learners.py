@@ -196,6 +196,42 @@ def test_log_likelihood_matches_the_formula_term_by_term(routes):
         assert np.isclose(got[c], total, rtol=1e-9, atol=1e-9)
 
 
+def test_label_noise_likelihood_is_the_flip_model(routes):
+    """ε = 0 is the paper's likelihood; each label's term is log(ε + (1 − 2ε) Pr(label | R)) (a
+    flipped label costs at most log ε); ε → ½ says nothing about the reward."""
+    g = routes
+    rng = np.random.default_rng(5)
+    gd = guidance_search(g, base_costs(g), T + 1)
+    good = edge_labels(gd, truthful_critique(g, gd))
+    W = rng.normal(scale=3.0, size=(g.features.shape[1], 6))
+    costs = (base_costs(g)[:, None] - g.features @ W)[g.dp.perm]
+    alpha = 4.0
+    paper = log_likelihood(g, costs, Evidence.build(g, gd.edges, good), alpha)
+    assert np.array_equal(log_likelihood(g, costs, Evidence.build(g, gd.edges, good), alpha, 0.0), paper)
+    for eps in (0.05, 0.2):
+        # term by term: one label at a time, the paper's probability mixed with its flip
+        expected = np.zeros(W.shape[1])
+        for e, ok in zip(gd.edges, good):
+            one = Evidence.build(g, np.array([e]), np.array([ok]))
+            if one.counts[0]:
+                p_label = np.exp(log_likelihood(g, costs, one, alpha))
+                expected += np.log(eps + (1 - 2 * eps) * p_label)
+        noisy = log_likelihood(g, costs, Evidence.build(g, gd.edges, good), alpha, eps)
+        assert np.allclose(noisy, expected, rtol=1e-10, atol=1e-12)
+    # a flipped label: every edge called the opposite of the truth
+    flipped = Evidence.build(g, gd.edges, ~good)
+    n = int(flipped.counts.sum())
+    wrong_paper = log_likelihood(g, costs, flipped, alpha)
+    wrong_noisy = log_likelihood(g, costs, flipped, alpha, 0.1)
+    assert np.all(wrong_noisy >= n * np.log(0.1) - 1e-12)  # each wrong label costs at most log ε
+    worst = int(np.argmin(wrong_paper))
+    assert wrong_noisy[worst] > wrong_paper[worst] + 1.0  # and far less than the paper's makes it cost
+    flat = log_likelihood(g, costs, flipped, alpha, 0.5 - 1e-9)
+    assert np.allclose(flat, n * np.log(0.5), atol=1e-6)  # ε → ½: every reward equally likely
+    with pytest.raises(ValidationError):
+        BIRL.Options(label_noise=0.5)
+
+
 def test_policy_walk_samples_the_target_distribution():
     target = np.array([1.0, 2.0, 4.0, 2.0, 1.0])  # on the grid z in -2..2
     log_target = lambda z: np.log(target[z[0] + 2])

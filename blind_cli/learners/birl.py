@@ -156,7 +156,9 @@ def raise_contradicted(
     return costs, int(raised.sum())
 
 
-def log_likelihood(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence, alpha: float) -> np.ndarray:
+def log_likelihood(
+    g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence, alpha: float, label_noise: float = 0.0
+) -> np.ndarray:
     """log Pr(D+, D− | R) for each of C reward columns (paper Sec. III-B, Ramachandran & Amir 2007):
 
         Pr(a_i ∈ E(s_i) | R) = exp(α Q(s_i, a_i)) / Σ_b exp(α Q(s_i, b))     for (s_i, a_i) ∈ D+
@@ -164,6 +166,14 @@ def log_likelihood(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evid
 
     the sum running over the actions b available at s_i; log-sum-exp per state by ``reduceat``.
     ``costs_sorted`` (E,C) are edge costs in the DP's level order.
+
+    ``label_noise`` ε (ours, beyond the paper): the person gives each label wrong with probability
+    ε, so what she said is observed with (the flip-noise likelihood of learning with noisy labels,
+    Frénay & Verleysen 2014, "Classification in the presence of label noise: a survey")
+
+        Pr(observed label | R) = (1 − ε) Pr(label | R) + ε (1 − Pr(label | R)) = ε + (1 − 2ε) Pr(label | R):
+
+    a label no reward explains costs at most log ε instead of −∞, and ε → ½ says nothing. ε = 0 is the paper's.
     """
     aq, top = action_values(g, costs_sorted, evidence, alpha)
     with np.errstate(invalid="ignore"):
@@ -171,6 +181,9 @@ def log_likelihood(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evid
     log_p = aq[evidence.chosen] - top - np.log(total)
     log_p = np.minimum(log_p, 0.0)  # rounding can leave a hair above log 1
     per_label = np.where(evidence.good[:, None], log_p, log1mexp(log_p))
+    if label_noise:
+        with np.errstate(divide="ignore"):
+            per_label = np.logaddexp(np.log(label_noise), np.log1p(-2.0 * label_noise) + per_label)
     return np.where(evidence.counts[:, None], per_label, 0.0).sum(axis=0)
 
 
@@ -253,6 +266,13 @@ class BIRL:
             "that honour them that changes the base costs least (least-change), from any posterior sample "
             "(Thompson sampling), from the posterior mean, or from the most probable sample (MAP)",
         )
+        label_noise: float = Field(
+            default=0.0,
+            ge=0,
+            lt=0.5,
+            description="ε: the chance that the person gives a label wrong (each label observed with "
+            "ε + (1 − 2ε) Pr(label | R), log_likelihood); 0: the paper's, every label true",
+        )
         seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
         bad_edge_cost: float = Field(
             default=0.0,
@@ -331,7 +351,7 @@ class BIRL:
         base_s, phi_s = base_costs(g)[g.dp.perm], g.features[g.dp.perm]
 
         def log_post(z):  # uniform prior on the grid: posterior ∝ likelihood
-            return log_likelihood(g, edge_costs(base_s, phi_s, z * o.step), evidence, o.alpha)
+            return log_likelihood(g, edge_costs(base_s, phi_s, z * o.step), evidence, o.alpha, o.label_noise)
 
         assert self.z is not None  # (reset above)
         samples, lls, self.z, acceptance, evaluations = policy_walk(
