@@ -406,6 +406,16 @@ def worst_per_group(keys: np.ndarray, values: np.ndarray) -> np.ndarray:
     return hit[np.r_[True, keys[hit][1:] != keys[hit][:-1]]]
 
 
+def hinge_rows(
+    chain: Chain, k: np.ndarray, sigma: np.ndarray, na: np.ndarray, nb: np.ndarray, hinge: np.ndarray
+) -> Rows:
+    """A swept term's rows: one hinge (how far each interval's clearance falls short, ≤ 0 when
+    satisfied) per interval ``k``, linearised at σ through :meth:`Chain.interval_gradients` — the
+    hinge falls as the clearance rises, hence −gradient; the violation is the largest hinge."""
+    parts = [(t, -g) for t, g in chain.interval_gradients(k, sigma, na, nb)]
+    return Rows(hinge, parts, max(0.0, float(hinge.max(initial=0.0))))
+
+
 @dataclass(frozen=True)
 class SphereBoxes:
     """Robot spheres against the sensed map's boxes; what :class:`BoxCollision` and
@@ -545,8 +555,7 @@ class SweptBoxCollision(SphereBoxTerm):
         k, a, i, sw, sigma, normal = k[close], a[close], i_r[close], sw[close], sigma[close], normal[close]
         na = np.einsum("mk,mkd->md", normal, chain.jacobians(a, i))
         nb = np.einsum("mk,mkd->md", normal, chain.jacobians(a + 1, i))
-        parts = [(t, -g) for t, g in chain.interval_gradients(k, sigma, na, nb)]
-        return Rows(thr - sw, parts, max(0.0, float((thr - sw).max(initial=0.0))))
+        return hinge_rows(chain, k, sigma, na, nb, thr - sw)
 
 
 class SelfCollision(Term):
@@ -646,8 +655,7 @@ class SweptSelfCollision(SelfCollision):
         n = e / np.maximum(dist, 1e-12)[:, None]
         na = np.einsum("mk,mkd->md", n, chain.jacobians(a, pi[p]) - chain.jacobians(a, pj[p]))
         nb = np.einsum("mk,mkd->md", n, chain.jacobians(a + 1, pi[p]) - chain.jacobians(a + 1, pj[p]))
-        parts = [(t, -g) for t, g in chain.interval_gradients(k, tau, na, nb)]
-        return Rows(-dsd, parts, max(0.0, -float(dsd.min(initial=np.inf))))
+        return hinge_rows(chain, k, tau, na, nb, -dsd)
 
 
 class PosePosition(Term):
