@@ -25,6 +25,7 @@ import numpy as np
 from numba import guvectorize, njit, vectorize
 
 _HIT = 1e-12  # a segment this close reaches the box: its minimum is the deepest penetration
+_TINY = 1e-12  # the gradient's guard against a zero distance (a point on the surface)
 
 
 def _box_sd(px, py, pz, hx, hy, hz):
@@ -119,3 +120,75 @@ def segment_box_sd_values(a, b, h) -> tuple[np.ndarray, np.ndarray]:
     """min over s ∈ [0,1] of sd_box(a + s b), and its argmin s, for segments (..., 3) in box frames."""
     a, b, h = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float), np.asarray(h, dtype=float))
     return _segment_gufunc(a, b, h)
+
+
+@njit(cache=True, inline="always")
+def _to_local(R, v0, v1, v2, i):
+    """Component i of Rᵀ v (a base-frame vector in the frame of the box of rotation R)."""
+    return R[0, i] * v0 + R[1, i] * v1 + R[2, i] * v2
+
+
+@njit(cache=True, inline="always")
+def _write_normal(R, px, py, pz, hx, hy, hz, out, row):
+    """The box SDF's gradient at the box-frame point p, turned into the base frame (R ∇sd), into
+    out[row]: the unit vector from the closest surface point toward p; inside the box the outward
+    normal of the nearest face (the first of equals)."""
+    qx, qy, qz = abs(px) - hx, abs(py) - hy, abs(pz) - hz
+    ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+    outside = math.sqrt(ox * ox + oy * oy + oz * oz)
+    if outside > 0.0:
+        guard = max(outside, _TINY)
+        gx, gy, gz = ox / guard, oy / guard, oz / guard
+    elif qx >= qy and qx >= qz:
+        gx, gy, gz = 1.0, 0.0, 0.0
+    elif qy >= qz:
+        gx, gy, gz = 0.0, 1.0, 0.0
+    else:
+        gx, gy, gz = 0.0, 0.0, 1.0
+    gx = gx if px >= 0.0 else -gx
+    gy = gy if py >= 0.0 else -gy
+    gz = gz if pz >= 0.0 else -gz
+    for i in range(3):
+        out[row, i] = R[i, 0] * gx + R[i, 1] * gy + R[i, 2] * gz
+
+
+@njit(cache=True)
+def sphere_box_pairs(centers, radii, box_centers, rotations, half, box_index):
+    """sd of sphere p (centre centers[p], radius radii[p]) to box box_index[p], (P,), and d sd /
+    d centre, (P,3) unit: pairs of a sphere list and a box list in one pass."""
+    n = len(centers)
+    sd, normal = np.empty(n), np.empty((n, 3))
+    for p in range(n):
+        j = box_index[p]
+        R, h = rotations[j], half[j]
+        v0, v1, v2 = (
+            centers[p, 0] - box_centers[j, 0],
+            centers[p, 1] - box_centers[j, 1],
+            centers[p, 2] - box_centers[j, 2],
+        )
+        px, py, pz = _to_local(R, v0, v1, v2, 0), _to_local(R, v0, v1, v2, 1), _to_local(R, v0, v1, v2, 2)
+        sd[p] = box_sd(px, py, pz, h[0], h[1], h[2]) - radii[p]
+        _write_normal(R, px, py, pz, h[0], h[1], h[2], normal, p)
+    return sd, normal
+
+
+@njit(cache=True)
+def swept_box_pairs(c0, c1, radii, box_centers, rotations, half, box_index):
+    """sd of the capsule swept by sphere p from c0[p] to c1[p] to box box_index[p], (P,), the
+    closest point's s ∈ [0, 1] along it, (P,), and the SDF's unit gradient there, (P,3) — by the
+    envelope theorem d sd / d c0 = (1 − s) normal, d sd / d c1 = s normal."""
+    n = len(c0)
+    sd, s_out, normal = np.empty(n), np.empty(n), np.empty((n, 3))
+    a, b = np.empty(3), np.empty(3)
+    for p in range(n):
+        j = box_index[p]
+        R, h = rotations[j], half[j]
+        v0, v1, v2 = c0[p, 0] - box_centers[j, 0], c0[p, 1] - box_centers[j, 1], c0[p, 2] - box_centers[j, 2]
+        w0, w1, w2 = c1[p, 0] - c0[p, 0], c1[p, 1] - c0[p, 1], c1[p, 2] - c0[p, 2]
+        for i in range(3):
+            a[i] = _to_local(R, v0, v1, v2, i)
+            b[i] = _to_local(R, w0, w1, w2, i)
+        value, s = segment_box_sd(a, b, h)
+        sd[p], s_out[p] = value - radii[p], s
+        _write_normal(R, a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2], h[0], h[1], h[2], normal, p)
+    return sd, s_out, normal

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from blind_cli.box_distance import box_sd_values, segment_box_sd_values
+from blind_cli.box_distance import box_sd_values, segment_box_sd_values, sphere_box_pairs, swept_box_pairs
 from blind_cli.substeps import substeps
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -205,24 +205,30 @@ def densify(robot: Robot, Q, max_joint_step: float, max_point_step: float, refin
 
 
 def sphere_box_pairs_sd(centers, radii, boxes: Boxes, box_index) -> tuple[np.ndarray, np.ndarray]:
-    """``sphere_box_sd`` for a list of (sphere, box) pairs: sphere p vs box box_index[p]: sd (P,), normal (P,3)."""
-    R = boxes.rotations[box_index]
-    local = np.einsum("pji,pj->pi", R, np.asarray(centers, dtype=float) - boxes.centers[box_index])
-    sd, grad = box_sd_local(local, boxes.half[box_index])
-    return sd - radii, np.einsum("pij,pj->pi", R, grad)
+    """``sphere_box_sd`` for a list of (sphere, box) pairs: sphere p vs box box_index[p]: sd (P,), normal (P,3)
+    (compiled: :func:`blind_cli.box_distance.sphere_box_pairs`)."""
+    return sphere_box_pairs(*_pair_arrays(centers, radii, len(box_index)), *_box_arrays(boxes), _indices(box_index))
 
 
 def swept_pairs_sd(c0, c1, radii, boxes: Boxes, box_index) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``swept_sphere_box_sd`` for a list of (capsule, box) pairs: capsule p from c0[p] to c1[p]
-    vs box box_index[p]: sd (P,), s (P,), normal (P,3)."""
-    R = boxes.rotations[box_index]
-    c0 = np.asarray(c0, dtype=float)
-    a = np.einsum("pji,pj->pi", R, c0 - boxes.centers[box_index])
-    b = np.einsum("pji,pj->pi", R, np.asarray(c1, dtype=float) - c0)
-    half = boxes.half[box_index]
-    sd, s = segment_box_sd_local(a, b, half)
-    _, grad = box_sd_local(a + s[:, None] * b, half)
-    return sd - radii, s, np.einsum("pij,pj->pi", R, grad)
+    vs box box_index[p]: sd (P,), s (P,), normal (P,3) (compiled: :func:`blind_cli.box_distance.swept_box_pairs`)."""
+    c0, radii = _pair_arrays(c0, radii, len(box_index))
+    c1 = np.ascontiguousarray(c1, dtype=float).reshape(-1, 3)
+    return swept_box_pairs(c0, c1, radii, *_box_arrays(boxes), _indices(box_index))
+
+
+def _pair_arrays(centers, radii, n: int) -> tuple[np.ndarray, np.ndarray]:
+    centers = np.ascontiguousarray(centers, dtype=float).reshape(-1, 3)
+    return centers, np.ascontiguousarray(np.broadcast_to(np.asarray(radii, dtype=float), (n,)))
+
+
+def _box_arrays(boxes: Boxes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return tuple(np.ascontiguousarray(x, dtype=float) for x in (boxes.centers, boxes.rotations, boxes.half))  # type: ignore[return-value]
+
+
+def _indices(box_index) -> np.ndarray:
+    return np.ascontiguousarray(box_index, dtype=np.int64)
 
 
 def point_signed_distance(points: np.ndarray, obstacles) -> np.ndarray:

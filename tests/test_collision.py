@@ -7,7 +7,16 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from blind_cli.collision import Boxes, path_clearance, path_is_free, robot_clearance, sphere_box_sd, swept_sphere_box_sd
+from blind_cli.collision import (
+    Boxes,
+    path_clearance,
+    path_is_free,
+    robot_clearance,
+    sphere_box_pairs_sd,
+    sphere_box_sd,
+    swept_pairs_sd,
+    swept_sphere_box_sd,
+)
 
 
 def random_boxes(rng, n=6):
@@ -98,6 +107,35 @@ def test_swept_gradient_matches_finite_differences():
         fd = np.stack(fd, axis=-1)
         close = np.abs(fd - weight[..., None] * n).max(axis=-1) < 1e-4
         assert close.mean() > 0.95
+
+
+def test_compiled_pair_distances_equal_every_pair_of_the_broadcast_ones():
+    # TrajOpt's terms ask for listed (sphere, box) pairs through the compiled kernels; the
+    # all-pairs functions broadcast the same formulas in numpy: equal to rounding, inside and
+    # outside the boxes, for resting spheres (zero-length capsules) too
+    rng = np.random.default_rng(3)
+    boxes = random_boxes(rng, 8)
+    c0 = rng.uniform(-0.4, 0.4, (400, 3))
+    c1 = c0 + rng.normal(0.0, 0.15, (400, 3))
+    c1[:40] = c0[:40]
+    radii = rng.uniform(0.01, 0.1, 400)
+    j = rng.integers(0, len(boxes), 400)
+    rows = np.arange(400)
+    sd, normal = sphere_box_sd(c0, radii, boxes)
+    sd_p, normal_p = sphere_box_pairs_sd(c0, radii, boxes, j)
+    assert (sd_p < 0).sum() > 10 and (sd_p > 0).sum() > 10  # both regimes are exercised
+    np.testing.assert_allclose(sd_p, sd[rows, j], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(normal_p, normal[rows, j], rtol=0, atol=1e-12)
+    sw, s, n = swept_sphere_box_sd(c0, c1, radii, boxes)
+    sw_p, s_p, n_p = swept_pairs_sd(c0, c1, radii, boxes, j)
+    np.testing.assert_allclose(sw_p, sw[rows, j], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s_p, s[rows, j], rtol=0, atol=1e-12)
+    outside = sw_p + radii > 1e-9  # the capsule's axis misses the box: one gradient
+    np.testing.assert_allclose(n_p[outside], n[rows, j][outside], rtol=0, atol=1e-12)
+    # reaching in, the deepest point is often where two faces tie (rounding picks one): a face normal
+    axes = np.abs(np.einsum("pk,pkl->pl", n_p[~outside], boxes.rotations[j[~outside]]))
+    assert (~outside).sum() > 10 and np.allclose(np.sort(axes, axis=1), [0.0, 0.0, 1.0], atol=1e-12)
+    assert swept_pairs_sd(c0[:0], c1[:0], radii[:0], boxes, j[:0])[0].shape == (0,)
 
 
 def test_swept_sphere_through_a_thin_wall_collides():

@@ -204,7 +204,9 @@ class Chain:
             self.centers[inner] = point.robot.sphere_centers(self.Q[inner])
             point.timer.fk += time.perf_counter() - tic
         last = np.cumsum(self.counts + 1) - 1  # each segment's closing point opens no interval
-        self.first = np.setdiff1d(np.arange(N - 1), last[:-1])  # (M,) the opening point of each interval
+        opens = np.ones(N - 1, dtype=bool)
+        opens[last[:-1]] = False
+        self.first = np.flatnonzero(opens)  # (M,) the opening point of each interval
         self._robot, self._timer = point.robot, point.timer
         self._J = np.empty(self.centers.shape + (X.shape[1],))
         self._has_J = ~inner
@@ -441,7 +443,7 @@ class SphereBoxes:
         the waypoints' distances (the ends' are constants: (1b), (1c) fix them). ``end_ramp`` 0: d_s."""
         ds, T = self.safe_distance, len(sd) - 1
         tau = np.asarray(tau, dtype=float)
-        ends = sd[[0, T]] if i is None else sd[[0, T]][:, i, b]  # (2,S,B) or (2,m)
+        ends = sd[[0, T]] if i is None else sd[np.array([[0], [T]]), i, b]  # (2,S,B) or (2,m)
         out = np.full(tau.shape + sd.shape[1:] if i is None else tau.shape, ds)
         if self.end_ramp <= 0:
             return out
@@ -496,8 +498,11 @@ class BoxCollision(SphereBoxTerm):
         free = (t > 0) & (t < T) & (exact < near)
         t, i, b, normal = t[free], i[free], b[free], normal[free]
         g = np.einsum("mk,mkd->md", normal, J[t, i])
-        thr = self.shared.asked(sd, np.arange(1, T))  # (T-1,S,B) at the free waypoints
-        return Rows(thr[t - 1, i, b] - sd[t, i, b], [(t, -g)], max(0.0, float((thr - sd[1:T]).max(initial=0.0))))
+        # what is asked never exceeds d_s: only pairs closer than d_s can violate it
+        tv, iv, bv = np.nonzero(sd[1:T] < self.shared.safe_distance)
+        tv = tv + 1
+        violation = max(0.0, float((self.shared.asked(sd, tv, iv, bv) - sd[tv, iv, bv]).max(initial=0.0)))
+        return Rows(self.shared.asked(sd, t, i, b) - sd[t, i, b], [(t, -g)], violation)
 
 
 class SweptBoxCollision(SphereBoxTerm):
@@ -528,15 +533,18 @@ class SweptBoxCollision(SphereBoxTerm):
         chain = point.chain(self.joint_step, self.point_step)
         C, T = chain.centers, self.T
         sd = self.shared.signed_distances(point)[0]  # (T+1,S,B) at the waypoints
-        # a capsule in the first or last segment can be no safer than the fixed end already is
-        seg_thr = self.shared.asked(sd, np.arange(T))  # per segment: its least (the ramp is monotone)
-        seg_thr = np.minimum(seg_thr, self.shared.asked(sd, np.arange(1, T + 1)))
-        seg_thr[0] = np.minimum(seg_thr[0], sd[0])
-        seg_thr[-1] = np.minimum(seg_thr[-1], sd[T])
         # sd is 1-Lipschitz: only the (segment, sphere, box) whose bound is within the check
-        # distance need the swept distance of their intervals
+        # distance of what the segment asks need the swept distance of their intervals; what is
+        # asked never exceeds d_s, so only those with bound < d_s + check distance can be
         bound = chain.segment_bound(sd, chain.length[..., None])
-        t, i, b = np.nonzero(bound - seg_thr < near - ds)
+        t, i, b = np.nonzero(bound < near)
+        # per segment: the least it asks (the ramp is monotone), and in the first or last a
+        # capsule can be no safer than the fixed end already is
+        seg_thr = np.minimum(self.shared.asked(sd, t, i, b), self.shared.asked(sd, t + 1, i, b))
+        seg_thr = np.where(t == 0, np.minimum(seg_thr, sd[0, i, b]), seg_thr)
+        seg_thr = np.where(t == T - 1, np.minimum(seg_thr, sd[T, i, b]), seg_thr)
+        keep = bound[t, i, b] - seg_thr < near - ds
+        t, i, b, seg_thr = t[keep], i[keep], b[keep], seg_thr[keep]
         r, k = chain.intervals(t)
         a, i_r, b_r = chain.first[k], i[r], b[r]
         sw, sigma, normal = swept_pairs_sd(C[a, i_r], C[a + 1, i_r], radii[i_r], self.shared.boxes, b_r)
@@ -546,7 +554,7 @@ class SweptBoxCollision(SphereBoxTerm):
                 self.shared.asked(sd, t[r] + chain.s[a], i_r, b_r),
                 self.shared.asked(sd, t[r] + chain.s[a + 1], i_r, b_r),
             ),
-            seg_thr[t[r], i_r, b_r],
+            seg_thr[r],
         )
         worst = worst_per_group(r, sw - thr)  # one row per (segment, sphere, box): its closest interval
         thr = thr[worst]
