@@ -14,6 +14,7 @@ from blind_cli.learners.birl import (
     contradicted_labels,
     edge_costs,
     log_likelihood,
+    outvoted,
     policy_walk,
     raise_contradicted,
 )
@@ -230,6 +231,37 @@ def test_label_noise_likelihood_is_the_flip_model(routes):
     assert np.allclose(flat, n * np.log(0.5), atol=1e-6)  # ε → ½: every reward equally likely
     with pytest.raises(ValidationError):
         BIRL.Options(label_noise=0.5)
+
+
+def test_outvoted_doubts_a_bad_label_the_person_has_called_good_as_often():
+    edges = np.array([4, 4, 7, 7, 7, 9, 4])
+    good = np.array([True, False, False, False, True, False, True])
+    # edge 4: good twice, bad once (doubted); edge 7: bad twice, good once (believed); edge 9: bad once
+    assert outvoted(edges, good).tolist() == [False, True, False, False, False, False, False]
+    assert outvoted(np.array([3, 3]), np.array([False, True])).tolist() == [True, False]  # a tie: doubted
+
+
+def test_a_rejection_the_person_outvotes_leaves_the_route_free_to_be_shown_again(routes):
+    """With ε > 0, a D− label on an edge she has called good more often is no hard constraint: no
+    edge raised, no sample rejected for keeping it optimal, the route not barred from repeating."""
+    g = routes
+    gd = guidance_search(g, base_costs(g), T + 1)
+    k = len(gd.edges) // 2
+    all_good = Critique(False, np.ones(T, dtype=bool))
+    one_bad = edge_labels(gd, all_good).copy()
+    one_bad[k] = False
+    flip = Critique(False, one_bad[gd.edge_of_segment(T)])
+    for eps in (0.0, 0.1):
+        learner = BIRL(BIRL.Options(**{**PAPER, "contradicted_cost": 100.0}, seed=1, label_noise=eps))
+        learner.reset(g)
+        learner.update(g, gd, all_good)  # shown twice, every edge called good each time
+        learner.update(g, gd, all_good)
+        costs = learner.update(g, gd, flip)  # the third time edge k is called bad: outvoted 2 : 1
+        if eps == 0.0:  # the paper's reading: every label true, edge k never again the best choice
+            assert gd.edges[k] not in guidance_search(g, costs, T + 1).edges
+        else:
+            assert learner.stats["raised"] == 0 and learner.stats["contradiction"] == 0
+            assert np.array_equal(costs, learner.costs(g, learner.weights))
 
 
 def test_policy_walk_samples_the_target_distribution():

@@ -76,14 +76,18 @@ class Evidence:
     chosen: np.ndarray  # (L,)
     good: np.ndarray  # (L,) bool
     counts: np.ndarray  # (L,) bool
+    doubted: np.ndarray | None = None  # (L,) bool: D− labels the hard reading leaves out (:func:`outvoted`)
 
     @property
     def bad(self) -> np.ndarray:
-        """(L,) bool: the D− labels that count."""
-        return self.counts & ~self.good
+        """(L,) bool: the D− labels that count in the hard reading a_i ∉ E(s_i)."""
+        bad = self.counts & ~self.good
+        return bad if self.doubted is None else bad & ~self.doubted
 
     @classmethod
-    def build(cls, g: ConnectedRoadmap, edges: np.ndarray, good: np.ndarray) -> Evidence:
+    def build(
+        cls, g: ConnectedRoadmap, edges: np.ndarray, good: np.ndarray, doubted: np.ndarray | None = None
+    ) -> Evidence:
         inv = np.empty(g.n_edges, dtype=np.int64)
         inv[g.dp.perm] = np.arange(g.n_edges)
         states = g.edges[edges, 0]
@@ -96,7 +100,7 @@ class Evidence:
             [np.flatnonzero(rows[s : s + n] == e)[0] for s, n, e in zip(starts, sizes, edges)], dtype=np.int64
         )
         good = np.asarray(good, bool)
-        return cls(inv[rows], label_of, starts, chosen, good, good | (live_actions(g, states) > 1))
+        return cls(inv[rows], label_of, starts, chosen, good, good | (live_actions(g, states) > 1), doubted)
 
 
 def action_values(g: ConnectedRoadmap, costs_sorted: np.ndarray, evidence: Evidence, alpha: float = 1.0):
@@ -187,6 +191,22 @@ def log_likelihood(
     return np.where(evidence.counts[:, None], per_label, 0.0).sum(axis=0)
 
 
+def outvoted(edges: np.ndarray, good: np.ndarray) -> np.ndarray:
+    """(L,) bool: the D− labels whose edge the person has called good at least as often as bad.
+
+    A person who errs with probability ε < ½ calls a truly good edge bad less often than good, so
+    when her own labels of one edge (the same guidance edge shown in several proposals) do not
+    outvote "good", the hard reading of her D− there (:func:`optimal_bad_actions`,
+    :func:`raise_contradicted`, the no-repeat rule of :func:`contradicted_labels`) would lock the
+    learner onto what is most likely her mistake; the soft likelihood still weighs every label.
+    """
+    edges, good = np.asarray(edges, dtype=np.int64), np.asarray(good, dtype=bool)
+    ids, at = np.unique(edges, return_inverse=True)
+    net = np.zeros(len(ids), dtype=np.int64)  # (bad labels) − (good labels) per edge
+    np.add.at(net, at, np.where(good, -1, 1))
+    return ~good & (net[at] <= 0)
+
+
 def upstream_blame(g: ConnectedRoadmap, edges: np.ndarray, good: np.ndarray) -> np.ndarray:
     """Labels of a guidance's edges with a bad edge's blame also laid on the choice that led to it
     when its own state offers no other live action.
@@ -271,7 +291,9 @@ class BIRL:
             ge=0,
             lt=0.5,
             description="ε: the chance that the person gives a label wrong (each label observed with "
-            "ε + (1 − 2ε) Pr(label | R), log_likelihood); 0: the paper's, every label true",
+            "ε + (1 − 2ε) Pr(label | R), log_likelihood; with ε > 0 the hard reading of D− also leaves "
+            "out the edges her own labels call good at least as often, outvoted); 0: the paper's, every "
+            "label true",
         )
         seed: int | None = Field(default=None, description="fixed seed; None: the episode's generator")
         bad_edge_cost: float = Field(
@@ -346,8 +368,14 @@ class BIRL:
 
     def _resample(self, g: ConnectedRoadmap) -> np.ndarray:
         """Sample the posterior given the evidence so far; UpdateRoadmap from the chosen reward."""
-        evidence = Evidence.build(g, np.concatenate(self._edges), np.concatenate(self._good))
         o = self.options
+        edges, good = np.concatenate(self._edges), np.concatenate(self._good)
+        doubted = outvoted(edges, good) if o.label_noise else None
+        evidence = Evidence.build(g, edges, good, doubted)
+        rejected = self._rejected
+        if doubted is not None:  # a rejected guidance with no edge still believed bad may be shown again
+            believed_bad = edges[~good & ~doubted]
+            rejected = [r for r in rejected if np.isin(r, believed_bad).any()]
         base_s, phi_s = base_costs(g)[g.dp.perm], g.features[g.dp.perm]
 
         def log_post(z):  # uniform prior on the grid: posterior ∝ likelihood
@@ -363,7 +391,7 @@ class BIRL:
         elif o.estimate == "map":
             self.weights = self.samples[int(np.argmax(lls))]
         elif o.estimate in ("consistent", "least-change"):
-            self.weights = self.samples[self._consistent_sample(g, evidence, base_s, phi_s)]
+            self.weights = self.samples[self._consistent_sample(g, evidence, base_s, phi_s, rejected)]
         else:
             self.weights = self.samples[self.rng.integers(len(self.samples))]
         costs = self.costs(g, self.weights)
@@ -381,7 +409,7 @@ class BIRL:
         }
         return costs
 
-    def _consistent_sample(self, g: ConnectedRoadmap, evidence: Evidence, base_s, phi_s) -> int:
+    def _consistent_sample(self, g: ConnectedRoadmap, evidence: Evidence, base_s, phi_s, rejected) -> int:
         """Index of a random kept sample whose reward honours the critiques: no D− action optimal
         at its state (Thompson sampling conditioned on the hard reading of D−, a_i ∉ E(s_i)) and
         no rejected guidance still a least-cost route (:func:`contradicted_labels`). Samples are
@@ -401,7 +429,7 @@ class BIRL:
         best, best_score = int(order[0]), np.inf
         for lo in range(0, len(order), C):
             idx = order[lo : lo + C]
-            score = contradicted_labels(g, edge_costs(base_s, phi_s, self.samples[idx].T), evidence, self._rejected)
+            score = contradicted_labels(g, edge_costs(base_s, phi_s, self.samples[idx].T), evidence, rejected)
             k = int(np.argmin(score))
             if score[k] < best_score:
                 best, best_score = int(idx[k]), int(score[k])
