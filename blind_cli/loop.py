@@ -29,6 +29,7 @@ import numpy as np
 
 from blind_cli.contracts import Critic, Critique, Guidance, Learner, Planner, PlanResult, Problem, TimeBudget
 from blind_cli.roadmap import ConnectedRoadmap, Roadmap, connect, guidance_search
+from blind_cli.second_look import look_again
 
 if TYPE_CHECKING:  # pragma: no cover
     from blind_cli.scenario import RoadmapSpec
@@ -73,6 +74,7 @@ class Query:
     plan: PlanResult
     critique: Critique
     timings: dict[str, float] = field(default_factory=dict)  # guidance, plan, critic, learner (s)
+    reviews: int = 1  # how often the person reviewed this proposal (more with a second look)
 
 
 @dataclass(frozen=True)
@@ -122,11 +124,13 @@ def solve(
     method: str = "blind",
     on_query: Callable[[Query], None] | None = None,
     plan_seconds: float | None = None,
+    second_look: bool = False,
 ) -> Episode:
     """Run Algorithm 1 on ``problem``. The planner sees ``problem.planning`` only, within
     ``plan_seconds`` per plan (None: no limit); the learner sees the connected roadmap, the
     guidance and each critique's labels (:meth:`Critique.labels`), not what the critic measured.
-    ``roadmap_spec`` (how to connect, which features) is required with a ``roadmap``."""
+    ``roadmap_spec`` (how to connect, which features) is required with a ``roadmap``.
+    ``second_look``: the person is asked again before her answer is taken (:mod:`blind_cli.second_look`)."""
     plan_rng, learn_rng = streams.planner, streams.learner
     t0 = time.perf_counter()
     g = costs = None
@@ -152,7 +156,10 @@ def solve(
         t["plan"] = time.perf_counter() - tic
 
         tic = time.perf_counter()
-        critique = critic.review(problem, result.waypoints, guidance)  # lines 5 and 8
+        critique, reviews = critic.review(problem, result.waypoints, guidance), 1  # lines 5 and 8
+        if second_look:
+            critique, more = look_again(critic, problem, result.waypoints, guidance, critique)
+            reviews += more
         t["critic"] = time.perf_counter() - tic
 
         t["learner"] = 0.0
@@ -162,7 +169,7 @@ def solve(
             costs = learner.update(g, guidance, critique.labels())  # lines 9–10
             t["learner"] = time.perf_counter() - tic
 
-        query = Query(i + 1, guidance, result, critique, t)
+        query = Query(i + 1, guidance, result, critique, t, reviews)
         queries.append(query)
         if on_query is not None:
             on_query(query)

@@ -90,6 +90,7 @@ def query_record(q: Query) -> dict[str, Any]:
         "guidance": guidance_record(q.guidance),
         "waypoints": np.asarray(q.plan.waypoints).tolist(),
         "accepted": bool(q.critique.accepted),
+        "reviews": int(q.reviews),
         "critique": critique_record(q),
         "labels": segment_label_record(q.critique),  # per trajectory segment, derived; null: not labelled
         "person": response_record(q),

@@ -496,6 +496,11 @@ class PlannerSection(PluginSection):
 class CriticSection(PluginSection):
     name: str = "oracle"
     safety_margin: float = Field(default=0.0, ge=0, le=1.0, description="clearance below which a segment is bad (m)")
+    second_look: bool = Field(
+        default=False,
+        description="ask the person again before taking her answer: the edges she called bad, and the whole "
+        "motion she accepted, a third look deciding where two disagree (blind_cli/second_look.py)",
+    )
 
 
 class LearnerSection(PluginSection):

@@ -481,3 +481,7 @@ def test_the_critic_and_its_options_are_in_the_resume_key_and_the_oracles_key_is
         for p in (0.05, 0.1, 0.2)
     }
     assert len(keys) == 3 and plain not in keys
+    # a second look shapes every episode, so it is in the key when on; off, the keys are as before it existed
+    looked = scenario.model_copy(update={"critic": scenario.critic.model_copy(update={"second_look": True})})
+    assert "second_look" not in base_config(scenario, 10, "oracle")["critic"]
+    assert digest(base_config(looked, 10, "oracle")) not in keys | {plain}

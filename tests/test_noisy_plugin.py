@@ -192,3 +192,28 @@ def test_first_bad_answers():
     np.testing.assert_array_equal(labelled, [True, True, False, False])
     good, labelled = noisy.first_bad.first_bad_answers(np.array([True, True]))
     assert good.all() and labelled.all()
+
+
+def test_a_second_look_asks_again_where_an_answer_decides(scenario, problem):
+    """With the oracle nothing changes; with flips at p a safe motion of four edges is accepted as
+    often as the majority-of-three protocol says (blind_cli/second_look.py), far more than without."""
+    from blind_cli.second_look import look_again
+
+    gd = four_edge_guidance(problem)
+    safe = np.repeat(problem.start[None], 21, axis=0)
+    colliding = np.linspace(problem.start, problem.goal, 21)
+    oracle = Oracle(Oracle.Options(**COARSE))
+    for Q in (safe, colliding):
+        first = oracle.review(problem, Q, gd)
+        again, reviews = look_again(oracle, problem, Q, gd, first)
+        assert again is first and reviews == 1
+    assert not oracle.review(problem, colliding, gd).accepted
+    p, n, K = 0.3, 300, 4
+    critic = build(scenario, flip_probability=p, seed=2)
+    looked = [look_again(critic, problem, safe, gd, critic.review(problem, safe, gd)) for _ in range(n)]
+    q = p + (1 - p) * p  # a unit called bad once ends bad: her second look, or the third
+    expected = (1 - p * q) ** K * (1 - p * p) ** K
+    rate = np.mean([c.accepted for c, _ in looked])
+    assert abs(rate - expected) < 4 * np.sqrt(expected * (1 - expected) / n)
+    assert expected > (1 - p) ** K + 0.1  # against taking her first answer (0.35 against 0.24)
+    assert all(c.accepted == bool(c.segment_labels.all()) and 1 <= r <= 4 for c, r in looked)

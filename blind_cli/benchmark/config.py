@@ -35,6 +35,8 @@ def base_config(scenario, max_queries: int, critic: str, critic_options: dict | 
     the critic's resolved options when it is not the scenario's own critic as the scenario sets it
     (hashed then; the scenario's own critic is in the scenario's dump, so existing keys stay)."""
     cfg = scenario.model_dump(mode="json", exclude={"benchmark", "methods", "source", "description"})
+    if not cfg["critic"].get("second_look"):  # off: the keys of every store written before it existed
+        cfg["critic"].pop("second_look", None)
     cfg["max_queries"] = int(max_queries)
     cfg["critic_name"] = critic
     if critic_options is not None:

@@ -128,12 +128,13 @@ def plan_benchmark(
     demos: int | None = None,
     preset: str | None = None,
     critic_options: dict | None = None,
+    second_look: bool = False,
 ) -> BenchmarkRun:
     """Resolve the command's options against the scenario (read under ``preset`` when given); build
     (or reuse) the shared roadmap (of ``demos`` demonstrations when given, else the scenario's
     ``roadmap.demos``). ``critic`` and ``critic_options`` judge the episodes only: the roadmap's
     demonstrations are vetted by the scenario's own critic, so every critic is benchmarked on the
-    same roadmap."""
+    same roadmap. ``second_look`` (``--second-look``) turns on the scenario's ``critic.second_look``."""
     from blind_cli import registry
     from blind_cli.benchmark.store import ResultsStore
     from blind_cli.methods import build_critic, critic_spec, expand_methods, resolved_options
@@ -142,6 +143,8 @@ def plan_benchmark(
     from blind_cli.world.problems import test_seeds
 
     scenario = with_demos(load_scenario(scenario_path, preset), demos)
+    if second_look:
+        scenario = scenario.model_copy(update={"critic": scenario.critic.model_copy(update={"second_look": True})})
     names = expand_methods(scenario, methods)
     if not names:
         raise BlindError("--methods: no method given")

@@ -396,7 +396,9 @@ class ResultsStore:
                         q.get("plan_status"),
                         None if q.get("valid_on_sensed_map") is None else int(bool(q["valid_on_sensed_map"])),
                         _dumps(q.get("labels")),
-                        _dumps(q.get("timings")),
+                        _dumps(
+                            {**(q.get("timings") or {}), "reviews": q.get("reviews", 1)}
+                        ),  # a count beside the times
                         _dumps(q.get("violations")),
                         _dumps(q.get("guidance")),
                         _dumps(q.get("waypoints")),

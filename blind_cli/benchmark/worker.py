@@ -137,6 +137,7 @@ def run_episode(
             learner=learner,
             roadmap_spec=scenario.roadmap,
             method=method,
+            second_look=scenario.critic.second_look,
         )
         t = episode.timings
         free, clearance = (

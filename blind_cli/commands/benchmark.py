@@ -46,6 +46,12 @@ def benchmark(
         "over the scenario's, e.g. '{flip_probability: 0.1}' (the roadmap stays the "
         "scenario's)",
     ),
+    second_look: bool = typer.Option(
+        False,
+        "--second-look",
+        help="ask the critic again where an answer decides: the edges it called bad, and a whole motion it "
+        "accepted (critic.second_look)",
+    ),
     roadmap: Path = typer.Option(
         None,
         "--roadmap",
@@ -102,6 +108,7 @@ def benchmark(
         demos=demos,
         preset=preset,
         critic_options=yaml_mapping(critic_options, "--critic-options"),
+        second_look=second_look,
     )
     if session:
         from blind_cli.benchmark.session import run_session_benchmark

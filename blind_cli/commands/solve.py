@@ -132,6 +132,7 @@ def solve(
             roadmap_spec=sc.roadmap,
             method=method,
             on_query=show,
+            second_look=sc.critic.second_look,
         )
     finally:
         if hasattr(judge, "close"):  # the browser critic: tell the page, stop serving

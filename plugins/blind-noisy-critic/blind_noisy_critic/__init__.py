@@ -26,13 +26,30 @@ from pydantic import Field
 from blind_cli.contracts import Critique, Guidance, LabelUnits, Problem
 from blind_cli.critics.oracle import Oracle
 
-__all__ = ["NoisyOracle", "PersonModel", "flip_labels"]
+__all__ = ["NoisyOracle", "PersonModel", "RememberingOracle", "flip_labels"]
 
 
 def flip_labels(labels: np.ndarray, p: float, rng: np.random.Generator) -> np.ndarray:
     """Each label flipped independently with probability p."""
     labels = np.asarray(labels, dtype=bool)
     return labels ^ (rng.random(labels.shape) < p)
+
+
+class RememberingOracle(Oracle):
+    """The oracle, remembering the true clearances of the last trajectory it checked: a person asked
+    to look at the same motion again (``critic.second_look``) draws new answers about the same
+    geometry, which need not be computed again."""
+
+    def __init__(self, options: Oracle.Options | None = None):
+        super().__init__(options)
+        self.last: tuple[tuple, object] | None = None
+
+    def clearances(self, problem: Problem, trajectory: np.ndarray):
+        Q = np.ascontiguousarray(trajectory, dtype=float)
+        key = (id(problem), int(problem.planning.seed), Q.shape, Q.tobytes())
+        if self.last is None or self.last[0] != key:
+            self.last = (key, super().clearances(problem, Q))
+        return self.last[1]
 
 
 class PersonModel:
@@ -47,7 +64,7 @@ class PersonModel:
     def __init__(self, options: PersonModel.Options | None = None):
         self.options = options if options is not None else type(self).Options()
         oracle_fields = {k: v for k, v in self.options.model_dump().items() if k in Oracle.Options.model_fields}
-        self.oracle = Oracle(Oracle.Options(**oracle_fields))
+        self.oracle = RememberingOracle(Oracle.Options(**oracle_fields))
         self.rngs: dict[int, np.random.Generator] = {}  # one stream per problem: order-independent
 
     def stream(self, problem: Problem) -> np.random.Generator:
