@@ -92,31 +92,34 @@ class Carry:
 
     evidence: bool = True  # learners that can recall start from the earlier labels
     prior_weight: float = 0.0  # > 0: every learner's base cost gets the session's edge prior
+    risk_weight: float = 0.0  # > 0: every learner's base cost gets the session's edge risk (:func:`edge_risk`)
 
     @classmethod
     def parse(cls, text: str) -> Carry:
-        """``evidence``, ``prior=W``, ``evidence,prior=W`` or ``none``."""
+        """``evidence``, ``prior=W``, ``risk=W``, comma-separated, or ``none``."""
         from blind_cli.errors import BlindError
 
-        evidence, weight = False, 0.0
+        evidence, weights = False, {"prior": 0.0, "risk": 0.0}
         for part in [p.strip() for p in text.split(",") if p.strip()]:
             name, _, value = part.partition("=")
             if name == "evidence" and not value:
                 evidence = True
-            elif name == "prior":
+            elif name in weights:
                 try:
-                    weight = float(value)
+                    weights[name] = float(value)
                 except ValueError:
-                    weight = -1.0
-                if not weight > 0:
-                    raise BlindError(f"--carry: prior=W needs a weight W > 0, got {value!r}")
+                    weights[name] = -1.0
+                if not weights[name] > 0:
+                    raise BlindError(f"--carry: {name}=W needs a weight W > 0, got {value!r}")
             elif name != "none":
-                raise BlindError(f"--carry: unknown part {part!r}; expected evidence, prior=W or none")
-        return cls(evidence, weight)
+                raise BlindError(f"--carry: unknown part {part!r}; expected evidence, prior=W, risk=W or none")
+        return cls(evidence, weights["prior"], weights["risk"])
 
     def text(self) -> str:
-        parts = (["evidence"] if self.evidence else []) + (
-            [f"prior={self.prior_weight:g}"] if self.prior_weight else []
+        parts = (
+            (["evidence"] if self.evidence else [])
+            + ([f"prior={self.prior_weight:g}"] if self.prior_weight else [])
+            + ([f"risk={self.risk_weight:g}"] if self.risk_weight else [])
         )
         return ",".join(parts) or "none"
 
@@ -141,6 +144,48 @@ def edge_prior(g: ConnectedRoadmap, routes: list[tuple[np.ndarray, np.ndarray, b
     return -weight * np.log((good + 1.0) / (n + 2.0))
 
 
+RISK_CLASSES = ("start or goal", "within a demonstration", "across demonstrations")
+RISK_STRENGTH = 2.0  # s: how many labels of its own an edge needs to outweigh its class
+
+
+def edge_class(g: ConnectedRoadmap) -> np.ndarray:
+    """(E,) index into :data:`RISK_CLASSES`: an edge from the start or into the goal, one between
+    consecutive keyposes of one demonstration, or a cross edge from one demonstration to another."""
+    c = np.ones(g.n_edges, dtype=np.int64)
+    c[(g.demo[g.edges[:, 0]] < 0) | (g.demo[g.edges[:, 1]] < 0)] = 0
+    c[g.demo_switch] = 2
+    return c
+
+
+def edge_risk(
+    g: ConnectedRoadmap, routes: list[tuple[np.ndarray, np.ndarray, bool]], weight: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(E,) ``weight`` · −log P(edge good | the session's labels), from a two-level model that
+    transfers to edges never labelled, and the hazard per metre of each class.
+
+    Each class c of :func:`edge_class` has a hazard λ_c per metre of end-effector motion: an edge
+    of length ℓ is good with probability p₀ = exp(−λ_c ℓ) a priori, and λ_c is estimated from every
+    label of the class so far, λ_c = (bad labels) / (1 m + labelled metres) (a Poisson rate; no
+    labels: λ = 0, the base cost alone). An edge's own labels then move it from its class:
+    P(good) = (s p₀ + good) / (s + n), a Beta prior of strength s = :data:`RISK_STRENGTH` around p₀.
+    So a long jump between demonstrations, which the oracle calls bad far more often than a short
+    step along one (`docs/experiments.md`), costs more on the next problem even if it was never
+    labelled, and an edge called bad here costs more than its class."""
+    n, good = np.zeros(g.n_edges), np.zeros(g.n_edges)
+    for edges, labels, _ in routes:
+        np.add.at(n, edges, 1.0)
+        np.add.at(good, edges, labels.astype(float))
+    cls, length = edge_class(g), g.edge_lengths
+    hazard = np.array(
+        [
+            (n[cls == c] - good[cls == c]).sum() / (1.0 + (n[cls == c] * length[cls == c]).sum())
+            for c in range(len(RISK_CLASSES))
+        ]
+    )
+    p0 = np.exp(-hazard[cls] * length)
+    return -weight * np.log((RISK_STRENGTH * p0 + good) / (RISK_STRENGTH + n)), hazard
+
+
 class Carried:
     """A learner that starts each problem from a session's :class:`Memory` (Alg. 1 line 1 then
     continues as usual: its updates are the inner learner's). ``carry.evidence``: a learner that
@@ -150,13 +195,17 @@ class Carried:
 
     def __init__(self, learner, memory: Memory, carry: Carry = Carry()):
         self.learner, self.memory = learner, memory
-        self.evidence, self.prior_weight = carry.evidence, carry.prior_weight
+        self.evidence, self.prior_weight, self.risk_weight = carry.evidence, carry.prior_weight, carry.risk_weight
         self.recalled = 0  # routes laid onto the last problem's G'
+        self.hazard: np.ndarray | None = None  # per class of edge_class, of the last problem (risk)
 
     def reset(self, g: ConnectedRoadmap, rng: np.random.Generator) -> np.ndarray:
         routes = self.memory.on(g)
         if self.prior_weight > 0 and routes:
             g.prior = edge_prior(g, routes, self.prior_weight)
+        if self.risk_weight > 0 and routes:
+            risk, self.hazard = edge_risk(g, routes, self.risk_weight)
+            g.prior = risk if g.prior is None else g.prior + risk
         costs = self.learner.reset(g, rng)
         if not (self.evidence and routes and isinstance(self.learner, Recalls)):
             self.recalled = 0

@@ -44,6 +44,12 @@ class TrajOpt:
         pose_coeff: float = Field(default=1.0, gt=0, description="weight of the guidance pose ℓ1 terms (per m)")
         orientation_weight: float = Field(default=1.0, ge=0, description="weight of the orientation error (m per rad)")
         position_only: bool = Field(default=False, description="enforce guidance positions only, not orientations")
+        guidance_tube: float = Field(
+            default=0.0,
+            ge=0,
+            description="guided: keep the end effector within this distance (m) of the straight segment between "
+            "consecutive guidance poses at the waypoints between them (terms.GuidanceTube); 0: off (eq. (1) alone)",
+        )
         check_distance: float = Field(
             default=0.04, ge=0, description="pairs closer than d_s + this enter the QP (TrajOpt: dist_pen + 0.04)"
         )

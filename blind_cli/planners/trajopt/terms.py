@@ -713,6 +713,43 @@ class PoseOrientation(Term):
         )
 
 
+class GuidanceTube(Term):
+    """Ours, not in eq. (1): between two guidance poses the end effector stays within ``radius`` of
+    the straight segment joining their positions, ‖p(x_t) − proj_k(p(x_t))‖ − r ≤ 0 at every waypoint
+    t strictly inside guidance edge k (one hinge row each; the gradient is the unit direction away
+    from the segment through the position Jacobian).
+
+    Eq. (1e) pins the end effector at the guidance waypoints only; in between, (1a) alone shapes
+    the motion, and where the arm changes posture between two poses the end effector swings off
+    the edge the person will judge — on fetch_box's first queries the end effector strayed more
+    than 5 cm from its guidance segment on 51 of the 66 edges the oracle called bad, and on 62 of
+    690 good ones (docs/experiments.md). A learner's labels are about the edge; this keeps the
+    motion on it."""
+
+    name = "guidance_tube"
+
+    def __init__(self, timesteps: np.ndarray, positions: np.ndarray, T: int, d: int, radius: float, coeff: float = 1.0):
+        tau = np.asarray(timesteps, dtype=int)
+        k = np.searchsorted(tau, np.arange(1, T), side="right") - 1  # the edge each inner waypoint is on
+        inner = np.flatnonzero(tau[k] != np.arange(1, T)) + 1  # not a guidance waypoint itself
+        self.t = inner
+        self.a = np.asarray(positions, dtype=float)[k[inner - 1]]
+        self.b = np.asarray(positions, dtype=float)[k[inner - 1] + 1]
+        self.d, self.radius, self.coeff = d, float(radius), float(coeff)
+
+    def rows(self, point: Point) -> Rows:
+        if not len(self.t):
+            return Rows.empty(self.d)
+        F, Jee = point.end_effector(self.t)
+        p, u = F[:, :3, 3], self.b - self.a
+        s = np.clip(np.einsum("ij,ij->i", p - self.a, u) / np.maximum(np.einsum("ij,ij->i", u, u), 1e-12), 0.0, 1.0)
+        off = p - (self.a + s[:, None] * u)
+        dist = np.linalg.norm(off, axis=1)
+        n = off / np.maximum(dist, 1e-9)[:, None]
+        values = dist - self.radius
+        return Rows(values, [(self.t, np.einsum("ij,ijk->ik", n, Jee[:, :3]))], max(0.0, float(values.max())))
+
+
 class JointLimits(Term):
     """lower ≤ x_t ≤ upper: enforced exactly by the QP's variable bounds, so no rows; the term
     reports the violation (of the ends, which the bounds do not move)."""
@@ -783,5 +820,9 @@ def eq1_terms(
             terms.append(PosePosition(tau, targets, d, options.pose_coeff))
             if not options.position_only:
                 terms.append(PoseOrientation(tau, targets, d, options.orientation_weight, options.pose_coeff))
+        if options.guidance_tube > 0:
+            all_tau = np.asarray(guidance.timesteps, dtype=int)
+            positions = np.asarray(guidance.poses, dtype=float)[:, :3, 3]
+            terms.append(GuidanceTube(all_tau, positions, T, d, options.guidance_tube, options.pose_coeff))
     terms.append(JointLimits(np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float), d))
     return costs, terms
