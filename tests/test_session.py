@@ -220,9 +220,42 @@ def test_edge_prior_prefers_edges_labelled_good(problem_with_rejection):
     np.testing.assert_allclose(base_costs(g), g.edge_lengths + prior)
 
 
+def test_edge_risk_is_learned_per_kind_of_edge_and_moved_by_an_edges_own_labels(problem_with_rejection):
+    """risk=W: each kind of edge has a hazard per metre from every label of its kind, so an edge
+    never labelled costs W·λℓ; an edge's own labels move it from there (bad: more)."""
+    from blind_cli.session import RISK_STRENGTH, Carry, edge_class, edge_risk
+
+    sc, roadmap, problem, episode = problem_with_rejection
+    g = connect(roadmap, problem.planning, sc.roadmap)
+    memory = _memory(episode.queries[:1])
+    ((edges, good, _),) = memory.on(g)
+    assert not good.all()  # the fixture's first query was rejected
+    risk, hazard = edge_risk(g, memory.on(g), 1.0)
+    cls, length = edge_class(g), g.edge_lengths
+    for c in range(3):
+        mine = cls[edges] == c
+        bad, metres = (~good[mine]).sum(), length[edges][mine].sum()
+        assert np.isclose(hazard[c], bad / (1.0 + metres))
+    never = np.setdiff1d(np.arange(g.n_edges), edges)
+    np.testing.assert_allclose(risk[never], hazard[cls[never]] * length[never])
+    p0 = np.exp(-hazard[cls[edges]] * length[edges])
+    np.testing.assert_allclose(risk[edges], -np.log((RISK_STRENGTH * p0 + good) / (RISK_STRENGTH + 1.0)))
+    unlabelled = hazard[cls[edges]] * length[edges]  # what the edge would cost without its own labels
+    assert np.all(risk[edges][~good] > unlabelled[~good]) and np.all(risk[edges][good] < unlabelled[good] + 1e-12)
+    learner = Carried(build_method(sc, "r-blind").learner, memory, Carry.parse("risk=1"))
+    learner.reset(g, np.random.default_rng(0))
+    np.testing.assert_allclose(base_costs(g), g.edge_lengths + risk)
+
+
 @pytest.mark.parametrize(
     "text, expected",
-    [("evidence", "evidence"), ("prior=0.5", "prior=0.5"), ("none", "none"), ("evidence, prior=1", "evidence,prior=1")],
+    [
+        ("evidence", "evidence"),
+        ("prior=0.5", "prior=0.5"),
+        ("none", "none"),
+        ("evidence, prior=1", "evidence,prior=1"),
+        ("risk=1,prior=0.5", "prior=0.5,risk=1"),
+    ],
 )
 def test_carry_options(text, expected):
     from blind_cli.session import Carry
@@ -230,7 +263,7 @@ def test_carry_options(text, expected):
     assert Carry.parse(text).text() == expected
 
 
-@pytest.mark.parametrize("text", ["prior", "prior=-1", "prior=x", "penalties"])
+@pytest.mark.parametrize("text", ["prior", "prior=-1", "prior=x", "penalties", "risk=0"])
 def test_a_bad_carry_is_one_line(text):
     from blind_cli.errors import BlindError
     from blind_cli.session import Carry

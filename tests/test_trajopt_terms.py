@@ -124,3 +124,47 @@ def test_compiled_sphere_jacobians_equal_pinocchio():
     Q = np.array([r.random_configuration(rng) for _ in range(20)])
     C, J = r.sphere_centers_and_jacobians(Q)
     np.testing.assert_allclose(sphere_jacobians(r, Q, C), J, rtol=0, atol=1e-9)
+
+
+def segment_offsets(r, X: np.ndarray, guidance) -> np.ndarray:
+    """How far the end effector is, at every waypoint, from the straight segment between the
+    guidance poses around it."""
+    P = r.fk_many(X)[:, :3, 3]
+    tau = np.asarray(guidance.timesteps)
+    G = np.asarray(guidance.poses)[:, :3, 3]
+    out = []
+    for t in range(len(X)):
+        k = min(int(np.searchsorted(tau, t, side="right")) - 1, len(tau) - 2)
+        a, b = G[k], G[k + 1]
+        s = np.clip((P[t] - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+        out.append(np.linalg.norm(P[t] - (a + s * (b - a))))
+    return np.array(out)
+
+
+def test_the_guidance_tube_keeps_the_end_effector_on_the_guidance_segments():
+    pb = problem(Boxes.empty(), waypoints=11)
+    g = swinging_guidance(pb)
+    free = TrajOpt().plan(pb, g, np.random.default_rng(0))
+    tube = TrajOpt(TrajOpt.Options(guidance_tube=0.02)).plan(pb, g, np.random.default_rng(0))
+    assert free.status == tube.status == "converged"
+    assert segment_offsets(robot(), free.waypoints, g).max() > 0.05  # eq. (1) alone lets it swing off
+    assert segment_offsets(robot(), tube.waypoints, g).max() <= 0.02 + 1e-3
+    assert tube.violations["guidance_tube"] <= 1e-4 and tube.violations["pose_position"] <= 1e-4
+
+
+def test_the_guidance_tube_rows_are_its_linearisation():
+    from blind_cli.planners.trajopt import GuidanceTube
+    from blind_cli.planners.trajopt.terms import Point
+
+    r = robot()
+    pb = problem(Boxes.empty(), waypoints=11)
+    g = swinging_guidance(pb)
+    X = TrajOpt.straight_line(START, GOAL, 11) + np.random.default_rng(3).normal(0.0, 0.1, (11, r.dof))
+    term = GuidanceTube(g.timesteps, np.asarray(g.poses)[:, :3, 3], 10, r.dof, 0.02)
+    assert term.t.tolist() == [1, 2, 4, 5, 6, 7, 8, 9]  # every inner waypoint but the guidance pose's
+    rows = term.rows(Point(X, r, Timer()))
+    np.testing.assert_allclose(rows.values, segment_offsets(r, X, g)[term.t] - 0.02, atol=1e-12)
+    ((t, grad),) = rows.parts
+    step = np.random.default_rng(4).normal(0.0, 1e-5, X.shape)
+    moved = term.rows(Point(X + step, r, Timer())).values
+    np.testing.assert_allclose(moved - rows.values, np.einsum("ij,ij->i", grad, step[t]), atol=1e-8)

@@ -51,6 +51,7 @@ from blind_cli.planners.trajopt.terms import (  # noqa: F401
     KINDS,
     BoxCollision,
     Chain,
+    GuidanceTube,
     JointLimits,
     JointVelocityCost,
     JointVelocityLimit,
