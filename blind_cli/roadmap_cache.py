@@ -42,7 +42,8 @@ def roadmap_key(scenario: Scenario) -> str:
     if scenario.roadmap.vet:  # the critic decides which demos are kept (never a person: the oracle then)
         from blind_cli.methods import automatic_critic_section
 
-        parts["critic"] = automatic_critic_section(scenario).model_dump()
+        # how the person is asked (a second look) cannot change what the automatic oracle says
+        parts["critic"] = automatic_critic_section(scenario).model_dump(exclude={"second_look"})
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:16]
 
 
