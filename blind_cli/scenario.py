@@ -320,6 +320,13 @@ class RegionSpec(Strict):
         description="planning-joint values (robot.planning_joints order): this very configuration, no IK sampling "
         "and no clearance check; it does not move with the scene's variation",
     )
+    ik_seed: list[Coordinate] | None = Field(
+        default=None,
+        min_length=1,
+        max_length=64,
+        description="planning-joint values IK starts from (MoveIt's seed state) before random restarts: "
+        "picks the arm's branch (elbow up, wrist) as a person posing a 6-joint arm would",
+    )
     tolerance: tuple[Extent, Extent, Extent] = (0.1, 0.1, 0.1)
     frame: Literal["scene", "base"] = Field(
         default="scene", description="scene: the region moves with the varied scene; base: fixed"
@@ -339,8 +346,10 @@ class RegionSpec(Strict):
         # a region without a configuration dumps as before it could have one: the hashes of
         # existing scenarios (roadmap cache keys, benchmark resume keys) stay the same
         data = handler(self)
-        if self.configuration is None and isinstance(data, dict):
-            data.pop("configuration", None)
+        if isinstance(data, dict):
+            for name in ("configuration", "ik_seed"):
+                if getattr(self, name) is None:
+                    data.pop(name, None)
         return data
 
 

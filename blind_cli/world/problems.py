@@ -130,9 +130,10 @@ def _ik_in_region(
         return given_configuration(scenario, robot, which), 0
     assert region.center is not None  # RegionSpec: a centre unless a configuration is given
     confirm = confirm or (lambda q: True)
+    seed_q = None if region.ik_seed is None else joint_values(scenario, robot, which, "ik_seed")
     for attempt in range(1, spec.ik_attempts + 1):
         target = region_pose(region, scene, rng, spec.orientation_tolerance)
-        q = robot.ik(target, rng, attempts=IK_RESTARTS)
+        q = robot.ik(target, rng, seed_q=seed_q, attempts=IK_RESTARTS)
         if q is None or not accept(q):
             continue
         found = [q]
@@ -153,8 +154,13 @@ def _ik_in_region(
 
 def given_configuration(scenario: Scenario, robot, which: str) -> np.ndarray:
     """``problems.<which>.configuration``, checked against the robot's planning joints and limits."""
-    q = np.asarray(getattr(scenario.problems, which).configuration, dtype=float)
-    where = f"{scenario.source or scenario.name}: problems.{which}.configuration"
+    return joint_values(scenario, robot, which, "configuration")
+
+
+def joint_values(scenario: Scenario, robot, which: str, field: str) -> np.ndarray:
+    """``problems.<which>.<field>`` (planning-joint values), checked against the robot's joints and limits."""
+    q = np.asarray(getattr(getattr(scenario.problems, which), field), dtype=float)
+    where = f"{scenario.source or scenario.name}: problems.{which}.{field}"
     if len(q) != robot.dof:
         raise BlindError(
             f"{where}: {len(q)} values for the {robot.dof} planning joints ({', '.join(robot.joint_names)})"
