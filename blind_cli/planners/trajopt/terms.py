@@ -601,13 +601,48 @@ class SelfCollision(Term):
         return Rows(-dsd[t - 1, p], [(t, -g)], max(0.0, -float(dsd.min(initial=np.inf))))
 
 
+@njit(cache=True, inline="always")
+def _closest_tau(e0x, e0y, e0z, dx, dy, dz):
+    """τ* = clip(−e0·Δ / |Δ|², 0, 1): the τ ∈ [0, 1] minimising |e0 + τΔ|."""
+    return min(max(-(e0x * dx + e0y * dy + e0z * dz) / max(dx * dx + dy * dy + dz * dz, 1e-18), 0.0), 1.0)
+
+
+@njit(cache=True)
+def _closest_on_motion(e0, e1):  # pragma: no cover
+    out = np.empty(len(e0))
+    for m in range(len(e0)):
+        out[m] = _closest_tau(
+            e0[m, 0], e0[m, 1], e0[m, 2], e1[m, 0] - e0[m, 0], e1[m, 1] - e0[m, 1], e1[m, 2] - e0[m, 2]
+        )
+    return out
+
+
 def closest_on_motion(e0: np.ndarray, e1: np.ndarray) -> np.ndarray:
     """τ* ∈ [0, 1] minimising |e0 + τ(e1 − e0)| for stacks of vectors (...,3): the closest
     approach of two points that move linearly (τ* = clip(−e0·Δ / |Δ|², 0, 1), Δ = e1 − e0)."""
-    delta = e1 - e0
-    return np.clip(
-        -np.einsum("...k,...k->...", e0, delta) / np.maximum(np.einsum("...k,...k->...", delta, delta), 1e-18), 0.0, 1.0
-    )
+    e0, e1 = np.broadcast_arrays(np.asarray(e0, dtype=float), np.asarray(e1, dtype=float))
+    flat = (np.ascontiguousarray(x).reshape(-1, 3) for x in (e0, e1))
+    return _closest_on_motion(*flat).reshape(e0.shape[:-1])
+
+
+@njit(cache=True)
+def closest_approach(C, a, si, sj):  # pragma: no cover
+    """For rows m, the pair of spheres si[m], sj[m] over the interval from sub-step a[m] to a[m] + 1
+    of centres C (N,S,3), along which their difference moves linearly from e0 to e1: the time of
+    its closest approach τ* (:func:`closest_on_motion`), the difference there e(τ*) and its length."""
+    n = len(a)
+    tau, e, dist = np.empty(n), np.empty((n, 3)), np.empty(n)
+    for m in range(n):
+        k, i, j = a[m], si[m], sj[m]
+        e0x, e0y, e0z = C[k, i, 0] - C[k, j, 0], C[k, i, 1] - C[k, j, 1], C[k, i, 2] - C[k, j, 2]
+        dx = (C[k + 1, i, 0] - C[k + 1, j, 0]) - e0x
+        dy = (C[k + 1, i, 1] - C[k + 1, j, 1]) - e0y
+        dz = (C[k + 1, i, 2] - C[k + 1, j, 2]) - e0z
+        t = _closest_tau(e0x, e0y, e0z, dx, dy, dz)
+        ex, ey, ez = e0x + t * dx, e0y + t * dy, e0z + t * dz
+        tau[m], e[m, 0], e[m, 1], e[m, 2] = t, ex, ey, ez
+        dist[m] = np.sqrt(ex * ex + ey * ey + ez * ez)
+    return tau, e, dist
 
 
 class SweptSelfCollision(SelfCollision):
@@ -651,11 +686,7 @@ class SweptSelfCollision(SelfCollision):
         t, p = np.nonzero(bound < self.check_distance)
         r, k = chain.intervals(t)
         a, p = first[k], p[r]
-        e0 = C[a, pi[p]] - C[a, pj[p]]
-        e1 = C[a + 1, pi[p]] - C[a + 1, pj[p]]
-        tau = closest_on_motion(e0, e1)
-        e = e0 + tau[:, None] * (e1 - e0)
-        dist = np.sqrt(np.einsum("mk,mk->m", e, e))
+        tau, e, dist = closest_approach(C, a, pi[p], pj[p])
         dsd = dist - self.radii[pi[p]] - self.radii[pj[p]] - self.threshold[p]  # ≥ 0 required
         worst = worst_per_group(r, dsd)  # one row per (segment, pair): its closest interval
         close = worst[dsd[worst] < self.check_distance]
