@@ -168,3 +168,23 @@ def test_the_guidance_tube_rows_are_its_linearisation():
     step = np.random.default_rng(4).normal(0.0, 1e-5, X.shape)
     moved = term.rows(Point(X + step, r, Timer())).values
     np.testing.assert_allclose(moved - rows.values, np.einsum("ij,ij->i", grad, step[t]), atol=1e-8)
+
+
+def test_the_swept_guidance_tube_holds_between_waypoints_too():
+    pb = problem(Boxes.empty(), waypoints=11)
+    g = swinging_guidance(pb)
+    r = robot()
+    plan = TrajOpt(TrajOpt.Options(guidance_tube=0.02, guidance_tube_swept=True)).plan(pb, g, np.random.default_rng(0))
+    assert plan.status == "converged"
+    X = plan.waypoints
+    s = np.linspace(0.0, 1.0, 20)[:, None]
+    dense = np.concatenate([(1 - s) * X[t] + s * X[t + 1] for t in range(len(X) - 1)])
+    tau = np.repeat(np.arange(len(X) - 1), 20)
+    G = np.asarray(g.poses)[:, :3, 3]
+    k = np.searchsorted(np.asarray(g.timesteps), tau, side="right") - 1
+    P = r.fk_many(dense)[:, :3, 3]
+    a, b = G[k], G[k + 1]
+    u = b - a
+    w = np.clip(np.einsum("ij,ij->i", P - a, u) / np.einsum("ij,ij->i", u, u), 0.0, 1.0)
+    off = np.linalg.norm(P - (a + w[:, None] * u), axis=1)
+    assert off.max() <= 0.02 + 2e-3  # the sub-steps' chord error

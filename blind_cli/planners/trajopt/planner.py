@@ -50,6 +50,11 @@ class TrajOpt:
             description="guided: keep the end effector within this distance (m) of the straight segment between "
             "consecutive guidance poses at the waypoints between them (terms.GuidanceTube); 0: off (eq. (1) alone)",
         )
+        guidance_tube_swept: bool = Field(
+            default=False,
+            description="experimental: the guidance tube also on the sub-steps of every segment, as the swept "
+            "collision terms (terms.SweptGuidanceTube)",
+        )
         check_distance: float = Field(
             default=0.04, ge=0, description="pairs closer than d_s + this enter the QP (TrajOpt: dist_pen + 0.04)"
         )

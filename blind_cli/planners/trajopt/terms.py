@@ -781,6 +781,54 @@ class GuidanceTube(Term):
         return Rows(values, [(self.t, np.einsum("ij,ijk->ik", n, Jee[:, :3]))], max(0.0, float(values.max())))
 
 
+class SweptGuidanceTube(GuidanceTube):
+    """:class:`GuidanceTube` on the sub-steps of every segment (:class:`Chain`, as the swept
+    collision terms see the motion), not only at the waypoints: where the arm changes posture
+    within one segment, the end effector swings off the edge between two waypoints. Each point
+    x(t, s) = (1 − s) x_t + s x_{t+1} of a segment on guidance edge k gives one row, its gradient
+    (1 − s) nᵀJ(x(t, s)) at x_t and s nᵀJ(x(t, s)) at x_{t+1}."""
+
+    def __init__(
+        self,
+        timesteps: np.ndarray,
+        positions: np.ndarray,
+        T: int,
+        d: int,
+        radius: float,
+        coeff: float = 1.0,
+        joint_step: float = np.inf,
+        point_step: float = np.inf,
+    ):
+        self.tau = np.asarray(timesteps, dtype=int)
+        self.positions = np.asarray(positions, dtype=float)
+        self.d, self.radius, self.coeff = d, float(radius), float(coeff)
+        self.joint_step, self.point_step = float(joint_step), float(point_step)
+
+    def rows(self, point: Point) -> Rows:
+        chain = point.chain(self.joint_step, self.point_step)
+        k = np.searchsorted(self.tau, chain.segment, side="right") - 1  # the guidance edge of each point
+        a, b = self.positions[k], self.positions[k + 1]
+        robot = point.robot
+        tic = time.perf_counter()
+        p = robot.fk_many(chain.Q)[:, :3, 3]
+        u = b - a
+        s = np.clip(np.einsum("ij,ij->i", p - a, u) / np.maximum(np.einsum("ij,ij->i", u, u), 1e-12), 0.0, 1.0)
+        off = p - (a + s[:, None] * u)
+        dist = np.linalg.norm(off, axis=1)
+        values = dist - self.radius
+        near = np.flatnonzero(values > -0.5 * self.radius)  # only the points near the wall of the tube enter
+        J = np.array([robot.jacobian(q)[:3] for q in chain.Q[near]]).reshape(len(near), 3, self.d)
+        point.timer.fk += time.perf_counter() - tic
+        n = off[near] / np.maximum(dist[near], 1e-9)[:, None]
+        g = np.einsum("ij,ijk->ik", n, J)
+        t, w = chain.segment[near], chain.s[near][:, None]
+        return Rows(
+            values[near],
+            [(t, (1.0 - w) * g), (t + 1, w * g)],
+            max(0.0, float(values.max(initial=0.0))),
+        )
+
+
 class JointLimits(Term):
     """lower ≤ x_t ≤ upper: enforced exactly by the QP's variable bounds, so no rows; the term
     reports the violation (of the ends, which the bounds do not move)."""
@@ -854,6 +902,11 @@ def eq1_terms(
         if options.guidance_tube > 0:
             all_tau = np.asarray(guidance.timesteps, dtype=int)
             positions = np.asarray(guidance.poses, dtype=float)[:, :3, 3]
-            terms.append(GuidanceTube(all_tau, positions, T, d, options.guidance_tube, options.pose_coeff))
+            if options.guidance_tube_swept:
+                terms.append(
+                    SweptGuidanceTube(all_tau, positions, T, d, options.guidance_tube, options.pose_coeff, *steps)
+                )
+            else:
+                terms.append(GuidanceTube(all_tau, positions, T, d, options.guidance_tube, options.pose_coeff))
     terms.append(JointLimits(np.asarray(robot.lower, dtype=float), np.asarray(robot.upper, dtype=float), d))
     return costs, terms
