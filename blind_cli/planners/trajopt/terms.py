@@ -744,6 +744,14 @@ class PoseOrientation(Term):
         )
 
 
+def off_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points p (n,3) from their nearest points on the segments a → b (n,3): the offsets, their norms."""
+    u = b - a
+    s = np.clip(np.einsum("ij,ij->i", p - a, u) / np.maximum(np.einsum("ij,ij->i", u, u), 1e-12), 0.0, 1.0)
+    off = p - (a + s[:, None] * u)
+    return off, np.linalg.norm(off, axis=1)
+
+
 class GuidanceTube(Term):
     """Ours, not in eq. (1): between two guidance poses the end effector stays within ``radius`` of
     the straight segment joining their positions, ‖p(x_t) − proj_k(p(x_t))‖ − r ≤ 0 at every waypoint
@@ -753,9 +761,10 @@ class GuidanceTube(Term):
     Eq. (1e) pins the end effector at the guidance waypoints only; in between, (1a) alone shapes
     the motion, and where the arm changes posture between two poses the end effector swings off
     the edge the person will judge — on fetch_box's first queries the end effector strayed more
-    than 5 cm from its guidance segment on 51 of the 66 edges the oracle called bad, and on 62 of
-    690 good ones (docs/experiments.md). A learner's labels are about the edge; this keeps the
-    motion on it."""
+    than 5 cm from its guidance segment on 58 of the 76 edges the oracle called bad, and on 86 of
+    856 good ones (docs/experiments.md). A learner's labels are about the edge; this keeps the
+    motion on it. Experimental: on problems 31-60 it raised first-query acceptance from 14 to 17
+    of 30, not significantly; on the sub-steps too (:class:`SweptGuidanceTube`) it fell to 10."""
 
     name = "guidance_tube"
 
@@ -772,10 +781,7 @@ class GuidanceTube(Term):
         if not len(self.t):
             return Rows.empty(self.d)
         F, Jee = point.end_effector(self.t)
-        p, u = F[:, :3, 3], self.b - self.a
-        s = np.clip(np.einsum("ij,ij->i", p - self.a, u) / np.maximum(np.einsum("ij,ij->i", u, u), 1e-12), 0.0, 1.0)
-        off = p - (self.a + s[:, None] * u)
-        dist = np.linalg.norm(off, axis=1)
+        off, dist = off_segment(F[:, :3, 3], self.a, self.b)
         n = off / np.maximum(dist, 1e-9)[:, None]
         values = dist - self.radius
         return Rows(values, [(self.t, np.einsum("ij,ijk->ik", n, Jee[:, :3]))], max(0.0, float(values.max())))
@@ -810,11 +816,7 @@ class SweptGuidanceTube(GuidanceTube):
         a, b = self.positions[k], self.positions[k + 1]
         robot = point.robot
         tic = time.perf_counter()
-        p = robot.fk_many(chain.Q)[:, :3, 3]
-        u = b - a
-        s = np.clip(np.einsum("ij,ij->i", p - a, u) / np.maximum(np.einsum("ij,ij->i", u, u), 1e-12), 0.0, 1.0)
-        off = p - (a + s[:, None] * u)
-        dist = np.linalg.norm(off, axis=1)
+        off, dist = off_segment(robot.fk_many(chain.Q)[:, :3, 3], a, b)
         values = dist - self.radius
         near = np.flatnonzero(values > -0.5 * self.radius)  # only the points near the wall of the tube enter
         J = np.array([robot.jacobian(q)[:3] for q in chain.Q[near]]).reshape(len(near), 3, self.d)
