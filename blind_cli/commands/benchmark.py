@@ -76,7 +76,8 @@ def benchmark(
         "--carry",
         help="with --session: evidence (the labels, for learners that "
         "recall them), prior=W (an edge prior in every base cost), "
-        "both comma-separated, or none",
+        "risk=W (experimental: a prior learned per kind of edge), "
+        "comma-separated, or none",
     ),
 ) -> None:
     """Every method on the same test problems and roadmap; results in DIR/results.sqlite.

@@ -47,7 +47,8 @@ class TrajOpt:
         guidance_tube: float = Field(
             default=0.0,
             ge=0,
-            description="guided: keep the end effector within this distance (m) of the straight segment between "
+            description="experimental (tried, not adopted): guided: keep the end effector within this distance (m) "
+            "of the straight segment between "
             "consecutive guidance poses at the waypoints between them (terms.GuidanceTube); 0: off (eq. (1) alone)",
         )
         guidance_tube_swept: bool = Field(
