@@ -94,6 +94,7 @@ def main() -> None:
     ap.add_argument("-o", "--output", type=Path, default=Path("out/noisy"))
     ap.add_argument("--second-look", action="store_true", help="ask the person again where an answer decides")
     ap.add_argument("--table-only", action="store_true", help="run nothing: the table of what is stored")
+    ap.add_argument("--markdown", action="store_true", help="print the table as Markdown (README's)")
     ap.add_argument("-r", "--roadmap", type=Path, default=None, help="the roadmap (default: built into each directory)")
     args = ap.parse_args()
     console = Console(width=200)
@@ -106,6 +107,7 @@ def main() -> None:
     protocol = "second look" if args.second_look else "first answer taken"
     out = Table(title=f"{args.scenario}: Table I under an imperfect person ({args.problems} problems, {protocol})")
     columns = ("person", "method", "n", "success", "unsafe accepted", "queries", "reviews", "vs " + methods[-1], "wall")
+    rows: list[tuple[str, ...]] = []
     for name in columns:
         out.add_column(name, justify="left" if name in ("person", "method") else "right")
     for model in models:
@@ -139,7 +141,7 @@ def main() -> None:
                     + (f", p {pair.success.mcnemar_p:.3g})" if pair.success.mcnemar_p is not None else ")")
                 )
             )
-            out.add_row(
+            row = (
                 model,
                 s.method,
                 str(s.n),
@@ -149,9 +151,16 @@ def main() -> None:
                 f"{reviews_per_problem(args.output / model, s.method, run.configs[s.method], run.seeds):.1f}",
                 versus,
                 f"{wall / 60:.1f} min",
-                end_section=s is c.methods[-1],
             )
-    console.print(out)
+            out.add_row(*row, end_section=s is c.methods[-1])
+            rows.append(row)
+    if args.markdown:  # README's table
+        print("| " + " | ".join(columns[:-1]) + " |")
+        print("|" + "---|" * (len(columns) - 1))
+        for row in rows:
+            print("| " + " | ".join(row[:-1]) + " |")
+    else:
+        console.print(out)
 
 
 if __name__ == "__main__":
