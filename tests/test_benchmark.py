@@ -437,6 +437,25 @@ def test_a_changed_plugin_default_changes_the_resume_key():
     assert resolved_options(scenario, "p-trajopt").get("learners") is None
 
 
+def test_an_option_added_later_is_out_of_the_key_at_its_earlier_behaviour():
+    """A store written before label_noise / guidance_tube existed resumes: at their off values the
+    key is the one those stores have; switched on, the key differs."""
+    from blind_cli.benchmark.config import LATER_OPTIONS, config_hash
+    from blind_cli.methods import resolved_options
+    from blind_cli.scenario import load_scenario, resolve_scenario
+
+    scenario = load_scenario(resolve_scenario("fetch_box"))
+    spec = resolved_options(scenario, "blind")
+    older = json.loads(json.dumps(spec))
+    for (kind, option), _ in LATER_OPTIONS.items():
+        assert option in spec[kind]["options"]  # the options exist, at their defaults
+        del older[kind]["options"][option]
+    assert config_hash({}, spec, "r") == config_hash({}, older, "r")
+    noisy = json.loads(json.dumps(spec))
+    noisy["learners"]["options"]["label_noise"] = 0.1
+    assert config_hash({}, noisy, "r") != config_hash({}, spec, "r")
+
+
 def test_a_scenario_file_edited_during_a_run_changes_nothing(tmp_path):
     """Workers get the scenario the parent validated, not its path to read again."""
     from blind_cli.benchmark.runner import plan_benchmark, run_benchmark

@@ -48,6 +48,27 @@ def digest(value: Any) -> str:
     return hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()[:16]
 
 
+# Plugin options added after stores were written, each with the value at which the method runs as
+# it did before the option existed: at that value an option stays out of the key, so those stores
+# still resume (a NEW option goes here; a changed default of an old one must change the key).
+LATER_OPTIONS: dict[tuple[str, str], Any] = {
+    ("learners", "label_noise"): 0.0,
+    ("planners", "guidance_tube"): 0.0,
+    ("planners", "guidance_tube_swept"): False,
+}
+
+
+def without_later_options(method_spec: dict[str, Any]) -> dict[str, Any]:
+    """``method_spec`` (:func:`blind_cli.methods.resolved_options`) without the :data:`LATER_OPTIONS`
+    that are at their earlier behaviour's value."""
+    out = dict(method_spec)
+    for (kind, option), earlier in LATER_OPTIONS.items():
+        options = (out.get(kind) or {}).get("options")
+        if isinstance(options, dict) and option in options and options[option] == earlier:
+            out[kind] = {**out[kind], "options": {k: v for k, v in options.items() if k != option}}
+    return out
+
+
 def config_hash(base: dict[str, Any], method_spec: dict[str, Any], roadmap_digest: str | None) -> str:
     """The key an episode is stored under (with scenario, seed, method): resuming means equal hashes."""
-    return digest({"base": base, "method": method_spec, "roadmap": roadmap_digest})
+    return digest({"base": base, "method": without_later_options(method_spec), "roadmap": roadmap_digest})
