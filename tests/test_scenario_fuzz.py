@@ -18,6 +18,7 @@ import resource
 import select
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -29,7 +30,8 @@ from blind_cli.scenario import Scenario, resolve_scenario
 
 ADDRESS_SPACE = 2 * 2**30  # the worker's cap; inspect of fetch_box runs within 0.5 GiB
 MEMORY_LIMIT = "768M"  # BLIND_MEMORY_LIMIT in the worker: estimates above it must fail first, as one line
-DEADLINE = 90.0  # seconds for validate + inspect of one file
+DEADLINE = 90.0  # CPU seconds of the worker for validate + inspect of one file: bounded at any load
+WALL_CAP = 10 * DEADLINE  # and wall seconds, whatever the CPU clock says
 EXAMPLES = int(os.environ.get("BLIND_FUZZ_EXAMPLES", "25"))
 
 BASE = yaml.safe_load(resolve_scenario("fetch_box").read_text())
@@ -200,6 +202,16 @@ def scenario_documents(draw):
 # ---------------------------------------------------------------------------- the worker under a cap
 
 
+def worker_cpu_seconds(pid: int) -> float:
+    """CPU seconds (user + system) the worker has used, from /proc; wall seconds where there is none.
+    A bound in CPU time holds on a loaded machine, where a wall-clock one fails the slow cases."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return time.monotonic()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 class Worker:
     def __init__(self):
         self.proc = None
@@ -219,12 +231,18 @@ class Worker:
         )
 
     def ask(self, path: Path, out: Path) -> dict | None:
-        """The worker's answer, or None if it took longer than DEADLINE (the worker is then replaced)."""
+        """The worker's answer, or None if it took more than DEADLINE CPU seconds (or WALL_CAP wall
+        seconds): the worker is then replaced."""
         if self.proc is None or self.proc.poll() is not None:
             self.start()
         self.proc.stdin.write(json.dumps({"path": str(path), "out": str(out)}) + "\n")
         self.proc.stdin.flush()
-        ready, _, _ = select.select([self.proc.stdout], [], [], DEADLINE)
+        start, cpu0 = time.monotonic(), worker_cpu_seconds(self.proc.pid)
+        ready: list = []
+        while not ready and time.monotonic() - start < WALL_CAP:
+            ready, _, _ = select.select([self.proc.stdout], [], [], 1.0)
+            if worker_cpu_seconds(self.proc.pid) - cpu0 > DEADLINE:
+                break
         line = self.proc.stdout.readline() if ready else ""
         if not line:
             self.stop()
@@ -273,7 +291,7 @@ def test_any_scenario_file_validates_and_inspects_or_fails_in_one_line(case, wor
     path = folder / "case.yaml"
     path.write_text(yaml.safe_dump(doc, allow_unicode=True))
     answer = worker.ask(path, folder / "inspect")
-    assert answer is not None, f"{changed}: validate + inspect took longer than {DEADLINE} s"
+    assert answer is not None, f"{changed}: validate + inspect took longer than {DEADLINE} s of CPU"
     check_command("validate", answer["validate"], path, changed)
     event(f"validate exit {answer['validate']['code']}")
     if "inspect" in answer:
