@@ -18,7 +18,16 @@ from pathlib import Path
 
 # The modules whose functions numba compiles with cache=True (tests/test_compiled_cache.py checks
 # the list against the package's sources).
-KERNEL_MODULES = ("kinematics.py", "validity.py", "box_distance.py", "planners/trajopt/terms.py")
+KERNEL_MODULES = (
+    "kinematics.py",
+    "ik.py",
+    "validity.py",
+    "box_distance.py",
+    "collision.py",
+    "critics/oracle.py",
+    "world/sensor.py",
+    "planners/trajopt/terms.py",
+)
 
 
 def cache_dir() -> Path:

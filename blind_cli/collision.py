@@ -18,13 +18,15 @@ loop runs per sphere or per box. The true-geometry oracle checks with coal indep
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
-from blind_cli.box_distance import box_sd_values, segment_box_sd_values, sphere_box_pairs, swept_box_pairs
+from blind_cli.box_distance import box_sd, box_sd_values, segment_box_sd_values, sphere_box_pairs, swept_box_pairs
 from blind_cli.substeps import substeps
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -231,26 +233,67 @@ def _indices(box_index) -> np.ndarray:
     return np.ascontiguousarray(box_index, dtype=np.int64)
 
 
+PRIMITIVES = ("box", "cylinder", "sphere")  # the obstacle types, in the order of their codes
+
+
+@dataclass(frozen=True, eq=False)
+class Primitives:
+    """Obstacles (box, cylinder, sphere) packed for the compiled distance: type code, pose, size."""
+
+    kind: np.ndarray  # (O,) int64: index into PRIMITIVES
+    rotations: np.ndarray  # (O,3,3) obstacle frame → base frame
+    origins: np.ndarray  # (O,3)
+    size: np.ndarray  # (O,3): box full lengths; cylinder (radius, length, 0); sphere (radius, 0, 0)
+
+    @classmethod
+    def of(cls, obstacles) -> Primitives:
+        obstacles = list(obstacles)
+        poses = np.array([np.asarray(o.pose, dtype=float) for o in obstacles]).reshape(-1, 4, 4)
+        size = np.zeros((len(obstacles), 3))
+        for k, o in enumerate(obstacles):
+            size[k, : len(o.size)] = o.size
+        kind = np.array([PRIMITIVES.index(o.type) for o in obstacles], dtype=np.int64)
+        return cls(kind, np.ascontiguousarray(poses[:, :3, :3]), np.ascontiguousarray(poses[:, :3, 3]), size)
+
+    def args(self) -> tuple:
+        return self.kind, self.rotations, self.origins, self.size
+
+
+@njit(cache=True)
+def primitive_sd(kind, R, t, size, o, x, y, z):
+    """Exact signed distance of the point (x, y, z) to obstacle o of a :class:`Primitives` (compiled)."""
+    dx, dy, dz = x - t[o, 0], y - t[o, 1], z - t[o, 2]
+    px = R[o, 0, 0] * dx + R[o, 1, 0] * dy + R[o, 2, 0] * dz  # in the obstacle frame: Rᵀ (p − t)
+    py = R[o, 0, 1] * dx + R[o, 1, 1] * dy + R[o, 2, 1] * dz
+    pz = R[o, 0, 2] * dx + R[o, 1, 2] * dy + R[o, 2, 2] * dz
+    if kind[o] == 0:
+        return box_sd(px, py, pz, 0.5 * size[o, 0], 0.5 * size[o, 1], 0.5 * size[o, 2])
+    if kind[o] == 1:  # the 2-D box SDF in (radial distance, axial coordinate)
+        qr, qz = math.sqrt(px * px + py * py) - size[o, 0], abs(pz) - 0.5 * size[o, 1]
+        ur, uz = max(qr, 0.0), max(qz, 0.0)
+        return math.sqrt(ur * ur + uz * uz) + min(max(qr, qz), 0.0)
+    return math.sqrt(px * px + py * py + pz * pz) - size[o, 0]
+
+
+@njit(cache=True)
+def _point_sd_into(P, kind, R, t, size, out):
+    for i in range(P.shape[0]):
+        for o in range(len(kind)):
+            out[i, o] = primitive_sd(kind, R, t, size, o, P[i, 0], P[i, 1], P[i, 2])
+
+
 def point_signed_distance(points: np.ndarray, obstacles) -> np.ndarray:
     """Exact signed distance from points (..., 3) to each convex obstacle (box, cylinder, sphere): (..., O).
 
     A sphere of radius r at c is at exactly ``point_signed_distance(c) - r`` from a convex body,
-    penetration included.
+    penetration included. ``obstacles``: scene obstacles or their :class:`Primitives`.
     """
-    out = np.empty(points.shape[:-1] + (len(obstacles),))
-    for o, ob in enumerate(obstacles):
-        pose = np.asarray(ob.pose, dtype=float)
-        p = (points - pose[:3, 3]) @ pose[:3, :3]  # in the obstacle frame
-        if ob.type == "box":
-            q = np.abs(p) - 0.5 * np.asarray(ob.size, dtype=float)
-        elif ob.type == "cylinder":
-            q = np.stack(
-                [np.linalg.norm(p[..., :2], axis=-1) - ob.size[0], np.abs(p[..., 2]) - 0.5 * ob.size[1]], axis=-1
-            )
-        else:  # sphere
-            q = np.linalg.norm(p, axis=-1, keepdims=True) - ob.size[0]
-        out[..., o] = np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
-    return out
+    packed = obstacles if isinstance(obstacles, Primitives) else Primitives.of(obstacles)
+    points = np.asarray(points, dtype=float)
+    flat = np.ascontiguousarray(points.reshape(-1, 3))
+    out = np.empty((len(flat), len(packed.kind)))
+    _point_sd_into(flat, *packed.args(), out)
+    return out.reshape(points.shape[:-1] + (len(packed.kind),))
 
 
 def path_clearance(

@@ -25,10 +25,16 @@ this procedure in the roadmap cache key: a change that plans other demos from th
 
 Seeds. Demo i first tries the i-th training seed; when its plan fails (timeout, a start or goal invalid
 on the sensed map, no problem sampled) it retries with the (i + N)-th, then the (i + 2N)-th: which seeds a
-demo uses never depends on the other demos or on the number of workers. Every demo runs in a
-fresh worker process forked from a clean server, so OMPL's process-wide generator is seeded by the
-demo's own problem seed (see :mod:`blind_cli.planners.ompl`) and the roadmap is the same for any
-``jobs`` and any load — unless the wall-clock backstop stops a solve.
+demo uses never depends on the other demos or on the number of workers. Every attempt re-seeds
+OMPL's process-wide generator with its own problem seed before it plans (``reseed``, see
+:mod:`blind_cli.planners.ompl`), so it depends on that seed alone, not on the demos its worker
+planned before, and the roadmap is the same for any ``jobs`` and any load — unless the wall-clock
+backstop stops a solve.
+
+Workers. A pool of ``jobs`` processes forked from one forkserver plans the slots; the server has
+loaded, once, every compiled function a demo calls (:mod:`blind_cli.warmup`), so a worker starts in
+milliseconds and a demo costs its own work only (docs/experiments.md: a worker forked per demo
+cost ~25 ms of CPU more per demo, fork and exit, than the demo's OMPL solve).
 """
 
 from __future__ import annotations
@@ -42,10 +48,14 @@ import numpy as np
 from blind_cli.errors import BlindError
 from blind_cli.scenario import Scenario
 
-DEMO_PRELOAD = ("blind_cli.demos", "blind_cli.validity", "blind_cli.planners.ompl", "blind_cli.world.problems")
+#: What the demos' forkserver loads once, before it forks the workers: the main module (else every
+#: worker runs it again: for ``blind``, the whole CLI's imports) and, by :mod:`blind_cli.warmup`, every
+#: compiled function a demo calls and the default scenario's robot.
+DEMO_PRELOAD = ("__main__", "blind_cli.warmup")
 #: The demo procedure's version, part of the roadmap cache key (2: solves bounded by validity checks;
-#: 3: the planner's chord tolerance 1 mm, was 5 mm).
-DEMOS_VERSION = 3
+#: 3: the planner's chord tolerance 1 mm, was 5 mm; 4: every attempt re-seeds OMPL, so a retried slot's
+#: later attempts plan differently, and IK is compiled: starts and goals move by < 1e-12).
+DEMOS_VERSION = 4
 TRUTH_JOINT_STEP = 0.01  # rad; the truth check is finer than the planner's 0.02
 TRUTH_POINT_STEP = 0.01  # m
 
@@ -72,7 +82,9 @@ class Demo:
     plan_seconds: float = 0.0  # the whole OMPL call (solve, simplify, re-check), every attempt
     check_seconds: float = 0.0  # validity checks on the sensed map within it
     seconds: float = 0.0  # the whole slot, problem sampling included
-    collides_with_truth: bool | None = None
+    cpu_seconds: float = 0.0  # CPU time of the slot in its worker process
+    cpu_split: dict[str, float] = field(default_factory=dict)  # its CPU seconds: robot, problem, plan, vet, truth
+    collides_with_truth: bool | None = None  # None: not planned, or rejected by the vetting critic (not checked)
     truth_clearance: float | None = None  # smallest swept sphere–obstacle distance in the TRUE scene (m)
     peak_memory_mb: float = 0.0  # largest resident set of the worker process
     accepted: bool | None = None  # the critic's verdict in the demo's own scene (roadmap.vet), else None
@@ -93,11 +105,25 @@ class Demo:
             "plan_seconds": self.plan_seconds,
             "check_seconds": self.check_seconds,
             "seconds": self.seconds,
+            "cpu_seconds": self.cpu_seconds,
+            "cpu_split": self.cpu_split,
             "collides_with_truth": self.collides_with_truth,
             "truth_clearance": self.truth_clearance,
             "accepted": self.accepted,
             "peak_memory_mb": self.peak_memory_mb,
         }
+
+
+class _Stopwatch:
+    """Adds the CPU time since the previous call (or since it was made) to ``split[stage]``."""
+
+    def __init__(self, split: dict[str, float]):
+        self.split, self.last = split, time.process_time()
+
+    def __call__(self, stage: str) -> None:
+        now = time.process_time()
+        self.split[stage] = self.split.get(stage, 0.0) + now - self.last
+        self.last = now
 
 
 def attempt_seeds(seeds: list[int], n_demos: int, index: int) -> list[int]:
@@ -131,15 +157,19 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
 
     t0 = time.perf_counter()
     spec = scenario.roadmap
-    robot = load_robot(scenario)
     demo = Demo(index, None)
+    cpu = _Stopwatch(demo.cpu_split)
+    robot = load_robot(scenario)
+    cpu("robot")
     for seed in seeds:
         t = time.perf_counter()
         try:
             problem = sample_problem(scenario, robot, seed)
         except BlindError as exc:  # e.g. no IK solution for this scene's start or goal
             demo.attempts.append(DemoAttempt(seed, "no_problem", time.perf_counter() - t, str(exc)))
+            cpu("problem")
             continue
+        cpu("problem")
         planning = problem.planning  # the planner sees the sensed map, nothing of the true scene
         validity = SensedValidity(robot, planning.sensed.boxes, 0.0, spec.check_resolution)
         plan = plan_on_sensed_map(
@@ -152,7 +182,9 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
             spec.demo_timeout,
             seed,
             max_checks=spec.demo_checks,
+            reseed=True,  # this attempt depends on its own seed alone, not on what the worker planned before
         )
+        cpu("plan")
         demo.solve_seconds += plan.solve_seconds
         demo.plan_seconds += plan.seconds
         demo.check_seconds += validity.seconds
@@ -161,13 +193,17 @@ def run_demo(scenario: Scenario, index: int, seeds: list[int]) -> Demo:
             demo.path, demo.seed = plan.path, seed
             frame = footprint_frame(planning.sensed.occupied)
             demo.frame = None if frame is None else frame.tolist()
-            demo.collides_with_truth, demo.truth_clearance = truth_check(scenario, problem, plan.path)
             if spec.vet:  # by the scenario's critic, or the oracle when that is a person
                 from blind_cli.methods import build_automatic_critic
 
                 demo.accepted = build_automatic_critic(scenario).review(problem, plan.path).accepted
+                cpu("vet")
+            if demo.accepted is not False:  # a rejected demo is never kept: its truth is not needed
+                demo.collides_with_truth, demo.truth_clearance = truth_check(scenario, problem, plan.path)
+                cpu("truth")
             break
     demo.seconds = time.perf_counter() - t0
+    demo.cpu_seconds = sum(demo.cpu_split.values())
     demo.peak_memory_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return demo
 
@@ -182,7 +218,7 @@ def demo_slots(scenario: Scenario, n_demos: int, seed: int) -> list[tuple]:
 
 
 def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progress=False) -> list[Demo]:
-    """The demo slots, in index order, each in a fresh process of a pool of ``jobs`` workers: all
+    """The demo slots, in index order, planned by a pool of ``jobs`` worker processes: all
     ``n_demos``, or with ``roadmap.vet`` batches of ``n_demos`` until ``n_demos`` were accepted (or a
     whole batch has planned none: more batches would fail as it did). ``progress``: a console to
     show progress on (True: rich's default console)."""
@@ -200,10 +236,10 @@ def run_demos(scenario: Scenario, n_demos: int, seed: int, jobs: int = 1, progre
         bar.start()
     try:
         for lo in range(0, len(tasks), n_demos):
-            # a forkserver imports these once; each demo is then a cheap fork of a process that has
-            # never drawn from OMPL's generator (fresh), whatever ran before it
+            # a forkserver loads the compiled code once; its workers plan slot after slot (each
+            # attempt re-seeds OMPL: what a worker planned before does not matter)
             for i, done in imap_processes(
-                run_demo, tasks[lo : lo + n_demos], jobs, context="forkserver", preload=DEMO_PRELOAD, fresh=True
+                run_demo, tasks[lo : lo + n_demos], jobs, context="forkserver", preload=DEMO_PRELOAD
             ):
                 try:
                     demos.append(done.result())
@@ -321,6 +357,7 @@ def build_roadmap(scenario: Scenario, robot, n_demos: int, seed: int, jobs: int 
         "demos_colliding_with_truth": colliding,
         "seconds": time.perf_counter() - t0,
         "median_solve_seconds": float(np.median(solve)),
+        "worker_cpu_seconds": float(sum(d.cpu_seconds for d in demos)),
         "collision_check_share": float(sum(d.check_seconds for d in demos) / planning) if planning > 0 else 0.0,
         "peak_worker_memory_mb": max(d.peak_memory_mb for d in demos),
         "demos": [d.record() for d in demos],

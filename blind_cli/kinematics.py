@@ -95,6 +95,13 @@ class Chain:
         batch_sphere_centers(Q, *self.args(), out)
         return out
 
+    def frame_poses(self, Q, frame: tuple[int, np.ndarray, np.ndarray]) -> np.ndarray:
+        """(n, 4, 4) poses of a frame (its joint, rotation and translation in that joint) at Q (n, d)."""
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
+        out = np.empty((len(Q), 4, 4))
+        batch_frame_placements(Q, *self.args()[:6], *frame, out)
+        return out
+
     def placements(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Every joint's world rotation (J,3,3) and translation (J,3) at one configuration."""
         oR, op = np.empty_like(self.placement_R), np.empty_like(self.placement_p)
@@ -149,6 +156,30 @@ def joint_placements(q, parents, PR, Pp, axis, prismatic, q_index, oR, op):
             for c in range(3):
                 oR[j, r, c] = b0 * M[0, c] + b1 * M[1, c] + b2 * M[2, c]
             op[j, r] = op[i, r] + b0 * lx + b1 * ly + b2 * lz
+
+
+@njit(cache=True)
+def frame_placement(oR, op, joint, fR, fp, R, p):
+    """oMf = oMi[joint] · jMf into (R, p)."""
+    for r in range(3):
+        for c in range(3):
+            R[r, c] = oR[joint, r, 0] * fR[0, c] + oR[joint, r, 1] * fR[1, c] + oR[joint, r, 2] * fR[2, c]
+        p[r] = op[joint, r] + oR[joint, r, 0] * fp[0] + oR[joint, r, 1] * fp[1] + oR[joint, r, 2] * fp[2]
+
+
+@njit(cache=True)
+def batch_frame_placements(Q, parents, PR, Pp, axis, prismatic, q_index, joint, fR, fp, out):
+    """Homogeneous poses (n, 4, 4) of one frame (fixed to ``joint`` at (fR, fp)) for every row of Q into out."""
+    oR = np.empty(PR.shape)
+    op = np.empty(Pp.shape)
+    R, p = np.empty((3, 3)), np.empty(3)
+    for k in range(Q.shape[0]):
+        joint_placements(Q[k], parents, PR, Pp, axis, prismatic, q_index, oR, op)
+        frame_placement(oR, op, joint, fR, fp, R, p)
+        out[k, :3, :3] = R
+        out[k, :3, 3] = p
+        out[k, 3, :3] = 0.0
+        out[k, 3, 3] = 1.0
 
 
 @njit(cache=True)

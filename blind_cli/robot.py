@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from blind_cli.description import CameraMount, RobotDescription, mount_placement, resolve
 from blind_cli.errors import BlindError
+from blind_cli.ik import dls
 from blind_cli.kinematics import Chain
 
 FETCH_DIR = Path(__file__).resolve().parent / "robots" / "fetch"
@@ -55,6 +56,8 @@ PANDA_CAMERA = "camera_frame"
 PANDA_CAMERA_MOUNT = CameraMount(PANDA_CAMERA, "universe", (0.0, 0.0, 1.2), (0.0, 0.75, 0.0))
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+IK_DAMPING = 1e-4  # λ of the damped least squares
+IK_MAX_STEP = 0.5  # rad or m: the largest joint move of one step
 
 
 class Robot:
@@ -107,6 +110,7 @@ class Robot:
 
         self.ee_frame, self.camera_frame = r.end_effector, r.camera or r.end_effector
         self._frames: dict[str, int] = {}
+        self._frame_placements: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
         for setting, frame in (("end_effector_frame", self.ee_frame), ("camera_frame", self.camera_frame)):
             if not self.model.existFrame(frame):
                 raise BlindError(f"robot {name!r}: robot.{setting}: {frame!r} is not a frame of the model")
@@ -210,19 +214,27 @@ class Robot:
 
     # ----- kinematics ----------------------------------------------------------------------------
 
+    def frame(self, frame: str | None = None) -> tuple[int, np.ndarray, np.ndarray]:
+        """A frame as the compiled kinematics take it: its parent joint in the reduced model and
+        its placement there (rotation, translation); frame None = the end effector."""
+        fid = self._frame_id(frame)
+        placed = self._frame_placements.get(fid)
+        if placed is None:
+            f = self.model.frames[fid]
+            placed = self._frame_placements[fid] = (
+                int(f.parentJoint),
+                np.ascontiguousarray(f.placement.rotation),
+                np.ascontiguousarray(f.placement.translation),
+            )
+        return placed
+
     def fk(self, q, frame: str | None = None) -> np.ndarray:
         """Pose (4, 4) of a frame in the base frame; frame None = the end effector."""
-        fid = self._frame_id(frame)
-        pin.forwardKinematics(self.model, self.data, self._pin_q(np.atleast_2d(q))[0])
-        return pin.updateFramePlacement(self.model, self.data, fid).homogeneous
+        return self.chain.frame_poses(np.atleast_2d(q)[:1], self.frame(frame))[0]
 
     def fk_many(self, Q, frame: str | None = None) -> np.ndarray:
-        fid = self._frame_id(frame)
-        out = np.empty((len(Q), 4, 4))
-        for k, qp in enumerate(self._pin_q(np.asarray(Q, dtype=float))):
-            pin.forwardKinematics(self.model, self.data, qp)
-            out[k] = pin.updateFramePlacement(self.model, self.data, fid).homogeneous
-        return out
+        """Poses (n, 4, 4) of a frame at configurations Q (n, d), by the compiled forward pass."""
+        return self.chain.frame_poses(Q, self.frame(frame))
 
     def jacobian(self, q, frame: str | None = None) -> np.ndarray:
         """(6, d) frame Jacobian [v; w] in LOCAL_WORLD_ALIGNED (origin of the frame, base axes)."""
@@ -243,24 +255,32 @@ class Robot:
     ) -> np.ndarray | None:
         """A configuration within the limits whose end effector reaches ``target`` (4, 4), or None.
 
-        Damped least squares from ``seed_q`` (if given), then from random configurations.
+        Damped least squares from ``seed_q`` (if given), then from random configurations
+        (compiled: :func:`blind_cli.ik.dls`, pinocchio's CLIK loop).
         """
-        goal = pin.SE3(np.asarray(target, dtype=float))
-        fid = self._frame_id(None)
+        target = np.asarray(target, dtype=float)
+        goal_R, goal_p = np.ascontiguousarray(target[:3, :3]), np.ascontiguousarray(target[:3, 3])
+        chain, out = self.chain, np.empty(self.dof)
         for attempt in range(attempts):
             start = seed_q if attempt == 0 and seed_q is not None else self.random_configuration(rng)
-            q = _dls(
-                self,
-                self._project(np.array(start, dtype=float)),
-                goal,
-                fid,
+            if dls(
+                np.array(start, dtype=float),
+                *chain.args()[:6],
+                *self.frame(None),
+                goal_R,
+                goal_p,
+                self.lower,
+                self.upper,
+                self._continuous,
                 position_only,
                 tol_pos,
                 tol_rot,
                 iterations,
-            )
-            if q is not None:
-                return q
+                IK_DAMPING,
+                IK_MAX_STEP,
+                out,
+            ):
+                return out.copy()
         return None
 
     # ----- collision spheres ---------------------------------------------------------------------
@@ -327,47 +347,6 @@ class Robot:
 
     def in_self_collision(self, q, margin: float = 0.0) -> bool:
         return bool(len(self.self_pairs)) and bool((self.self_distances(np.atleast_2d(q))[0] < margin).any())
-
-
-def _dls(
-    robot: Robot,
-    q,
-    goal: pin.SE3,
-    fid: int,
-    position_only: bool,
-    tol_pos: float,
-    tol_rot: float,
-    iterations: int,
-    damping: float = 1e-4,
-    max_step: float = 0.5,
-) -> np.ndarray | None:
-    """Damped least squares: q ← q + Jᵀ(J Jᵀ + λI)⁻¹ e, projected into the joint limits.
-
-    e is the position error (position only) or the pose error log6(oMf⁻¹ · goal), with
-    J = Jlog6((oMf⁻¹ · goal)⁻¹) · J_local (as in pinocchio's CLIK example).
-    """
-    model, data = robot.model, robot.data
-    for _ in range(iterations):
-        qp = robot._pin_q(q[None])[0]
-        pin.forwardKinematics(model, data, qp)
-        oMf = pin.updateFramePlacement(model, data, fid)
-        dp = goal.translation - oMf.translation
-        if position_only:
-            if np.linalg.norm(dp) <= tol_pos:
-                return q
-            err = dp
-            J = pin.computeFrameJacobian(model, data, qp, fid, LWA)[:3, robot._v_index]
-        else:
-            iMd = oMf.actInv(goal)
-            err = pin.log6(iMd).vector
-            if np.linalg.norm(dp) <= tol_pos and np.linalg.norm(err[3:]) <= tol_rot:
-                return q
-            J_local = pin.computeFrameJacobian(model, data, qp, fid, pin.ReferenceFrame.LOCAL)[:, robot._v_index]
-            J = pin.Jlog6(iMd.inverse()) @ J_local  # d err / d q = −J: the step below solves err − J dq = 0
-        dq = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(len(err)), err)
-        dq *= min(1.0, max_step / (np.abs(dq).max() + 1e-12))
-        q = robot._project(q + dq)
-    return None
 
 
 def _roll_flex_roll(model: pin.Model, jids: list[int]) -> list[tuple[int, int, int]]:

@@ -8,9 +8,9 @@ between two sub-steps each robot sphere is checked SWEPT, as the capsule from it
 sub-step to its centre at the next. A wall thinner than a segment cannot be jumped.
 
 The distances to the scene come from coal (exact GJK/EPA on the true primitives: box, cylinder,
-sphere), independently of the numpy code in :mod:`blind_cli.collision` that the planner uses.
-Far pairs are culled first with exact bounds in numpy, so coal is called only on the pairs that
-can hold a segment's minimum. Self-collision is sphere against sphere, in closed form.
+sphere), independently of the distances the planner uses (:mod:`blind_cli.validity`).
+Far pairs are culled first with exact bounds (compiled point distances to the primitives), so coal
+is called only on the pairs that can hold a segment's minimum. Self-collision is sphere against sphere, in closed form.
 
 This class is part of the public plugin API: third-party critics (e.g. ``blind-noisy-critic``)
 build on :class:`Oracle`, :class:`Oracle.Options`, :meth:`Oracle.review` and
@@ -19,14 +19,16 @@ build on :class:`Oracle`, :class:`Oracle.Options`, :meth:`Oracle.review` and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import coal
 import numpy as np
+from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
 from blind_cli import validity
-from blind_cli.collision import point_signed_distance
+from blind_cli.collision import Primitives, primitive_sd
 from blind_cli.contracts import Critique, Guidance, Problem
 from blind_cli.errors import BlindError
 from blind_cli.substeps import substeps
@@ -110,6 +112,28 @@ def _frames_along(u: np.ndarray) -> np.ndarray:
     return np.stack([x, np.cross(u, x), u], axis=2)
 
 
+@njit(cache=True)
+def _bounds(C, first, seg, radii, T, kind, R, t, size):
+    """The cull's bounds (compiled): per segment the smallest upper bound U_t = min d_p(c0) − r,
+    and per interval, sphere and obstacle the lower bound d_p(mid) − |c1 − c0|/2 − r, (M, S, O)."""
+    M, S, n_obstacles = len(first), C.shape[1], len(kind)
+    best = np.full(T, np.inf)
+    lower = np.empty((M, S, n_obstacles))
+    for i in range(M):
+        a = first[i]
+        for s in range(S):
+            x0, y0, z0 = C[a, s, 0], C[a, s, 1], C[a, s, 2]
+            x1, y1, z1 = C[a + 1, s, 0], C[a + 1, s, 1], C[a + 1, s, 2]
+            half = 0.5 * math.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2 + (z1 - z0) ** 2)
+            for o in range(n_obstacles):
+                upper = primitive_sd(kind, R, t, size, o, x0, y0, z0) - radii[s]  # c1 is the next interval's c0
+                if upper < best[seg[i]]:
+                    best[seg[i]] = upper
+                mid = primitive_sd(kind, R, t, size, o, 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1))
+                lower[i, s, o] = mid - half - radii[s]
+    return best, lower
+
+
 def swept_scene_clearance(sub: Subdivision, radii: np.ndarray, obstacles) -> np.ndarray:
     """Per segment, the smallest signed distance between a swept robot sphere and a true obstacle.
 
@@ -122,15 +146,10 @@ def swept_scene_clearance(sub: Subdivision, radii: np.ndarray, obstacles) -> np.
     T = len(sub.counts)
     if not obstacles:
         return np.full(T, np.inf)
-    c0, c1 = sub.centers[sub.first], sub.centers[sub.first + 1]  # (M, S, 3)
-    mid, half = 0.5 * (c0 + c1), 0.5 * np.linalg.norm(c1 - c0, axis=2)  # (M,S,3), (M,S)
-    r = radii[None, :, None]
-    upper = point_signed_distance(c0, obstacles) - r  # (M, S, O); c1 is the next interval's c0
-    lower = point_signed_distance(mid, obstacles) - half[..., None] - r
     seg = sub.segment[sub.first]
-    best = np.full(T, np.inf)
-    np.minimum.at(best, seg, upper.min(axis=(1, 2)))
+    best, lower = _bounds(sub.centers, sub.first, seg, radii, T, *Primitives.of(obstacles).args())
     m, s, o = np.nonzero(lower <= best[seg][:, None, None] + 1e-9)
+    c0, c1 = sub.centers[sub.first], sub.centers[sub.first + 1]  # (M, S, 3)
 
     shapes = [obstacle_geometry(ob) for ob in obstacles]
     a, b = c0[m, s], c1[m, s]

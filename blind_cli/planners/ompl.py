@@ -16,8 +16,11 @@ not expose a planner's or a state sampler's own generator. What is guaranteed:
 
 * the first plan of a process is seeded with its ``seed``: the same inputs give the same path;
 * every later plan of that process is deterministic given the sequence of plans before it;
-* :func:`blind_cli.demos.build_roadmap` plans each demonstration in a fresh worker process, so
-  each demo depends only on its own seed, whatever the number of workers;
+* a plan asked to ``reseed`` re-seeds that generator first (:func:`reseed_ompl`; OMPL re-seeds it
+  even after draws, it only logs that generators made before keep theirs, and every OMPL object
+  of a solve is made afresh), so it depends on its own seed alone: the demonstrations of
+  :func:`blind_cli.demos.build_roadmap` are planned so, whatever the worker, the number of
+  workers or the demos a worker planned before;
 * a plan that reaches its timeout is not reproducible (the wall clock decides where it stops),
   and neither are the optimising planners that use their whole time budget (RRTstar, BITstar...);
 * a plan bounded by work instead (``max_checks``: validity checks, configurations and motions,
@@ -82,6 +85,18 @@ def seed_ompl(seed: int) -> bool:
     ou.RNG.setSeed(int(seed) % (2**31 - 2) + 1)  # OMPL rejects 0
     _process_seed = int(seed)
     return True
+
+
+def reseed_ompl(seed: int) -> None:
+    """Re-seed OMPL's process-wide seed generator: every generator OMPL makes after this (each new
+    planner's, sampler's and simplifier's) draws its seed from it in order, so a solve set up
+    afresh after the call depends on ``seed`` alone, not on what the process planned before. OMPL
+    logs an error when seeds were drawn before (its own generators made earlier are not re-seeded;
+    ours are never reused), silenced here."""
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    if not seed_ompl(seed):  # the process's first seed goes through seed_ompl, so it will not seed again
+        ou.RNG.setSeed(int(seed) % (2**31 - 2) + 1)  # OMPL rejects 0
+    ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
 
 def planner_class(name: str):
@@ -194,6 +209,7 @@ def solve_joint_path(
     segment_valid: Callable | None = None,
     attempts: int = 3,
     max_checks: int | None = None,
+    reseed: bool = False,
 ) -> JointPlan:
     """Plan start → goal in the box [lower, upper] with an OMPL geometric planner.
 
@@ -203,6 +219,8 @@ def solve_joint_path(
     many validity checks (configurations and motions; not for :data:`THREADED_PLANNERS`, which
     keep the wall clock alone) — simplify, resample to ``n_waypoints``, re-check; a re-check
     failure starts a new attempt, a solve that stops without a path ends the call (``timeout``).
+    ``reseed``: OMPL's generator is seeded with ``seed`` even if the process planned before
+    (:func:`reseed_ompl`), so the plan depends on its seed alone; else only a process's first plan is.
     """
     t_call = time.perf_counter()
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
@@ -217,7 +235,7 @@ def solve_joint_path(
     if result.status != "timeout":
         result.seconds = time.perf_counter() - t_call
         return result
-    seed_ompl(seed)
+    reseed_ompl(seed) if reseed else seed_ompl(seed)
 
     space = ob.RealVectorStateSpace(d)
     bounds = ob.RealVectorBounds(d)
@@ -392,6 +410,7 @@ def plan_on_sensed_map(
     timeout: float = 2.0,
     seed: int = 0,
     max_checks: int | None = None,
+    reseed: bool = False,
 ) -> JointPlan:
     """:func:`solve_joint_path` for a planning problem: its robot's limits, the sensed map's validity."""
     robot = problem.robot
@@ -408,6 +427,7 @@ def plan_on_sensed_map(
         validity.joint_step,
         validity.segment_valid,
         max_checks=max_checks,
+        reseed=reseed,
     )
 
 

@@ -78,7 +78,7 @@ from blind_cli.planners.ompl import (
     plan_on_sensed_map,
     planner_class,
     recheck,
-    seed_ompl,
+    reseed_ompl,
     simplify,
     subdivide,
 )
@@ -363,18 +363,6 @@ class _Space:
     @property
     def charts(self) -> int:
         return int(self.css.getChartCount()) if self.kind != "projected" else 0
-
-
-def reseed_ompl(seed: int) -> None:
-    """Re-seed OMPL's process-wide seed generator: every generator OMPL makes after this (each new
-    planner's, sampler's and simplifier's) draws its seed from it in order, so a solve set up
-    afresh after the call depends on ``seed`` alone, not on what the process planned before. OMPL
-    logs an error when seeds were drawn before (its own generators made earlier are not re-seeded;
-    ours are never reused), silenced here."""
-    ou.setLogLevel(ou.LogLevel.LOG_NONE)
-    if not seed_ompl(seed):  # the process's first seed goes through seed_ompl, so it will not seed again
-        ou.RNG.setSeed(int(seed) % (2**31 - 2) + 1)  # OMPL rejects 0
-    ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
 
 def work_termination(done, limit: int, wall: float = math.inf):

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import octomap
+from numba import njit
 from scipy.spatial.transform import Rotation
 
 from blind_cli import resources
@@ -333,10 +334,30 @@ def fused_cells(clouds, resolution: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _tree_cells(tree, resolution: float) -> tuple[np.ndarray, np.ndarray]:
-    """Integer indices of an OctoMap's occupied and free finest-resolution cells."""
-    occ, free = tree.extractPointCloud()
-    to_index = lambda c: np.round(np.asarray(c, dtype=float).reshape(-1, 3) / resolution - 0.5).astype(np.int64)
-    return to_index(occ), to_index(free)
+    """Integer indices of an OctoMap's occupied and free finest-resolution cells.
+
+    The cells ``extractPointCloud`` lists, in its order (leaf by leaf, a pruned leaf's cells in C
+    order), without its numpy work per leaf (~20 µs each: most of a problem's sensing time).
+    """
+    rows = [
+        (leaf.getX(), leaf.getY(), leaf.getZ(), leaf.getSize(), tree.isNodeOccupied(leaf))
+        for leaf in tree.begin_leafs()
+    ]
+    if not rows:
+        return np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3), dtype=np.int64)
+    table = np.array(rows, dtype=float)
+    width = np.maximum(1, np.round(table[:, 3] / resolution)).astype(np.int64)  # cells along each side of a leaf
+    corner = np.round((table[:, :3] - (width[:, None] / 2 - 0.5) * resolution) / resolution - 0.5).astype(np.int64)
+    occupied = table[:, 4].astype(bool)
+    return _leaf_cells(corner[occupied], width[occupied]), _leaf_cells(corner[~occupied], width[~occupied])
+
+
+def _leaf_cells(corner: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """The cells of leaves (their lowest cell, cells per side), leaf by leaf, each leaf's in C order."""
+    if np.all(width == 1):
+        return corner
+    offsets = {int(n): np.argwhere(np.ones((n, n, n), dtype=bool)) for n in np.unique(width)}
+    return np.repeat(corner, width**3, axis=0) + np.concatenate([offsets[int(n)] for n in width])
 
 
 def merge_voxels(cells: np.ndarray, resolution: float) -> Boxes:
@@ -354,28 +375,41 @@ def merge_voxels(cells: np.ndarray, resolution: float) -> Boxes:
     occ[tuple((cells - lo).T)] = True
     best = None
     for order in permutations(range(3)):
-        grid = np.transpose(occ, order).copy()
-        found = []
-        for first in np.flatnonzero(grid):  # the first remaining cell: a cell once cleared stays cleared
-            if not grid.flat[first]:
-                continue
-            i, j, k = np.unravel_index(first, grid.shape)
-            run = grid[i:, j, k]
-            i1 = i + (np.argmin(run) if not run.all() else len(run))
-            rows = grid[i:i1, j:, k].all(axis=0)
-            j1 = j + (np.argmin(rows) if not rows.all() else len(rows))
-            slabs = grid[i:i1, j:j1, k:].all(axis=(0, 1))
-            k1 = k + (np.argmin(slabs) if not slabs.all() else len(slabs))
-            grid[i:i1, j:j1, k:k1] = False
-            box = np.array([[i, j, k], [i1, j1, k1]])
-            inverse = np.argsort(order)
-            found.append(box[:, inverse])
-            if best is not None and len(found) >= len(best):
-                break
+        found = _greedy_boxes(np.transpose(occ, order).copy(), 1 << 62 if best is None else len(best))
         if best is None or len(found) < len(best):
-            best = found
-    corners = (np.array(best) + lo) * resolution  # (M,2,3)
+            best = found[:, :, np.argsort(order)]
+    corners = (best + lo) * resolution  # (M,2,3)
     return Boxes.aabb(corners[:, 0], corners[:, 1])
+
+
+@njit(cache=True)
+def _greedy_boxes(grid, limit):
+    """merge_voxels' greedy cover of one axis order (compiled): boxes (M, 2, 3) as [lower, upper)
+    cell corners, stopped once ``limit`` boxes were found (another order already needs no more)."""
+    nx, ny, nz = grid.shape
+    out = np.empty((min(limit, nx * ny * nz), 2, 3), dtype=np.int64)
+    m = 0
+    for i in range(nx):  # the first remaining cell in C order: a cell once cleared stays cleared
+        for j in range(ny):
+            for k in range(nz):
+                if not grid[i, j, k]:
+                    continue
+                i1 = i
+                while i1 < nx and grid[i1, j, k]:
+                    i1 += 1
+                j1 = j
+                while j1 < ny and grid[i:i1, j1, k].all():
+                    j1 += 1
+                k1 = k
+                while k1 < nz and grid[i:i1, j:j1, k1].all():
+                    k1 += 1
+                grid[i:i1, j:j1, k:k1] = False
+                out[m, 0, 0], out[m, 0, 1], out[m, 0, 2] = i, j, k
+                out[m, 1, 0], out[m, 1, 1], out[m, 1, 2] = i1, j1, k1
+                m += 1
+                if m >= limit:
+                    return out[:m]
+    return out[:m]
 
 
 def _rotation_about(frame: np.ndarray, axis: int, angle: float) -> np.ndarray:
