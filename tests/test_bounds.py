@@ -153,6 +153,8 @@ if what == "rays":  # 640 x 480 rays against three sensed boxes
     boxes = [Obstacle(o.name, o.type, o.size, o.pose, True) for o in p.scene.obstacles if o.type == "box"][:3]
     sensor = sc.sensor.model_copy(update={"width": 640, "height": 480})
     camera = scan_poses(robot, p.start, sc.sensor)[0]
+    # compiled kernels are compiled (fresh cache) or loaded before the measurement: not the rays' memory
+    depth_readings(sc.sensor.model_copy(update={"width": 4, "height": 3}), camera, boxes)
     before = now()
     depth_readings(sensor, camera, boxes)
     print(peak() - before, resources.ray_cast_bytes(640 * 480, 3))
@@ -161,6 +163,7 @@ else:  # the OctoMap of a 5 mm map
     poses = scan_poses(robot, p.start, fine.sensor)
     readings = [depth_readings(fine.sensor, q, p.scene.sensed) for q in poses]
     cells = sum(float(np.sum(np.linalg.norm(r - q[:3, 3], axis=1))) / 0.005 + len(r) for r, q in zip(readings, poses))
+    sense(sc, poses, p.scene)  # the compiled kernels, compiled or loaded, first
     before = now()
     m = sense(fine, poses, p.scene)
     print(peak() - before, resources.octree_bytes(cells) + 3 * m.grid.size)

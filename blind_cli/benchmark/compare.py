@@ -78,7 +78,10 @@ def pool(directories: Iterable[Path]) -> Pool:
     out = Pool([str(d) for d in directories])
     for directory in directories:
         with ResultsStore.open(directory) as store:
-            episodes = select(store).episodes
+            selection = select(store)
+        episodes = selection.episodes
+        for method in selection.methods:  # the run's order, not the order its episodes finished in
+            out.outcomes.setdefault(method, {})
         for e in episodes:
             out.outcomes.setdefault(e["method"], {})
             out.errors[e["method"]] = out.errors.get(e["method"], 0) + (e["error"] is not None)
