@@ -146,15 +146,22 @@ sc = load_scenario(resolve_scenario("fetch_box"))
 robot = load_robot(sc)
 p = sample_problem(sc, robot, 0)
 what = sys.argv[1]
-peak = lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+status = lambda key: int(next(l for l in open("/proc/self/status") if l.startswith(key)).split()[1]) * 1024
+# the peak is this process's own high-water mark (VmHWM), reset just before the measured call: not
+# ru_maxrss, which a child started by vfork inherits from its parent (pytest's whole RSS), and not
+# numba compiling or loading the kernels (done by a small call first)
+peak = lambda: status("VmHWM")
 # from the resident size now (not the peak so far: memory freed after the imports is reused)
-now = lambda: int(next(l for l in open("/proc/self/status") if l.startswith("VmRSS")).split()[1]) * 1024
+now = lambda: status("VmRSS")
+def reset_peak():
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
 if what == "rays":  # 640 x 480 rays against three sensed boxes
     boxes = [Obstacle(o.name, o.type, o.size, o.pose, True) for o in p.scene.obstacles if o.type == "box"][:3]
     sensor = sc.sensor.model_copy(update={"width": 640, "height": 480})
     camera = scan_poses(robot, p.start, sc.sensor)[0]
-    # compiled kernels are compiled (fresh cache) or loaded before the measurement: not the rays' memory
-    depth_readings(sc.sensor.model_copy(update={"width": 4, "height": 3}), camera, boxes)
+    depth_readings(sc.sensor.model_copy(update={"width": 4, "height": 3}), camera, boxes)  # kernels loaded
+    reset_peak()
     before = now()
     depth_readings(sensor, camera, boxes)
     print(peak() - before, resources.ray_cast_bytes(640 * 480, 3))
@@ -163,7 +170,8 @@ else:  # the OctoMap of a 5 mm map
     poses = scan_poses(robot, p.start, fine.sensor)
     readings = [depth_readings(fine.sensor, q, p.scene.sensed) for q in poses]
     cells = sum(float(np.sum(np.linalg.norm(r - q[:3, 3], axis=1))) / 0.005 + len(r) for r, q in zip(readings, poses))
-    sense(sc, poses, p.scene)  # the compiled kernels, compiled or loaded, first
+    sense(sc, poses, p.scene)  # the kernels loaded first
+    reset_peak()
     before = now()
     m = sense(fine, poses, p.scene)
     print(peak() - before, resources.octree_bytes(cells) + 3 * m.grid.size)
