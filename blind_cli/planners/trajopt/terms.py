@@ -124,6 +124,16 @@ def _sphere_jacobians_into(Q, C, parents, PR, Pp, axis, prismatic, q_index, sphe
                 j = parents[j]
 
 
+@dataclass(frozen=True)
+class SubSteps:
+    """How finely the swept terms cut each segment (:class:`Chain`): no joint moves more than
+    ``joint_step`` (rad) and no sphere centre more than ``point_step`` (m) between sub-steps;
+    both infinite: one capsule per segment, TrajOpt's own continuous collision."""
+
+    joint_step: float = np.inf
+    point_step: float = np.inf
+
+
 class Point:
     """One trajectory X (T+1,d) under evaluation, and what several terms need at it, computed once."""
 
@@ -149,9 +159,9 @@ class Point:
 
         return self.memo("spheres", compute)
 
-    def chain(self, joint_step: float, point_step: float) -> Chain:
-        """The trajectory's segments cut into sub-steps (:class:`Chain`), shared by the swept terms."""
-        return self.memo(("chain", joint_step, point_step), lambda: Chain(self, joint_step, point_step))
+    def chain(self, steps: SubSteps) -> Chain:
+        """The trajectory's segments cut into ``steps`` (:class:`Chain`), shared by the swept terms."""
+        return self.memo(("chain", steps), lambda: Chain(self, steps.joint_step, steps.point_step))
 
     def end_effector(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """End-effector poses (K,4,4) and Jacobians (K,6,d) [v; ω] (world-aligned) at waypoints t."""
@@ -522,15 +532,14 @@ class SweptBoxCollision(SphereBoxTerm):
         T: int,
         d: int,
         coeff: float = 1.0,
-        joint_step: float = np.inf,
-        point_step: float = np.inf,
+        steps: SubSteps = SubSteps(),
     ):
         super().__init__(shared, T, d, coeff)
-        self.joint_step, self.point_step = float(joint_step), float(point_step)
+        self.steps = steps
 
     def box_rows(self, point: Point) -> Rows:
         ds, near, radii = self.shared.safe_distance, self.shared.near, self.shared.radii
-        chain = point.chain(self.joint_step, self.point_step)
+        chain = point.chain(self.steps)
         C, T = chain.centers, self.T
         sd = self.shared.signed_distances(point)[0]  # (T+1,S,B) at the waypoints
         # sd is 1-Lipschitz: only the (segment, sphere, box) whose bound is within the check
@@ -665,16 +674,15 @@ class SweptSelfCollision(SelfCollision):
         T: int,
         d: int,
         coeff: float = 1.0,
-        joint_step: float = np.inf,
-        point_step: float = np.inf,
+        steps: SubSteps = SubSteps(),
     ):
         super().__init__(pairs, radii, threshold, check_distance, T, d, coeff)
-        self.joint_step, self.point_step = float(joint_step), float(point_step)
+        self.steps = steps
 
     def rows(self, point: Point) -> Rows:
         if not len(self.pairs):
             return Rows.empty(self.d)
-        chain = point.chain(self.joint_step, self.point_step)
+        chain = point.chain(self.steps)
         C, first = chain.centers, chain.first
         pi, pj = self.pairs[:, 0], self.pairs[:, 1]
         Cw = point.spheres()[0]
@@ -802,16 +810,15 @@ class SweptGuidanceTube(GuidanceTube):
         d: int,
         radius: float,
         coeff: float = 1.0,
-        joint_step: float = np.inf,
-        point_step: float = np.inf,
+        steps: SubSteps = SubSteps(),
     ):
         self.tau = np.asarray(timesteps, dtype=int)
         self.positions = np.asarray(positions, dtype=float)
         self.d, self.radius, self.coeff = d, float(radius), float(coeff)
-        self.joint_step, self.point_step = float(joint_step), float(point_step)
+        self.steps = steps
 
     def rows(self, point: Point) -> Rows:
-        chain = point.chain(self.joint_step, self.point_step)
+        chain = point.chain(self.steps)
         k = np.searchsorted(self.tau, chain.segment, side="right") - 1  # the guidance edge of each point
         a, b = self.positions[k], self.positions[k + 1]
         robot = point.robot
@@ -881,17 +888,17 @@ def eq1_terms(
     radii = np.asarray(robot.sphere_radii, dtype=float)
     ds = float(problem.safe_distance)
     shared = SphereBoxes(problem.sensed.boxes, radii, ds, ds + float(options.check_distance), options.end_ramp)
-    steps = (options.swept_joint_step, options.swept_point_step)
+    steps = SubSteps(float(options.swept_joint_step), float(options.swept_point_step))
     terms: list[Term] = [BoxCollision(shared, T, d, options.collision_coeff)]
     if options.swept:
-        terms.append(SweptBoxCollision(shared, T, d, options.collision_coeff, *steps))
+        terms.append(SweptBoxCollision(shared, T, d, options.collision_coeff, steps))
     pairs = np.asarray(robot.self_pairs, dtype=int).reshape(-1, 2)
     # a pair already closer at the start or goal cannot be asked to be farther next to it
     ends = robot.self_distances(np.stack([problem.start, problem.goal])) if len(pairs) else np.zeros((2, 0))
     threshold = np.minimum(float(options.self_safe_distance), ends.min(axis=0))
     self_args = (pairs, radii, threshold, options.check_distance, T, d, options.collision_coeff)
     terms.append(
-        SweptSelfCollision(*self_args, *steps) if options.swept and options.swept_self else SelfCollision(*self_args)
+        SweptSelfCollision(*self_args, steps) if options.swept and options.swept_self else SelfCollision(*self_args)
     )
     if guidance is not None:
         tau = np.asarray(guidance.timesteps, dtype=int)
@@ -906,7 +913,7 @@ def eq1_terms(
             positions = np.asarray(guidance.poses, dtype=float)[:, :3, 3]
             if options.guidance_tube_swept:
                 terms.append(
-                    SweptGuidanceTube(all_tau, positions, T, d, options.guidance_tube, options.pose_coeff, *steps)
+                    SweptGuidanceTube(all_tau, positions, T, d, options.guidance_tube, options.pose_coeff, steps)
                 )
             else:
                 terms.append(GuidanceTube(all_tau, positions, T, d, options.guidance_tube, options.pose_coeff))
