@@ -211,6 +211,33 @@ def motion_pieces(q0, q1, joint_step, bend):
 
 
 @njit(cache=True)
+def bisection_order(n):
+    """The indices 0..n in the order a motion's sub-steps are checked: n (the end the planner is
+    heading for), then the midpoints of ever finer halvings, breadth first (a van der Corput
+    sequence, as OMPL's DiscreteMotionValidator orders its states), and 0 (the start, valid as a
+    rule) last. A motion that collides over a stretch fails after a few checks instead of after
+    walking to it from the start; every index comes once, so the verdict is the same."""
+    out = np.empty(n + 1, dtype=np.int64)
+    lo, hi = np.empty(n + 1, dtype=np.int64), np.empty(n + 1, dtype=np.int64)
+    out[0], m, head, tail = n, 1, 0, 0
+    if n >= 2:
+        lo[0], hi[0], tail = 0, n, 1
+    while head < tail:  # a queue of intervals (lo, hi), ends ordered, each with a midpoint to order
+        a, b = lo[head], hi[head]
+        head += 1
+        mid = (a + b) // 2
+        out[m] = mid
+        m += 1
+        for u, v in ((a, mid), (mid, b)):
+            if v - u >= 2:  # each queued interval orders one index, so the queue holds at most n
+                lo[tail], hi[tail] = u, v
+                tail += 1
+    if n > 0:
+        out[m] = 0
+    return out
+
+
+@njit(cache=True)
 def motion_ok(
     q0,
     q1,
@@ -240,27 +267,28 @@ def motion_ok(
     self_margin,
 ):
     """The straight motion q0 → q1, both ends included: every sub-step valid, every chord between
-    consecutive sub-steps swept clear (module docstring)."""
+    consecutive sub-steps swept clear (module docstring). The sub-steps are checked in
+    :func:`bisection_order`, then the chords in the same order; the first failure ends the check."""
     n = motion_pieces(q0, q1, joint_step, bend)
     oR, op = np.empty(PR.shape), np.empty(Pp.shape)
     S, nb = len(radii), len(body_start) - 1
-    C0, C1 = np.empty((S, 3)), np.empty((S, 3))
-    ball0, ball1 = np.empty((nb, 4)), np.empty((nb, 4))
+    C = np.empty((n + 1, S, 3))
+    ball = np.empty((n + 1, nb, 4))
     a, e, d = np.empty(3), np.empty(3), np.empty(3)
     q = np.empty(len(q0))
     step = 1.0 / n  # as numpy.linspace(0, 1, n + 1): k · (1/n), the last one exactly 1
-    for k in range(n + 1):
+    for k in bisection_order(n):
         f = k * step if k < n else 1.0
         for j in range(len(q0)):
             q[j] = q0[j] + f * (q1[j] - q0[j])
-        sphere_centers_into(q, parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, oR, op, C1)
+        sphere_centers_into(q, parents, PR, Pp, axis, prismatic, q_index, sphere_joint, sphere_local, oR, op, C[k])
         if not configuration_ok(
-            C1,
+            C[k],
             radii,
             order,
             body_start,
             body_r,
-            ball1,
+            ball[k],
             bc,
             bR,
             bh,
@@ -274,14 +302,12 @@ def motion_ok(
             a,
         ):
             return False
-        if (
-            k > 0
-            and len(bc)
-            and not swept_ok(C0, C1, radii, order, body_start, ball0, ball1, bc, bR, bh, brad, margin, a, e, d)
-        ):
-            return False
-        C0, C1 = C1, C0
-        ball0, ball1 = ball1, ball0
+    if len(bc):
+        for k in bisection_order(n - 1):  # chord k: sub-step k → k + 1
+            if not swept_ok(
+                C[k], C[k + 1], radii, order, body_start, ball[k], ball[k + 1], bc, bR, bh, brad, margin, a, e, d
+            ):
+                return False
     return True
 
 

@@ -10,7 +10,7 @@ import pytest
 from blind_cli import collision
 from blind_cli.box_distance import box_sd_values, segment_box_sd
 from blind_cli.planners.ompl import ARC_TOLERANCE, BEND, SensedValidity
-from blind_cli.validity import CompiledValidity
+from blind_cli.validity import CompiledValidity, bisection_order
 
 
 def pinocchio_centers(robot, Q) -> np.ndarray:
@@ -109,25 +109,35 @@ def test_configuration_verdicts_equal_the_numpy_check(robot, sensed, kind):
 
 
 @pytest.mark.parametrize("kind", ["sensed", "rotated"])
-def test_motion_verdicts_equal_the_numpy_swept_check(robot, sensed, kind):
-    rng = np.random.default_rng(6)
+@pytest.mark.parametrize(
+    "seed, n, scale, valid", [(6, 150, 0.3, (0.2, 0.95)), (9, 60, 1.0, (0.1, 0.9))], ids=["short", "long"]
+)
+def test_motion_verdicts_equal_the_numpy_swept_check(robot, sensed, kind, seed, n, scale, valid):
+    """Random motions from valid starts, short and long (tens to hundreds of sub-steps, colliding
+    anywhere along them): the compiled check, sub-steps in bisection order, gives the verdict of
+    the dense numpy walk from the start."""
+    rng = np.random.default_rng(seed)
     boxes = sensed.sensed.boxes if kind == "sensed" else rotated_boxes(rng)
     validity = SensedValidity(robot, boxes, 0.0, 0.02)
     starts = np.clip(sensed.start + rng.normal(scale=0.4, size=(2000, robot.dof)), robot.lower, robot.upper)
-    starts = starts[validity.configurations_valid(starts)][:150]
-    ends = np.clip(starts + rng.normal(scale=0.3, size=starts.shape), robot.lower, robot.upper)
+    starts = starts[validity.configurations_valid(starts)][:n]
+    ends = np.clip(starts + rng.normal(scale=scale, size=starts.shape), robot.lower, robot.upper)
     got = [validity.segment_valid(a, b) for a, b in zip(starts, ends)]
     expected = [reference_motion_valid(robot, a, b, boxes, validity.margin) for a, b in zip(starts, ends)]
     assert got == expected
-    assert 0.2 < np.mean(expected) < 0.95
+    assert valid[0] < np.mean(expected) < valid[1]
 
 
-def test_a_thin_wall_between_two_sub_steps_is_caught(robot):
-    """Both ends clear, the chord through a 1 mm wall is not: the swept check (one sub-step)."""
+@pytest.mark.parametrize("pieces", [1, 4, 7])
+def test_a_thin_wall_between_two_sub_steps_is_caught(robot, pieces):
+    """Every sub-step clear, the chord through a 1 mm wall between two of them is not: the swept
+    check (the middle chord of a motion cut into ``pieces``, the chords checked in bisection order)."""
     q0 = np.array([0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     q1 = q0.copy()
-    q1[1] = 0.3  # shoulder pan: the gripper sweeps ~25 cm sideways
-    c0, c1 = robot.sphere_centers(np.array([q0, q1]))
+    q1[1] = 0.3 * pieces  # shoulder pan: the gripper sweeps ~25 cm sideways per sub-step
+    Q = q0 + np.linspace(0.0, 1.0, pieces + 1)[:, None] * (q1 - q0)
+    k = pieces // 2  # the chord k -> k + 1
+    c0, c1 = robot.sphere_centers(Q[[k, k + 1]])
     tip = np.argmax(np.linalg.norm(c1 - c0, axis=1))
     x = (c1[tip] - c0[tip]) / np.linalg.norm(c1[tip] - c0[tip])
     y = np.cross(x, [0.0, 0.0, 1.0])
@@ -135,11 +145,22 @@ def test_a_thin_wall_between_two_sub_steps_is_caught(robot):
     wall = collision.Boxes(
         ((c0[tip] + c1[tip]) / 2)[None], np.stack([x, y, np.cross(x, y)], axis=1)[None], np.array([[5e-4, 0.03, 0.03]])
     )
-    assert reference_valid(robot, np.array([q0, q1]), wall, 0.0).all()
-    assert not reference_motion_valid(robot, q0, q1, wall, 0.0, joint_step=1.0, bend=10.0)
-    compiled = CompiledValidity(robot, wall, 0.0, joint_step=1.0, bend=10.0)
-    assert compiled.is_valid(q0) and compiled.is_valid(q1)
+    step = 0.3 + 1e-9  # one sub-step per 0.3 rad of the pan joint
+    assert reference_valid(robot, Q, wall, 0.0).all()
+    assert not reference_motion_valid(robot, q0, q1, wall, 0.0, joint_step=step, bend=10.0)
+    compiled = CompiledValidity(robot, wall, 0.0, joint_step=step, bend=10.0)
+    assert all(compiled.is_valid(q) for q in Q)
     assert not compiled.motion_valid(q0, q1)
+    assert compiled.motion_valid(q0, Q[k]) and compiled.motion_valid(Q[k + 1], q1)  # the wall's chord alone
+
+
+def test_bisection_order_visits_every_sub_step_once_the_end_first():
+    assert list(bisection_order(8)) == [8, 4, 2, 6, 1, 3, 5, 7, 0]
+    assert list(bisection_order(1)) == [1, 0] and list(bisection_order(0)) == [0]
+    for n in range(2, 300):
+        order = bisection_order(n)
+        assert sorted(order) == list(range(n + 1)) and order[0] == n and order[-1] == 0
+        assert order[1] == n // 2
 
 
 def test_segment_distance_is_the_minimum_along_the_segment():
