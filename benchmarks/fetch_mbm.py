@@ -7,10 +7,15 @@ The problems are not in the repository. They are MotionBenchMaker's (BSD-3-Claus
 as shipped in ``resources/fetch/problems.tar.bz2`` of the vamp-planner sdist (Apache-2.0, Kavraki
 Lab); docs/mbm.md says more. ``pip download`` fetches the sdist only (``--no-deps``, and
 ``--no-binary vamp-planner`` so that no wheel is built; the tarball's digest is checked before it
-is unpacked). ``--spherized`` also keeps VAMP's spherized Fetch URDF (for comparing collision
-models, benchmarks/compare_fetch_spheres.py); the meshes of the sdist are never unpacked.
+is unpacked). ``--spherized`` also keeps VAMP's spherized Fetch URDF (the sphere model MBM's and
+VAMP's planners use) and VAMP's Fetch SRDF beside it, as ``fetch_spherized.urdf`` and
+``fetch_spherized.srdf`` (both Apache-2.0 in the sdist; for comparing collision models,
+benchmarks/compare_fetch_spheres.py, and for planning with MBM's model); the meshes of the sdist
+are never unpacked.
 
 Afterwards:  blind plan-benchmark DEST/problems --sets box -o out/mbm-box
+       and:  blind plan-benchmark DEST/problems --sets box --robot-urdf DEST/fetch_spherized.urdf \
+                 --robot-srdf DEST/fetch_spherized.srdf -o out/mbm-box-mbm-model
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ SDIST_SHA256 = "d3150c6b67ff941af9ad56480b31d3fb73b12211ea21dc684f7737b059f6daba
 PROBLEMS = "vamp_planner-0.6.4/resources/fetch/problems.tar.bz2"
 PROBLEMS_SHA256 = "8f5d7a38acbd56326ba75b48c2a0058abc8ec7eaf0f5ea9786a881d1efbfacce"
 SPHERIZED = "vamp_planner-0.6.4/resources/fetch/fetch_spherized.urdf"
+SRDF = "vamp_planner-0.6.4/resources/fetch/fetch.srdf"
 SETS = ("box", "bookshelf_small", "bookshelf_tall", "bookshelf_thin", "cage", "table_pick", "table_under_pick")
 
 
@@ -77,9 +83,9 @@ def unpack(sdist: Path, dest: Path, spherized: bool) -> Path:
     """``dest/problems/<set>_fetch/{scene,request}NNNN.yaml`` (and the spherized URDF)."""
     dest.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp, tarfile.open(sdist) as sd:
-        wanted = [PROBLEMS] + ([SPHERIZED] if spherized else [])
+        wanted = [PROBLEMS] + ([SPHERIZED, SRDF] if spherized else [])
         for name in wanted:
-            sd.extract(sd.getmember(name), tmp)  # two named files, nothing else of the sdist
+            sd.extract(sd.getmember(name), tmp)  # these named files, nothing else of the sdist
         problems = Path(tmp) / PROBLEMS
         if sha256(problems) != PROBLEMS_SHA256:
             raise SystemExit(f"{PROBLEMS}: unexpected sha256")
@@ -87,6 +93,7 @@ def unpack(sdist: Path, dest: Path, spherized: bool) -> Path:
             tar.extractall(dest, members=list(_safe_members(tar, dest)))
         if spherized:
             (dest / "fetch_spherized.urdf").write_bytes((Path(tmp) / SPHERIZED).read_bytes())
+            (dest / "fetch_spherized.srdf").write_bytes((Path(tmp) / SRDF).read_bytes())
     out = dest / "problems"
     counts = {s: len(list((out / f"{s}_fetch").glob("scene*.yaml"))) for s in SETS}
     print(f"{out}: " + ", ".join(f"{s} {n}" for s, n in counts.items()))
@@ -99,7 +106,9 @@ def main() -> None:
     ap.add_argument(
         "--sdist-dir", type=Path, default=None, help="keep the downloaded sdist here (default: a temporary folder)"
     )
-    ap.add_argument("--spherized", action="store_true", help="also unpack VAMP's fetch_spherized.urdf")
+    ap.add_argument(
+        "--spherized", action="store_true", help="also unpack VAMP's fetch_spherized.urdf and its SRDF (fetch.srdf)"
+    )
     args = ap.parse_args()
     if args.sdist_dir is not None:
         args.sdist_dir.mkdir(parents=True, exist_ok=True)

@@ -181,7 +181,8 @@ def disabled_pairs(srdf_root: ET.Element | None) -> set[frozenset[str]]:
     }
 
 
-def _moving_joints(urdf_root: ET.Element) -> list[ET.Element]:
+def moving_joints(urdf_root: ET.Element) -> list[ET.Element]:
+    """The URDF's joints that move (not fixed, floating or planar)."""
     return [j for j in urdf_root.findall("joint") if j.get("type") not in ("fixed", "floating", "planar")]
 
 
@@ -224,7 +225,7 @@ def group_joints(
             sub, sub_tip = group_joints(srdf_root, urdf_root, attr(item, "name", where), where, (*_seen, group))
             names += sub
             tip = tip or sub_tip
-    moving = [attr(j, "name") for j in _moving_joints(urdf_root)]
+    moving = [attr(j, "name") for j in moving_joints(urdf_root)]
     return [j for j in moving if j in set(names)], tip
 
 

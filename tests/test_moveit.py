@@ -314,6 +314,8 @@ def test_plan_benchmark_bad_options_are_one_line(problems, tmp_path):
         ["--set", "trajopt.bogus=1"],
         ["--set", "ompl.timeout=-1"],
         ["--sets", "kitchen"],
+        ["--robot-urdf", str(tmp_path / "none.urdf")],
+        ["--robot-srdf", str(MBM / "README.md")],  # without --robot-urdf
     ):
         proc = blind("plan-benchmark", str(problems), "-o", str(tmp_path / "x"), *extra)
         assert proc.returncode == 2 and "Traceback" not in proc.stderr, (extra, proc.stderr)
@@ -322,3 +324,49 @@ def test_plan_benchmark_bad_options_are_one_line(problems, tmp_path):
         from blind_cli.benchmark.planning import find_problems
 
         find_problems(tmp_path)
+
+
+def fetch_model_like_mbms(path: Path, grow: float) -> Path:
+    """Our Fetch URDF as another model of the same robot, the way MotionBenchMaker's spherized Fetch
+    differs: the head and fingers on fixed joints, every sphere ``grow`` m larger."""
+    import re
+
+    from blind_cli.robot import FETCH_DIR
+
+    text = re.sub(
+        r'<sphere radius="([0-9.]+)"/>',
+        lambda m: f'<sphere radius="{float(m.group(1)) + grow:.4f}"/>',
+        (FETCH_DIR / "fetch.urdf").read_text(),
+    )
+    for joint in ("head_pan_joint", "head_tilt_joint", "l_gripper_finger_joint", "r_gripper_finger_joint"):
+        text = re.sub(rf'(<joint name="{joint}" type=")\w+(")', r"\1fixed\2", text)
+    path.write_text(text)
+    return path
+
+
+def test_plan_benchmark_plans_with_another_model_of_the_robot(tmp_path):
+    """--robot-urdf/--robot-srdf: the problems' robot from other files (the scenario's robot section),
+    the request's joints planned, the joints that URDF fixes left out of fixed_joints, the model in
+    the resume key, and its own verdicts (a fatter Fetch collides where ours is free)."""
+    from blind_cli.benchmark.planning import RobotFiles, find_problems, prepare, problem_scenario, run_plan
+    from blind_cli.robot import FETCH_DIR
+    from blind_cli.world.problems import load_robot
+
+    fat = RobotFiles(str(fetch_model_like_mbms(tmp_path / "fat.urdf", 0.02)), str(FETCH_DIR / "fetch.srdf"))
+    box = find_problems(MBM, ["box"])[0]
+    ours, theirs = problem_scenario(box, "ompl", {}, 21, 0.02), problem_scenario(box, "ompl", {}, 21, 0.02, robot=fat)
+    assert ours.robot.urdf is None and "head_pan_joint" in ours.robot.fixed_joints
+    assert theirs.robot.urdf == fat.urdf and theirs.robot.fixed_joints == {}  # the URDF fixes them itself
+    assert load_robot(theirs).joint_names == load_robot(ours).joint_names
+    assert theirs.robot.end_effector_frame == "gripper_link"
+
+    named = run_plan(box, "ompl", {"timeout": 0.01}, 21, 0.02, 0.01)
+    other = run_plan(box, "ompl", {"timeout": 0.01}, 21, 0.02, 0.01, robot_files=fat)
+    assert named["error"] is None and other["error"] is None
+    assert min(named["start_clearance"], named["goal_clearance"]) >= 0 and named["reason"] != "start invalid"
+    assert other["reason"] == "start invalid" and other["start_clearance"] < 0
+
+    a = prepare(MBM, "ompl", tmp_path / "a", sets=["box"])
+    b = prepare(MBM, "ompl", tmp_path / "b", sets=["box"], robot_urdf=Path(fat.urdf), robot_srdf=Path(fat.srdf))
+    assert b.robot == fat and a.robot is None
+    assert a.configs["ompl"] != b.configs["ompl"]  # the other model plans again, never resumes ours

@@ -92,6 +92,15 @@ def find_problems(directory: str | Path, sets: list[str] | None = None, limit: i
 
 
 @dataclass(frozen=True)
+class RobotFiles:
+    """Another model of the problems' robot to plan with (``--robot-urdf``, ``--robot-srdf``):
+    absolute paths (:func:`blind_cli.world.imported.robot_files`)."""
+
+    urdf: str
+    srdf: str | None = None
+
+
+@dataclass(frozen=True)
 class PlanJob:
     """One (problem, planner) plan, as the picklable arguments of :func:`run_plan`."""
 
@@ -102,6 +111,7 @@ class PlanJob:
     safe_distance: float = 0.02
     timeout: float | None = None
     mesh_boxes: bool = False
+    robot: RobotFiles | None = None
 
     def arguments(self) -> tuple:
         return (
@@ -112,6 +122,7 @@ class PlanJob:
             self.safe_distance,
             self.timeout,
             self.mesh_boxes,
+            self.robot,
         )
 
 
@@ -128,15 +139,24 @@ def planner_margin(planner, problem) -> float:
 
 
 def problem_scenario(
-    files: ProblemFiles, planner: str, options: dict, waypoints: int, safe_distance: float, mesh_boxes: bool = False
+    files: ProblemFiles,
+    planner: str,
+    options: dict,
+    waypoints: int,
+    safe_distance: float,
+    mesh_boxes: bool = False,
+    robot: RobotFiles | None = None,
 ):
-    """The blind scenario of one MoveIt problem, with the planner section of the benchmark."""
+    """The blind scenario of one MoveIt problem, with the planner section of the benchmark (and
+    ``robot``'s model of the robot instead of the named one, if given)."""
     from pydantic import ValidationError
 
     from blind_cli.scenario import Scenario, ScenarioError, format_validation_errors
-    from blind_cli.world.imported import scenario_data
+    from blind_cli.world.imported import robot_files, scenario_data
 
     data, _notes = scenario_data(files.scene, files.request, mesh_boxes=mesh_boxes)
+    if robot is not None:
+        data["robot"] = robot_files(data["robot"], robot.urdf, robot.srdf)
     data["planner"] = {
         "name": planner,
         "options": dict(options),
@@ -162,6 +182,7 @@ def run_plan(
     safe_distance: float,
     timeout: float | None,
     mesh_boxes: bool = False,
+    robot_files: RobotFiles | None = None,
 ) -> dict[str, Any]:
     """Worker: import the problem, plan it told the whole scene, check the plan on the true scene.
 
@@ -188,7 +209,7 @@ def run_plan(
         from blind_cli.world.imported import imported_problem
         from blind_cli.world.problems import load_robot, scene_clearance
 
-        scenario = problem_scenario(files, planner_name, options, waypoints, safe_distance, mesh_boxes)
+        scenario = problem_scenario(files, planner_name, options, waypoints, safe_distance, mesh_boxes, robot_files)
         planner = build_plugin(scenario, "planners", scenario.planner)
         robot = load_robot(scenario)
         problem = imported_problem(scenario, robot)
@@ -209,15 +230,16 @@ def run_plan(
             return _finish(row, peak_memory_mb)
 
         rng = np.random.default_rng(stable_hash(f"{files.problem_set}/{files.name}"))  # the same for every planner
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), time.process_time()
         result = planner.plan(P, None, rng, TimeBudget(timeout))
-        elapsed = time.perf_counter() - t
+        elapsed, cpu = time.perf_counter() - t, time.process_time() - cpu
         W = np.asarray(result.waypoints, dtype=float)
         row.update(
             time=elapsed,
             planner_status=result.status,
             iterations=int(result.iterations),
-            timings={k: float(v) for k, v in result.timings.items()},
+            # "cpu": the worker's CPU time in Planner.plan (on a shared machine, less inflated than wall)
+            timings={**{k: float(v) for k, v in result.timings.items()}, "cpu": cpu},
             violations={k: float(v) for k, v in result.violations.items()},
             trajectory=W.tolist(),
             path_length=float(np.linalg.norm(np.diff(W, axis=0), axis=1).sum()),
@@ -295,6 +317,7 @@ class PlanBenchmark:
     safe_distance: float
     timeout: float | None
     mesh_boxes: bool
+    robot: RobotFiles | None
     configs: dict[str, str]  # label -> config hash (before the problem's own digest)
     digests: dict[tuple[str, str], str]  # (set, problem) -> content digest
 
@@ -307,7 +330,7 @@ class PlanBenchmark:
     def jobs(self) -> list[PlanJob]:
         """Problem-major, so an interrupted run leaves every planner with about as many problems."""
         return [
-            PlanJob(p, label, options, self.waypoints, self.safe_distance, self.timeout, self.mesh_boxes)
+            PlanJob(p, label, options, self.waypoints, self.safe_distance, self.timeout, self.mesh_boxes, self.robot)
             for p in self.problems
             for label, options in self.planners.items()
         ]
@@ -369,6 +392,8 @@ def prepare(
     sets: list[str] | None = None,
     limit: int | None = None,
     mesh_boxes: bool = False,
+    robot_urdf: Path | None = None,
+    robot_srdf: Path | None = None,
 ) -> PlanBenchmark:
     """Resolve the command's options: problems, planners and their validated options, the keys."""
     from blind_cli import registry
@@ -386,6 +411,16 @@ def prepare(
     if waypoints < 3:
         raise BlindError(f"--waypoints: at least 3, got {waypoints}")
     problems = find_problems(problems_dir, sets, limit)
+    robot_files = None
+    if robot_srdf is not None and robot_urdf is None:
+        raise BlindError("--robot-srdf: needs --robot-urdf (the model the SRDF goes with)")
+    if robot_urdf is not None:
+        for flag, path in (("--robot-urdf", robot_urdf), ("--robot-srdf", robot_srdf)):
+            if path is not None and not Path(path).is_file():
+                raise BlindError(f"{flag} {path}: file not found")
+        robot_files = RobotFiles(
+            str(Path(robot_urdf).resolve()), None if robot_srdf is None else str(Path(robot_srdf).resolve())
+        )
     options = parse_settings(settings or [], names)
     first = problems[0]
     resolved: dict[str, dict] = {}
@@ -399,10 +434,12 @@ def prepare(
             and "timeout" not in options[name]
         ):
             options[name]["timeout"] = float(timeout)  # a planner with its own time limit gets --timeout
-        scenario = problem_scenario(first, name, options[name], waypoints, safe_distance, mesh_boxes)
+        scenario = problem_scenario(first, name, options[name], waypoints, safe_distance, mesh_boxes, robot_files)
         checked = validate_plugin_options(scenario, "planners", scenario.planner, f"--set {name}")
         resolved[name] = checked.model_dump(mode="json") if checked is not None else {}
-    robot = load_robot(problem_scenario(first, names[0], options[names[0]], waypoints, safe_distance, mesh_boxes))
+    robot = load_robot(
+        problem_scenario(first, names[0], options[names[0]], waypoints, safe_distance, mesh_boxes, robot_files)
+    )
     model = robot_digest(robot)
     configs = {
         n: _digest(
@@ -421,7 +458,7 @@ def prepare(
     digests = {(p.problem_set, p.name): p.digest() for p in problems}
     ResultsStore.create(output, "plan-benchmark", PLAN_STATUS).close()  # a foreign store fails before any work
     return PlanBenchmark(
-        Path(output), problems, options, waypoints, safe_distance, timeout, mesh_boxes, configs, digests
+        Path(output), problems, options, waypoints, safe_distance, timeout, mesh_boxes, robot_files, configs, digests
     )
 
 
@@ -446,6 +483,7 @@ def run(bench: PlanBenchmark, jobs: int | None = None, console=None, progress: b
                             "waypoints": bench.waypoints,
                             "timeout": bench.timeout,
                             "safe_distance": bench.safe_distance,
+                            **({"robot": vars(bench.robot)} if bench.robot is not None else {}),
                         }
                     ),
                 )
@@ -464,7 +502,8 @@ def run(bench: PlanBenchmark, jobs: int | None = None, console=None, progress: b
             console.print(
                 f"[bold]plan-benchmark[/] · {len(bench.problems)} problems ({', '.join(sets)}) × "
                 f"{len(bench.planners)} planners ({', '.join(bench.planners)}) · {bench.waypoints} waypoints"
-                f" · timeout {bench.timeout if bench.timeout is not None else 'planner default'} · "
+                + (f" · robot {bench.robot.urdf}" if bench.robot is not None else "")
+                + f" · timeout {bench.timeout if bench.timeout is not None else 'planner default'} · "
                 f"{len(all_jobs) - len(todo)} plans already in {store.path}, {len(todo)} to run"
             )
         log = open(bench.directory / "plan-benchmark.log", "a", encoding="utf-8")
@@ -535,7 +574,7 @@ class _Progress(LiveBar):
 
 def summarise(rows: list[dict], planners: list[str]) -> list[dict]:
     """Per (problem set, planner): problems, solved, median and 90th-percentile time of the solved
-    plans, and how many failed for each reason."""
+    plans (and their median CPU time), and how many failed for each reason."""
     out = []
     for s in sorted({r["problem_set"] for r in rows}):
         for n in planners:
@@ -543,6 +582,7 @@ def summarise(rows: list[dict], planners: list[str]) -> list[dict]:
             if not mine:
                 continue
             times = np.array([r["time"] for r in mine if r["success"]], dtype=float)
+            cpu = [c for c in (cpu_time(r) for r in mine if r["success"]) if c is not None]
             reasons: dict[str, int] = {}
             for r in mine:
                 if not r["success"]:
@@ -555,10 +595,16 @@ def summarise(rows: list[dict], planners: list[str]) -> list[dict]:
                     "solved": int(len(times)),
                     "median_time": float(np.median(times)) if len(times) else None,
                     "p90_time": float(np.percentile(times, 90)) if len(times) else None,
+                    "median_cpu_time": float(np.median(cpu)) if cpu else None,
                     "failures": dict(sorted(reasons.items(), key=lambda kv: -kv[1])),
                 }
             )
     return out
+
+
+def cpu_time(row: dict) -> float | None:
+    """A plan's CPU time in Planner.plan (stored among its timings; None in older stores)."""
+    return (row.get("timings") or {}).get("cpu")
 
 
 def _seconds(t: float | None) -> str:
@@ -573,14 +619,14 @@ def write_summary(directory: Path, rows: list[dict], summary: list[dict], consol
 
     (directory / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     lines = [
-        "| problem set | planner | solved | median time (solved) | p90 time (solved) | failures |",
-        "|---|---|---|---|---|---|",
+        "| problem set | planner | solved | median time (solved) | p90 time (solved) | median CPU (solved) | failures |",
+        "|---|---|---|---|---|---|---|",
     ]
     for s in summary:
         fails = ", ".join(f"{k} {v}" for k, v in s["failures"].items()) or "—"
         lines.append(
             f"| {s['problem_set']} | {s['planner']} | {s['solved']}/{s['problems']} | "
-            f"{_seconds(s['median_time'])} | {_seconds(s['p90_time'])} | {fails} |"
+            f"{_seconds(s['median_time'])} | {_seconds(s['p90_time'])} | {_seconds(s['median_cpu_time'])} | {fails} |"
         )
     (directory / "summary.md").write_text("\n".join(lines) + "\n")
     columns = [
@@ -590,6 +636,7 @@ def write_summary(directory: Path, rows: list[dict], summary: list[dict], consol
         "success",
         "reason",
         "time",
+        "cpu_time",
         "path_length",
         "start_clearance",
         "goal_clearance",
@@ -605,11 +652,11 @@ def write_summary(directory: Path, rows: list[dict], summary: list[dict], consol
         w = csv.writer(f)
         w.writerow(columns)
         for r in rows:
-            w.writerow([r.get(c) for c in columns])
+            w.writerow([cpu_time(r) if c == "cpu_time" else r.get(c) for c in columns])
     if console is not None:
         from rich.table import Table
 
-        table = Table("problem set", "planner", "solved", "median (solved)", "p90 (solved)", "failures")
+        table = Table("problem set", "planner", "solved", "median (solved)", "p90 (solved)", "CPU (solved)", "failures")
         for s in summary:
             table.add_row(
                 s["problem_set"],
@@ -617,6 +664,7 @@ def write_summary(directory: Path, rows: list[dict], summary: list[dict], consol
                 f"{s['solved']}/{s['problems']}",
                 _seconds(s["median_time"]),
                 _seconds(s["p90_time"]),
+                _seconds(s["median_cpu_time"]),
                 ", ".join(f"{k} {v}" for k, v in s["failures"].items()) or "—",
             )
         console.print(table)

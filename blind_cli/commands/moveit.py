@@ -84,6 +84,12 @@ def plan_benchmark(
     sets: str = typer.Option(None, "--sets", help="comma-separated problem sets to run (e.g. box,table_pick)"),
     limit: int = typer.Option(None, "--problems", "-n", min=1, help="the first N problems of each set"),
     mesh_boxes: bool = typer.Option(False, "--mesh-boxes", help="replace meshes (and cones) by their bounding boxes"),
+    robot_urdf: Path = typer.Option(
+        None,
+        "--robot-urdf",
+        help="plan with this model of the problems' robot (e.g. MotionBenchMaker's spherized Fetch) instead of ours",
+    ),
+    robot_srdf: Path = typer.Option(None, "--robot-srdf", help="the SRDF of --robot-urdf (its disabled self pairs)"),
     output: Path = typer.Option(..., "--output", "-o", help="results directory (resumable: rerun to continue)"),
 ) -> None:
     """Each planner on each problem, told the whole scene; every success re-checked with coal on the true scene.
@@ -104,6 +110,8 @@ def plan_benchmark(
         sets=[s.strip() for s in sets.split(",") if s.strip()] if sets else None,
         limit=limit,
         mesh_boxes=mesh_boxes,
+        robot_urdf=robot_urdf,
+        robot_srdf=robot_srdf,
     )
     try:
         planning.run(bench, jobs=jobs, console=console)

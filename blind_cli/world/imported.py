@@ -4,6 +4,9 @@
   goal joints; the robot's own group when they are the same set) and every other joint of the
   start state that the model has, held fixed (head, fingers). Joints the model lacks (Fetch's
   wheels and bellows) are ignored.
+- :func:`robot_files`: that robot planned with another model of it (its own URDF and SRDF, e.g.
+  MotionBenchMaker's spherized Fetch): the same planning joints, the start state's other joints
+  that this URDF moves held fixed.
 - :func:`scenario_data`: a blind scenario (a dict that validates as :class:`Scenario`): the scene's
   primitives as the TRUE scene, the request's start state and joint goal as the problem's start and
   goal configurations, no variation (one specific scene).
@@ -56,6 +59,29 @@ def robot_spec(
     return RobotSpec(
         name=name, planning_joints=None if planned == list(default.joint_names) else planned, fixed_joints=fixed
     )
+
+
+def robot_files(section: dict, urdf: str | Path, srdf: str | Path | None = None) -> dict:
+    """A problem's ``robot`` section (:func:`robot_spec`'s, a named robot) for another model of the
+    same robot: ``urdf`` (and ``srdf``), the same planning joints, and of its fixed joints those
+    this URDF moves (a joint it fixes, as MotionBenchMaker's spherized Fetch fixes the head and
+    fingers, stays where the URDF puts it)."""
+    from blind_cli.description import moving_joints, parse_xml
+
+    named = _default_robot(section["name"])
+    root = parse_xml(Path(urdf), "robot.urdf")
+    moving = {j.get("name") for j in moving_joints(root)}
+    out = {
+        "name": section["name"],
+        "urdf": str(Path(urdf).resolve()),
+        "planning_joints": list(section.get("planning_joints") or named.joint_names),
+        "fixed_joints": {j: v for j, v in section.get("fixed_joints", {}).items() if j in moving},
+    }
+    if named.ee_frame in {link.get("name") for link in root.findall("link")}:
+        out["end_effector_frame"] = named.ee_frame  # the same tool frame (else the URDF's chain tip)
+    if srdf is not None:
+        out["srdf"] = str(Path(srdf).resolve())
+    return out
 
 
 def configurations(spec: RobotSpec, request: MotionRequest, source: str) -> tuple[list[float], list[float]]:
