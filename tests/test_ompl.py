@@ -65,26 +65,49 @@ def test_resample_keeps_every_vertex_and_spaces_evenly():
     assert np.allclose(W3[[0, -1]], V[[0, -1]]) and np.allclose(W3[1], [1.0, 1.5])
 
 
+def slit_segment_valid(a, b) -> bool:
+    return all(slit_valid(q) for q in subdivide(a, b, 0.01)[1:])
+
+
+def through_the_slit(**settings):
+    """Plan (-0.9, 0, 0) -> (0.9, 0, 0) across the wall, through its opening."""
+    return solve_joint_path([-1] * 3, [1] * 3, [-0.9, 0, 0], [0.9, 0, 0], slit_valid, seed=3, **settings)
+
+
 @pytest.mark.parametrize("with_segments", [False, True])
 def test_callable_plan_goes_through_the_opening(with_segments):
-    seg = (lambda a, b: all(slit_valid(q) for q in subdivide(a, b, 0.01)[1:])) if with_segments else None
-    r = solve_joint_path(
-        [-1] * 3,
-        [1] * 3,
-        [-0.9, 0, 0],
-        [0.9, 0, 0],
-        slit_valid,
-        n_waypoints=15,
-        seed=3,
-        check_resolution=0.01,
-        segment_valid=seg,
-    )
+    seg = slit_segment_valid if with_segments else None
+    r = through_the_slit(n_waypoints=15, check_resolution=0.01, segment_valid=seg)
     assert r.status == "exact" and r.path.shape == (15, 3)
     assert np.allclose(r.path[0], [-0.9, 0, 0]) and np.allclose(r.path[-1], [0.9, 0, 0])
     # the straight line is blocked; the path must be valid at a resolution finer than the planner's
     assert not recheck(np.array([[-0.9, 0, 0], [0.9, 0, 0]]), slit_valid, 0.01, None)
     fine = np.vstack([subdivide(a, b, 0.0005) for a, b in zip(r.path[:-1], r.path[1:])])
     assert min(wall_distance(q) for q in fine) > 0
+
+
+def test_planner_parameters_by_ompls_names():
+    """params: OMPL's parameter names (range, goal_bias, ...), each reaching the planner; a name the
+    planner lacks or a wrong value is one error naming what it has."""
+    with pytest.raises(ValidationError, match="no parameter 'goal_bias'; it has: intermediate_states, range"):
+        GuidedOMPL.Options(params={"goal_bias": 0.1})
+    assert GuidedOMPL.Options(planner="RRT", params={"goal_bias": 0.1, "range": 0.5}).params["goal_bias"] == 0.1
+    with pytest.raises(BlindError, match="range: 'far' is not a valid value"):
+        through_the_slit(params={"range": "far"})
+
+    def longest_motion(params):
+        lengths = []
+
+        def seg(a, b):
+            lengths.append(float(np.linalg.norm(b - a)))
+            return slit_segment_valid(a, b)
+
+        r = through_the_slit(segment_valid=seg, params=params, reseed=True)
+        assert r.status == "exact" and len(lengths) > 10
+        return max(lengths[:10])  # the solve's first motions (no path is 10 motions of 0.1 long; shortcuts come after)
+
+    assert longest_motion({"range": 0.1}) <= 0.1 + 1e-9
+    assert longest_motion({}) > 0.3  # OMPL's default: 0.2 x the cube's diagonal, 0.69
 
 
 def test_invalid_start_is_reported_not_planned():

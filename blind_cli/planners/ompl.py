@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from ompl import base as ob, geometric as og, util as ou
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from blind_cli import collision
 from blind_cli.contracts import Guidance, PlanningProblem, PlanResult, TimeBudget
@@ -104,6 +104,34 @@ def planner_class(name: str):
     if name not in GEOMETRIC_PLANNERS:
         raise BlindError(f"unknown OMPL planner {name!r}; this OMPL binding has: {', '.join(GEOMETRIC_PLANNERS)}")
     return getattr(og, name)
+
+
+def parameter_names(cls) -> list[str]:
+    """The parameters a planner class can be given, by OMPL's own names (``range``, ``goal_bias``,
+    ...): its setters (``setRange``, ``setGoalBias``), snake-cased; the binding's ``params()``
+    cannot be called."""
+    names = []
+    for attr in dir(cls):
+        if attr.startswith("set") and attr not in _NOT_PARAMETERS and callable(getattr(cls, attr)):
+            names.append("".join(f"_{c.lower()}" if c.isupper() else c for c in attr[3:]).lstrip("_"))
+    return sorted(names)
+
+
+_NOT_PARAMETERS = frozenset({"setName", "setProblemDefinition", "setup"})
+
+
+def set_parameters(planner, name: str, params: dict) -> None:
+    """Give an OMPL planner its parameters (OMPL's names, :func:`parameter_names`); one a planner
+    does not have, or a value of the wrong type, is one error line."""
+    known = parameter_names(type(planner))
+    for key, value in params.items():
+        if key not in known:
+            raise BlindError(f"OMPL planner {name} has no parameter {key!r}; it has: {', '.join(known) or 'none'}")
+        setter = getattr(planner, "set" + "".join(w.capitalize() for w in key.split("_")))
+        try:
+            setter(value)
+        except TypeError:
+            raise BlindError(f"OMPL planner {name}: parameter {key}: {value!r} is not a valid value") from None
 
 
 # --- resampling and checking -------------------------------------------------------------------
@@ -210,6 +238,7 @@ def solve_joint_path(
     attempts: int = 3,
     max_checks: int | None = None,
     reseed: bool = False,
+    params: dict | None = None,
 ) -> JointPlan:
     """Plan start → goal in the box [lower, upper] with an OMPL geometric planner.
 
@@ -221,6 +250,8 @@ def solve_joint_path(
     failure starts a new attempt, a solve that stops without a path ends the call (``timeout``).
     ``reseed``: OMPL's generator is seeded with ``seed`` even if the process planned before
     (:func:`reseed_ompl`), so the plan depends on its seed alone; else only a process's first plan is.
+    ``params``: the planner's parameters by OMPL's names (:func:`set_parameters`; e.g. ``range``),
+    else OMPL's defaults (RRTConnect's range: 0.2 × the space's maximum extent).
     """
     t_call = time.perf_counter()
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
@@ -260,7 +291,9 @@ def solve_joint_path(
     s0[0:d] = start.tolist()
     s1[0:d] = goal.tolist()
     ss.setStartAndGoalStates(s0, s1)
-    ss.setPlanner(cls(si))
+    planner_object = cls(si)
+    set_parameters(planner_object, planner, params or {})
+    ss.setPlanner(planner_object)
     ss.setup()
 
     for attempt in range(1, attempts + 1):
@@ -411,6 +444,7 @@ def plan_on_sensed_map(
     seed: int = 0,
     max_checks: int | None = None,
     reseed: bool = False,
+    params: dict | None = None,
 ) -> JointPlan:
     """:func:`solve_joint_path` for a planning problem: its robot's limits, the sensed map's validity."""
     robot = problem.robot
@@ -428,6 +462,7 @@ def plan_on_sensed_map(
         validity.segment_valid,
         max_checks=max_checks,
         reseed=reseed,
+        params=params,
     )
 
 
@@ -460,6 +495,11 @@ class GuidedOMPL:
         position_only: bool = Field(default=False, description="IK to the guidance positions only, not orientations")
         clearance: float = Field(default=0.0, ge=0, description="distance kept from sensed obstacles (m)")
         check_resolution: float = Field(default=0.02, gt=0, description="joint step of every validity check (rad)")
+        params: dict[str, float | int | bool] = Field(
+            default_factory=dict,
+            description="the OMPL planner's parameters by OMPL's names (e.g. range: 1.0; goal_bias for RRT); "
+            "unset: OMPL's defaults (RRTConnect's range 0.2 × the joint space's maximum extent)",
+        )
 
         @field_validator("planner")
         @classmethod
@@ -467,6 +507,17 @@ class GuidedOMPL:
             if name not in GEOMETRIC_PLANNERS:
                 raise ValueError(f"unknown OMPL planner; this OMPL binding has: {', '.join(GEOMETRIC_PLANNERS)}")
             return name
+
+        @model_validator(mode="after")
+        def _known_parameters(self) -> GuidedOMPL.Options:
+            known = parameter_names(getattr(og, self.planner))
+            unknown = [k for k in self.params if k not in known]
+            if unknown:
+                raise ValueError(
+                    f"params: {self.planner} has no parameter {', '.join(map(repr, unknown))}; "
+                    f"it has: {', '.join(known) or 'none'}"
+                )
+            return self
 
     def __init__(self, options: GuidedOMPL.Options | None = None):
         self.options = options if options is not None else GuidedOMPL.Options()
@@ -503,10 +554,10 @@ class GuidedOMPL:
         rng: np.random.Generator,
         budget: TimeBudget | None = None,
     ) -> PlanResult:
-        """T+1 waypoints through the guidance (see the class docstring), validated densely on the
-        sensed map. ``solver_failure``: no path to the goal was found (the straight line start →
-        goal is returned, for the record); ``collision``: the path is not free on the
-        sensed map; ``timeout``: the ``budget`` ran out before every leg was planned (each OMPL
+        """T+1 waypoints through the guidance (see the class docstring), every waypoint and segment
+        checked on the sensed map (swept, :class:`SensedValidity`). ``solver_failure``: no path to
+        the goal was found (the straight line start → goal is returned, for the record, with its
+        clearance measured densely); ``timeout``: the ``budget`` ran out before every leg was planned (each OMPL
         solve gets at most what is left of it). Guidance poses that were skipped show in
         ``violations["pose_position"]``."""
         o = self.options
@@ -525,7 +576,15 @@ class GuidedOMPL:
                     timed_out = True
                     break
                 jp = plan_on_sensed_map(
-                    problem, qs[i], qs[j], ts[j] - ts[i] + 1, validity, o.planner, timeout, int(rng.integers(2**31 - 1))
+                    problem,
+                    qs[i],
+                    qs[j],
+                    ts[j] - ts[i] + 1,
+                    validity,
+                    o.planner,
+                    timeout,
+                    int(rng.integers(2**31 - 1)),
+                    params=o.params,
                 )
                 ompl_s += jp.solve_seconds
                 simplify_s += jp.simplify_seconds
@@ -541,15 +600,20 @@ class GuidedOMPL:
             legs.append(jp.path if not legs else jp.path[1:])
             i = j
         T = problem.waypoints - 1
-        if failed:
+        if failed:  # the straight line, for the record: its clearance measured densely
             s = np.linspace(0.0, 1.0, T + 1)[:, None]
             W = (1.0 - s) * problem.start + s * problem.goal
+            obstacle, self_d = (float(d.min(initial=np.inf)) for d in validity.path_clearance(W))
         else:
+            # Every leg passed solve_joint_path's re-check: each waypoint and each segment, swept,
+            # keeping validity.margin from the map and self_margin between the pairs. Those are
+            # the path's proven bounds; a second, dense numpy pass (validity.path_clearance) cost
+            # a third of a MotionBenchMaker plan's time and decides nothing the check did not.
             W = np.vstack(legs)
-        obstacle, self_d = validity.path_clearance(W)
+            obstacle, self_d = validity.margin, validity.self_margin
         violations = {
-            "collision": max(0.0, o.clearance - float(obstacle.min(initial=np.inf))),
-            "self_collision": max(0.0, -float(self_d.min(initial=np.inf))),
+            "collision": max(0.0, o.clearance - obstacle),
+            "self_collision": max(0.0, -self_d),
             "joint_limits": float(
                 np.max(np.maximum(problem.robot.lower - W, 0) + np.maximum(W - problem.robot.upper, 0))
             ),
@@ -561,7 +625,7 @@ class GuidedOMPL:
             violations["pose_position"] = float(np.linalg.norm(F[:, :3, 3] - target[:, :3, 3], axis=1).max())
             if not o.position_only:
                 violations["pose_orientation"] = float(_rotation_angle(target[:, :3, :3], F[:, :3, :3]).max())
-        valid = bool(np.all(obstacle >= o.clearance) and np.all(self_d >= 0.0))
+        valid = bool(obstacle >= o.clearance and self_d >= 0.0)
         status = (
             (PlanResult.TIMEOUT if timed_out else PlanResult.FAILURE)
             if failed
