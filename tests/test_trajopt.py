@@ -14,7 +14,7 @@ from blind_cli.app import app
 from blind_cli.collision import Boxes, path_is_free
 from blind_cli.contracts import Guidance, PlanningProblem, PlanResult
 from blind_cli.errors import BlindError
-from blind_cli.planners.trajopt import ConvexQP, Terms, Timer, TrajOpt, smoothness_hessian
+from blind_cli.planners.trajopt import ConvexQP, Terms, Timer, TrajOpt, initial, smoothness_hessian
 from blind_cli.scenario import load_scenario, resolve_scenario
 from blind_cli.world.problems import load_robot
 from blind_cli.world.sensor import SensedMap
@@ -176,6 +176,31 @@ def test_plain_trajopt_differs_between_seeds_around_an_obstacle():
     again = planner.plan(pb, None, np.random.default_rng(1))
     assert np.abs(a.waypoints - b.waypoints).max() > 1e-2
     np.testing.assert_array_equal(a.waypoints, again.waypoints)  # seeded: reproducible
+
+
+def test_initial_trajectories_are_tried_least_colliding_first():
+    """Multiple initialisation (``random_candidates``): the straight line through the wall and
+    random candidates, ranked by how deep they run through the sensed map; the default keeps one
+    random start (P-TrajOpt's), the straight line is tried as listed."""
+    wall = thin_wall()
+    pb = problem(wall, waypoints=11)
+    line = TrajOpt.straight_line(START, GOAL, 11)
+    q_via = 0.5 * (START + GOAL) + np.array([0.0, 0.0, -0.5, 0.0, 0.3, 0.0, 0.0, 0.0])  # above the wall
+    over = np.vstack([TrajOpt.straight_line(START, q_via, 6), TrajOpt.straight_line(q_via, GOAL, 6)[1:]])
+    through, around, free = initial.collision_costs(pb, [line, over, line[:1].repeat(11, axis=0)])
+    assert through > 0.005 and around < 0.5 * through and free == 0.0
+    assert initial.collision_costs(problem(Boxes.empty()), [line]).tolist() == [0.0]
+    planner = TrajOpt(TrajOpt.Options(initialisations=["straight"], random_candidates=6, restarts=1))
+    starts = list(planner.initial_trajectories(pb, None, line, np.random.default_rng(0)))
+    assert len(starts) == 8  # 1 listed + 6 drawn, ranked; then 1 restart
+    costs = initial.collision_costs(pb, starts[:7])
+    assert np.all(np.diff(costs) >= 0) and costs[-1] > costs[0]
+    assert any(np.array_equal(x, line) for x in starts[:7])
+    plain = TrajOpt(TrajOpt.Options(initialisations=["straight", "random"], restarts=0))
+    first, second = plain.initial_trajectories(pb, None, line, np.random.default_rng(0))
+    assert np.array_equal(first, line) and not np.array_equal(second, line)
+    result = planner.plan(pb, None, np.random.default_rng(0))
+    assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map
 
 
 def test_qp_the_solver_cannot_solve_is_a_failed_step():

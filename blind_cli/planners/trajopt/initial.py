@@ -5,10 +5,14 @@ optionally re-solved by IK (``init_ik``)."""
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from blind_cli.collision import robot_clearance, self_clearance
+import numpy as np
+from numba import njit
+
+from blind_cli.box_distance import box_sd
 from blind_cli.contracts import Guidance, PlanningProblem
+from blind_cli.validity import CompiledValidity
 
 
 def straight_line(start: np.ndarray, goal: np.ndarray, n: int) -> np.ndarray:
@@ -97,15 +101,63 @@ def perturbed(
     """
     robot, T = problem.robot, len(X) - 1
     hat = 1.0 - np.abs(np.arange(T + 1) - T / 2.0) / (T / 2.0)
+    # the compiled configuration check (blind_cli.validity), the same test as robot_clearance ≥ d_s
+    # and self_clearance ≥ self_safe_distance at ~3 µs instead of ~0.35 ms a draw
+    free = CompiledValidity(robot, problem.sensed.boxes, float(problem.safe_distance), self_safe_distance)
     for _ in range(tries):
         shift = blend * (robot.random_configuration(rng) - X[T // 2])
-        mid = np.clip(X[T // 2] + shift, robot.lower, robot.upper)[None]
-        if (
-            robot_clearance(robot, mid, problem.sensed.boxes)[0] >= problem.safe_distance
-            and self_clearance(robot, mid)[0] >= self_safe_distance
-        ):
+        mid = np.clip(X[T // 2] + shift, robot.lower, robot.upper)
+        if free.is_valid(mid):
             break
     return X + hat[:, None] * shift
+
+
+def collision_costs(problem: PlanningProblem, candidates: list[np.ndarray], pieces: int = 4) -> np.ndarray:
+    """How deep each candidate initial trajectory (T+1,d) runs through the sensed map: the mean,
+    over its segments cut into ``pieces`` equal sub-steps, of the deepest sphere's shortfall
+    max(0, d_s − sd) (m). TrajOpt converges from a start that crosses few obstacles, and stalls
+    where a segment passes a sphere through a wall (the hinge's gradients on both sides cancel):
+    on MotionBenchMaker's box problems the least-colliding of 12 candidates converged on 13 of 22
+    problems, a random one on 4 in 10 (docs/experiments.md). Self-collision is left out (the
+    random candidates' moved waypoint is drawn free of it). Compiled (:func:`_shortfalls`)."""
+    boxes = problem.sensed.boxes
+    if len(boxes) == 0 or not candidates:
+        return np.zeros(len(candidates))
+    X = np.stack(candidates)  # (n,T+1,d)
+    s = (np.arange(pieces) / pieces)[None, None, :, None]
+    Q = np.concatenate(
+        [(X[:, :-1, None] * (1.0 - s) + X[:, 1:, None] * s).reshape(len(X), -1, X.shape[2]), X[:, -1:]], 1
+    )
+    C = problem.robot.sphere_centers(Q.reshape(-1, X.shape[2]))
+    out = np.empty(len(C))
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in (boxes.centers, boxes.rotations, boxes.half)]
+    radii = np.ascontiguousarray(problem.robot.sphere_radii, dtype=float)
+    _shortfalls(C, radii, *arrays, float(problem.safe_distance), out)
+    return out.reshape(len(X), -1).mean(axis=1)
+
+
+@njit(cache=True)
+def _shortfalls(C, radii, box_centers, rotations, half, ds, out):  # pragma: no cover
+    """out[n] = max(0, d_s − min over spheres i and boxes b of sd(sphere i at C[n], box b)); a
+    pair whose bound |c − o_b| − circumradius_b − r_i cannot lower the running minimum is skipped."""
+    circum = np.sqrt((half * half).sum(axis=1))
+    for n in range(len(C)):
+        least = ds
+        for b in range(len(box_centers)):
+            R = rotations[b]
+            for i in range(len(radii)):
+                dx, dy, dz = (
+                    C[n, i, 0] - box_centers[b, 0],
+                    C[n, i, 1] - box_centers[b, 1],
+                    C[n, i, 2] - box_centers[b, 2],
+                )
+                if math.sqrt(dx * dx + dy * dy + dz * dz) - circum[b] - radii[i] >= least:
+                    continue
+                px = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
+                py = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
+                pz = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+                least = min(least, box_sd(px, py, pz, half[b, 0], half[b, 1], half[b, 2]) - radii[i])
+        out[n] = ds - least
 
 
 def nearest_twins(robot, Q: np.ndarray, tau: np.ndarray) -> np.ndarray:
