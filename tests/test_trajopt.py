@@ -273,7 +273,7 @@ def test_init_ik_modes():
     pb = problem(thin_wall(), waypoints=11)
     q_via = 0.5 * (START + GOAL) + np.array([0.0, 0.0, -0.5, 0.0, 0.3, 0.0, 0.0, 0.0])
     g = guidance_through(pb, q_via, 4)
-    for mode in ("off", "line", "chain"):
+    for mode in ("off", "line", "chain", "track"):
         result = TrajOpt(TrajOpt.Options(init_ik=mode)).plan(pb, g, np.random.default_rng(0))
         assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map, mode
         assert np.linalg.norm(robot().fk(result.waypoints[4])[:3, 3] - g.poses[1][:3, 3]) < 0.01
@@ -323,3 +323,33 @@ def test_chained_initial_trajectory_meets_the_poses_and_is_no_longer_than_the_fo
     assert np.abs(F[1:3, :3, 3] - g.poses[1:3, :3, 3]).max() < 0.01
     cost = lambda X: float(np.sum(np.diff(X, axis=0) ** 2 / np.diff(tau)[:, None]))  # noqa: E731
     assert cost(Q) <= cost(configs) + 1e-9
+
+
+def test_tracked_initial_trajectory_keeps_every_waypoint_on_its_guidance_segment():
+    """init_ik: track walks the end effector along each guidance segment (IK seeded step by step),
+    where the chain's joint-linear trajectory leaves it between the poses."""
+    from blind_cli.planners.trajopt.initial import tracked
+
+    pb = problem(Boxes.empty(), waypoints=11)
+    vias = [0.5 * (START + GOAL) + np.array([0.0, s, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]) for s in (0.3, -0.3)]
+    configs = np.stack([START, *vias, GOAL])
+    configs[2] = robot().equivalent_configurations(configs[2])[3]  # stored on the other branch
+    tau = np.array([0, 3, 7, 10])
+    g = Guidance(np.arange(4), np.arange(3), tau, robot().fk_many(configs), configs)
+    planner = TrajOpt(TrajOpt.Options(init_ik="chain"))
+    Q = planner.chained(pb, g, configs.copy(), tau, np.random.default_rng(0))
+    X = tracked(pb, g, Q, tau, np.random.default_rng(0))
+
+    def off_segment(X):
+        P, out = robot().fk_many(X)[:, :3, 3], []
+        for k in range(len(tau) - 1):
+            a, b = g.poses[k][:3, 3], g.poses[k + 1][:3, 3]
+            for t in range(tau[k], tau[k + 1] + 1):
+                w = np.clip((P[t] - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+                out.append(np.linalg.norm(P[t] - (a + w * (b - a))))
+        return max(out)
+
+    assert np.allclose(X[0], START) and np.allclose(X[-1], GOAL)
+    assert off_segment(X) < 0.005
+    line = planner.guided_initial(pb, g, np.random.default_rng(0))  # the chain, joint-linear in between
+    assert off_segment(line) > 0.02

@@ -47,8 +47,10 @@ def guided_initial(
             q = problem.robot.ik(guidance.poses[k], rng, seed_q=line[tau[k]], position_only=position_only, attempts=1)
             if q is not None:
                 Q[k] = q
-    elif init_ik == "chain":
+    elif init_ik in ("chain", "track"):
         Q = chained(problem, guidance, Q, tau, rng, position_only)
+    if init_ik == "track":
+        return tracked(problem, guidance, Q, tau, rng, position_only)
     t = np.arange(T + 1)
     seg = np.clip(np.searchsorted(tau, t, side="right") - 1, 0, len(tau) - 2)  # the segment of each timestep
     s = ((t - tau[seg]) / (tau[seg + 1] - tau[seg]))[:, None]
@@ -84,6 +86,73 @@ def chained(
         [Q[:1]] + [np.vstack([forward[k], backward[k], twins_of(robot, Q[k])]) for k in range(1, K - 1)] + [Q[-1:]]
     )
     return shortest_through(candidates, tau)
+
+
+#: :func:`tracked`'s sub-steps along a guidance segment: no longer than this (m) ...
+TRACK_STEP = 0.02
+#: ... nor turning the end effector more than this (rad)
+TRACK_TURN = 0.1
+
+
+def tracked(
+    problem: PlanningProblem,
+    guidance: Guidance,
+    Q: np.ndarray,
+    tau: np.ndarray,
+    rng: np.random.Generator,
+    position_only: bool = False,
+) -> np.ndarray:
+    """(T+1, d): every waypoint on the straight segment between the two guidance poses around it.
+
+    A joint-linear initial trajectory meets the guidance poses only at their timesteps; between
+    two poses whose configurations lie far apart in joint space (another IK branch, another
+    posture of the redundant arm) the end effector swings far off the segment the roadmap edge
+    stands for, and the critique of that motion is credited to an edge it did not follow
+    (`docs/experiments.md`, 2026-12-22b: a median 26.7 cm off on the edges called bad, 0.5 cm on
+    the good ones). Here the end effector walks each segment instead, its position linear and its
+    orientation along the geodesic (slerp), in sub-steps of at most :data:`TRACK_STEP` and
+    :data:`TRACK_TURN`, each solved by IK seeded at the sub-step before (a continuation: the arm
+    keeps its branch), once forward from the start and once backward from the goal; per waypoint
+    the forward or the backward configuration, whichever makes the trajectory shortest
+    (:func:`shortest_through`). An edge the walk cannot follow (an IK sub-step fails) is crossed
+    joint-linearly to ``Q``'s configuration of its far end (the chain's), as without tracking."""
+    T = int(tau[-1])
+    forward = _walk(problem.robot, guidance.poses, tau, Q, rng, position_only)
+    backward = _walk(problem.robot, guidance.poses[::-1], T - tau[::-1], Q[::-1], rng, position_only)[::-1]
+    candidates = [Q[:1]] + [np.vstack([forward[t], backward[t]]) for t in range(1, T)] + [Q[-1:]]
+    return shortest_through(candidates, np.arange(T + 1))
+
+
+def _walk(robot, poses, tau, Q, rng, position_only) -> np.ndarray:
+    """(T+1, d): the end effector walked from Q[0] along poses[0] → poses[1] → …, one
+    configuration per waypoint (:func:`tracked`)."""
+    import pinocchio as pin
+
+    X = np.empty((int(tau[-1]) + 1, len(Q[0])))
+    q = X[0] = Q[0]
+    for k in range(len(tau) - 1):
+        A, B = poses[k], poses[k + 1]
+        dp, w = B[:3, 3] - A[:3, 3], pin.log3(A[:3, :3].T @ B[:3, :3])
+        span = int(tau[k + 1] - tau[k])
+        sub = max(1, int(np.ceil(max(np.linalg.norm(dp) / TRACK_STEP, np.linalg.norm(w) / TRACK_TURN) / span)))
+        at, ok = q, True
+        for j in range(1, span * sub + 1):
+            s = j / (span * sub)
+            pose = np.eye(4)
+            pose[:3, :3], pose[:3, 3] = A[:3, :3] @ pin.exp3(s * w), A[:3, 3] + s * dp
+            nxt = robot.ik(pose, rng, seed_q=at, position_only=position_only, attempts=1)
+            if nxt is None:
+                ok = False
+                break
+            at = nxt
+            if j % sub == 0:
+                X[tau[k] + j // sub] = at
+        if not ok:  # joint-linear to the chain's configuration of the far end
+            s = (np.arange(1, span + 1) / span)[:, None]
+            X[tau[k] + 1 : tau[k + 1] + 1] = (1.0 - s) * q + s * Q[k + 1]
+            at = Q[k + 1]
+        q = at
+    return X
 
 
 def perturbed(

@@ -96,11 +96,12 @@ class TrajOpt:
             description="experimental (tried, not adopted): guided: weight of Σ‖x_t − x̄_t‖² toward the initial trajectory through the "
             "vertices' demonstrated configurations (0: eq. (1a) alone)",
         )
-        init_ik: Literal["off", "line", "chain"] = Field(
+        init_ik: Literal["off", "line", "chain", "track"] = Field(
             default="chain",
             description="guided initial trajectory: the vertices' stored configurations (off), or each guidance pose "
             "re-solved by IK seeded on the start-goal line (line; preset paper) or at the previous pose's "
-            "configuration, from the start and back from the goal (chain; preset blind)",
+            "configuration, from the start and back from the goal (chain; preset blind), or the chain with every "
+            "waypoint walked along the straight segment between the guidance poses around it (track: initial.tracked)",
         )
         restarts: int = Field(default=2, ge=0, description="retries from a perturbed initial trajectory")
         initialisations: list[Literal["random", "straight"]] = Field(
