@@ -112,24 +112,45 @@ def tracked(
     the good ones). Here the end effector walks each segment instead, its position linear and its
     orientation along the geodesic (slerp), in sub-steps of at most :data:`TRACK_STEP` and
     :data:`TRACK_TURN`, each solved by IK seeded at the sub-step before (a continuation: the arm
-    keeps its branch), once forward from the start and once backward from the goal; per waypoint
-    the forward or the backward configuration, whichever makes the trajectory shortest
-    (:func:`shortest_through`). An edge the walk cannot follow (an IK sub-step fails) is crossed
-    joint-linearly to ``Q``'s configuration of its far end (the chain's), as without tracking."""
+    keeps its branch), once forward from the start and once backward from the goal.
+
+    The problem's start and goal configurations need not lie on one branch along the guidance
+    (the walk from the start reaches the goal pose up to 4 rad from the goal configuration on
+    most of fetch_box's problems): the arm must change posture somewhere, and the critique of
+    that motion lands on the edge where it happens. So the trajectory is one walk whole, either a
+    backward one from the goal (or one of its twins, ``Robot.equivalent_configurations``) with
+    the change on the start edge, or a forward one from the start (or a twin) with it on the goal
+    edge: both edges are the problem's own (ConnectToRoadmap's), so no edge of the task model,
+    whose labels a session carries to the next problem, is blamed for it. Of those walks the one
+    with the fewest breaks wins (a sub-step the IK cannot follow, or a roll joint wrapping at ±π,
+    which the joint limits make a full turn back), then the one from the goal itself (the change
+    on the start edge alone, in the open beside the box where the start is; on fetch_box's first
+    queries a change there was accepted where one on an edge inside the box was not), then the
+    one from the start itself, then the twins', each shortest in (1a). At a break the walk
+    crosses the rest of that edge joint-linearly to ``Q``'s configuration of its far end (the
+    chain's), as without tracking."""
     T = int(tau[-1])
-    forward = _walk(problem.robot, guidance.poses, tau, Q, rng, position_only)
-    backward = _walk(problem.robot, guidance.poses[::-1], T - tau[::-1], Q[::-1], rng, position_only)[::-1]
-    candidates = [Q[:1]] + [np.vstack([forward[t], backward[t]]) for t in range(1, T)] + [Q[-1:]]
-    return shortest_through(candidates, np.arange(T + 1))
+    robot, poses, back_tau = problem.robot, guidance.poses, T - tau[::-1]
+    walks = []  # (breaks, preference, X)
+    for i, q in enumerate(twins_of(robot, Q[-1])):
+        breaks, X = _walk(robot, poses[::-1], back_tau, np.vstack([q, Q[::-1][1:]]), rng, position_only)
+        walks.append((breaks, 0 if i == 0 else 2, X[::-1]))
+    for i, q in enumerate(twins_of(robot, Q[0])):
+        breaks, X = _walk(robot, poses, tau, np.vstack([q, Q[1:]]), rng, position_only)
+        walks.append((breaks, 1 if i == 0 else 2, X))
+    ends = [np.vstack([Q[:1], X[1:-1], Q[-1:]]) for _, _, X in walks]
+    best = min(range(len(walks)), key=lambda i: (walks[i][0], walks[i][1], float(np.sum(np.diff(ends[i], axis=0) ** 2))))
+    return ends[best]
 
 
-def _walk(robot, poses, tau, Q, rng, position_only) -> np.ndarray:
-    """(T+1, d): the end effector walked from Q[0] along poses[0] → poses[1] → …, one
-    configuration per waypoint (:func:`tracked`)."""
+def _walk(robot, poses, tau, Q, rng, position_only) -> tuple[int, np.ndarray]:
+    """The end effector walked from Q[0] along poses[0] → poses[1] → …: its breaks and one
+    configuration per waypoint (T+1, d) (:func:`tracked`)."""
     import pinocchio as pin
 
     X = np.empty((int(tau[-1]) + 1, len(Q[0])))
     q = X[0] = Q[0]
+    roll, breaks = np.asarray(getattr(robot, "_continuous", np.zeros(len(q), bool))), 0
     for k in range(len(tau) - 1):
         A, B = poses[k], poses[k + 1]
         dp, w = B[:3, 3] - A[:3, 3], pin.log3(A[:3, :3].T @ B[:3, :3])
@@ -141,18 +162,19 @@ def _walk(robot, poses, tau, Q, rng, position_only) -> np.ndarray:
             pose = np.eye(4)
             pose[:3, :3], pose[:3, 3] = A[:3, :3] @ pin.exp3(s * w), A[:3, 3] + s * dp
             nxt = robot.ik(pose, rng, seed_q=at, position_only=position_only, attempts=1)
-            if nxt is None:
+            if nxt is None or np.any(np.abs(nxt - at)[roll] > np.pi / 2):  # lost, or wrapped at ±π
                 ok = False
                 break
             at = nxt
             if j % sub == 0:
                 X[tau[k] + j // sub] = at
         if not ok:  # joint-linear to the chain's configuration of the far end
+            breaks += 1
             s = (np.arange(1, span + 1) / span)[:, None]
             X[tau[k] + 1 : tau[k + 1] + 1] = (1.0 - s) * q + s * Q[k + 1]
             at = Q[k + 1]
         q = at
-    return X
+    return breaks, X
 
 
 def perturbed(
