@@ -139,7 +139,9 @@ def tracked(
         breaks, X = _walk(robot, poses, tau, np.vstack([q, Q[1:]]), rng, position_only)
         walks.append((breaks, 1 if i == 0 else 2, X))
     ends = [np.vstack([Q[:1], X[1:-1], Q[-1:]]) for _, _, X in walks]
-    best = min(range(len(walks)), key=lambda i: (walks[i][0], walks[i][1], float(np.sum(np.diff(ends[i], axis=0) ** 2))))
+    best = min(
+        range(len(walks)), key=lambda i: (walks[i][0], walks[i][1], float(np.sum(np.diff(ends[i], axis=0) ** 2)))
+    )
     return ends[best]
 
 
@@ -170,8 +172,8 @@ def _walk(robot, poses, tau, Q, rng, position_only) -> tuple[int, np.ndarray]:
                 X[tau[k] + j // sub] = at
         if not ok:  # joint-linear to the chain's configuration of the far end
             breaks += 1
-            s = (np.arange(1, span + 1) / span)[:, None]
-            X[tau[k] + 1 : tau[k + 1] + 1] = (1.0 - s) * q + s * Q[k + 1]
+            frac = (np.arange(1, span + 1) / span)[:, None]
+            X[tau[k] + 1 : tau[k + 1] + 1] = (1.0 - frac) * q + frac * Q[k + 1]
             at = Q[k + 1]
         q = at
     return breaks, X

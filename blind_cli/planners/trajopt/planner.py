@@ -101,7 +101,8 @@ class TrajOpt:
             description="guided initial trajectory: the vertices' stored configurations (off), or each guidance pose "
             "re-solved by IK seeded on the start-goal line (line; preset paper) or at the previous pose's "
             "configuration, from the start and back from the goal (chain; preset blind), or the chain with every "
-            "waypoint walked along the straight segment between the guidance poses around it (track: initial.tracked)",
+            "waypoint walked along the straight segment between the guidance poses around it (track, experimental: "
+            "initial.tracked)",
         )
         restarts: int = Field(default=2, ge=0, description="retries from a perturbed initial trajectory")
         initialisations: list[Literal["random", "straight"]] = Field(
