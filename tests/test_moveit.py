@@ -328,7 +328,8 @@ def test_plan_benchmark_bad_options_are_one_line(problems, tmp_path):
 
 def fetch_model_like_mbms(path: Path, grow: float) -> Path:
     """Our Fetch URDF as another model of the same robot, the way MotionBenchMaker's spherized Fetch
-    differs: the head and fingers on fixed joints, every sphere ``grow`` m larger."""
+    differs: the head and fingers on fixed joints, the roll joints revolute within ±3.14159 (π
+    rounded), every sphere ``grow`` m larger."""
     import re
 
     from blind_cli.robot import FETCH_DIR
@@ -340,6 +341,10 @@ def fetch_model_like_mbms(path: Path, grow: float) -> Path:
     )
     for joint in ("head_pan_joint", "head_tilt_joint", "l_gripper_finger_joint", "r_gripper_finger_joint"):
         text = re.sub(rf'(<joint name="{joint}" type=")\w+(")', r"\1fixed\2", text)
+    text = re.sub(r'type="continuous"', 'type="revolute"', text)
+    text = re.sub(
+        r'<limit effort="([0-9.]+)" velocity', r'<limit lower="-3.14159" upper="3.14159" effort="\1" velocity', text
+    )
     path.write_text(text)
     return path
 
@@ -359,6 +364,9 @@ def test_plan_benchmark_plans_with_another_model_of_the_robot(tmp_path):
     assert theirs.robot.urdf == fat.urdf and theirs.robot.fixed_joints == {}  # the URDF fixes them itself
     assert load_robot(theirs).joint_names == load_robot(ours).joint_names
     assert theirs.robot.end_effector_frame == "gripper_link"
+    goal = dict(zip(theirs.robot.planning_joints, theirs.problems.goal.configuration))
+    assert 3.14159 < read_motion_plan_request(BOX_REQUEST).goal["upperarm_roll_joint"] < 3.14159 + 1e-5  # π in MBM's
+    assert goal["upperarm_roll_joint"] == 3.14159  # onto that URDF's limit (π rounded), not refused
 
     named = run_plan(box, "ompl", {"timeout": 0.01}, 21, 0.02, 0.01)
     other = run_plan(box, "ompl", {"timeout": 0.01}, 21, 0.02, 0.01, robot_files=fat)

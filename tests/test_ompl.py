@@ -92,6 +92,10 @@ def test_planner_parameters_by_ompls_names():
     with pytest.raises(ValidationError, match="no parameter 'goal_bias'; it has: intermediate_states, range"):
         GuidedOMPL.Options(params={"goal_bias": 0.1})
     assert GuidedOMPL.Options(planner="RRT", params={"goal_bias": 0.1, "range": 0.5}).params["goal_bias"] == 0.1
+    assert GuidedOMPL().parameters() == {"range": 1.0}  # the planner's range, not OMPL's 0.2 x extent
+    assert GuidedOMPL(GuidedOMPL.Options(range=None)).parameters() == {}
+    assert GuidedOMPL(GuidedOMPL.Options(planner="PRM")).parameters() == {}  # PRM has no range
+    assert GuidedOMPL(GuidedOMPL.Options(params={"range": 0.3})).parameters() == {"range": 0.3}
     with pytest.raises(BlindError, match="range: 'far' is not a valid value"):
         through_the_slit(params={"range": "far"})
 

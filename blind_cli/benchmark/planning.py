@@ -152,11 +152,12 @@ def problem_scenario(
     from pydantic import ValidationError
 
     from blind_cli.scenario import Scenario, ScenarioError, format_validation_errors
-    from blind_cli.world.imported import robot_files, scenario_data
+    from blind_cli.world.imported import onto_limits, robot_files, scenario_data
 
     data, _notes = scenario_data(files.scene, files.request, mesh_boxes=mesh_boxes)
     if robot is not None:
         data["robot"] = robot_files(data["robot"], robot.urdf, robot.srdf)
+        onto_limits(data, robot.urdf, str(files.request))
     data["planner"] = {
         "name": planner,
         "options": dict(options),

@@ -70,6 +70,13 @@ REACH = 1.5
 #: |c''| ≤ ρ |δ|₁² for a point at distance ≤ ρ from revolute axes, sagitta ≤ |c''| / 8.
 BEND = float(np.sqrt(8 * ARC_TOLERANCE / REACH))
 
+#: The ompl planner's default RRT range (rad): the longest motion RRTConnect adds in one step. OMPL's
+#: own default, 0.2 × the joint box's diagonal, is 2.6 rad for Fetch (its three continuous joints
+#: span 2π each); on MotionBenchMaker's 100 box problems 0.75–1.25 solved 81–82 of the 84 that are
+#: plannable under our spheres against 76, at about 60 % of the CPU (docs/experiments.md,
+#: 2026-12-22d). VAMP's paper uses 1.0 for Fetch too.
+RANGE = 1.0
+
 #: Planners that check validity from a thread of their own (PRM's roadmap thread): never bounded by
 #: a Python termination condition (module docstring).
 THREADED_PLANNERS = frozenset({"PRM", "PRMstar"})
@@ -495,10 +502,16 @@ class GuidedOMPL:
         position_only: bool = Field(default=False, description="IK to the guidance positions only, not orientations")
         clearance: float = Field(default=0.0, ge=0, description="distance kept from sensed obstacles (m)")
         check_resolution: float = Field(default=0.02, gt=0, description="joint step of every validity check (rad)")
+        range: float | None = Field(
+            default=RANGE,
+            gt=0,
+            description="longest motion (rad, joint-space L2) the RRT-family planners add in one step, for a "
+            "planner that has one; null: OMPL's default, 0.2 × the joint box's diagonal (2.6 rad for Fetch)",
+        )
         params: dict[str, float | int | bool] = Field(
             default_factory=dict,
-            description="the OMPL planner's parameters by OMPL's names (e.g. range: 1.0; goal_bias for RRT); "
-            "unset: OMPL's defaults (RRTConnect's range 0.2 × the joint space's maximum extent)",
+            description="other OMPL planner parameters by OMPL's names (e.g. goal_bias for RRT, or range); "
+            "unset: OMPL's defaults",
         )
 
         @field_validator("planner")
@@ -521,6 +534,12 @@ class GuidedOMPL:
 
     def __init__(self, options: GuidedOMPL.Options | None = None):
         self.options = options if options is not None else GuidedOMPL.Options()
+
+    def parameters(self) -> dict:
+        """The OMPL planner's parameters: ``range`` (if the planner has one), then ``params``."""
+        o = self.options
+        has_range = o.range is not None and "range" in parameter_names(getattr(og, o.planner))
+        return {**({"range": o.range} if has_range else {}), **o.params}
 
     def anchors(
         self, problem: PlanningProblem, guidance: Guidance | None, validity: SensedValidity, rng: np.random.Generator
@@ -584,7 +603,7 @@ class GuidedOMPL:
                     o.planner,
                     timeout,
                     int(rng.integers(2**31 - 1)),
-                    params=o.params,
+                    params=self.parameters(),
                 )
                 ompl_s += jp.solve_seconds
                 simplify_s += jp.simplify_seconds

@@ -84,6 +84,35 @@ def robot_files(section: dict, urdf: str | Path, srdf: str | Path | None = None)
     return out
 
 
+#: How far (rad or m) a request's configuration may lie outside another model's joint limits and
+#: be moved onto them (:func:`onto_limits`): MotionBenchMaker's Fetch goals put roll joints at ±π
+#: (±3.1415926…), which its spherized URDF bounds by ±3.14159 (π rounded, 2.7e-6 less).
+LIMIT_ROUNDING = 1e-5
+
+
+def onto_limits(data: dict, urdf: str | Path, source: str = "") -> list[str]:
+    """Move the start and goal configurations of a scenario's data onto the joint limits of
+    ``urdf`` where they lie outside them by at most :data:`LIMIT_ROUNDING` (farther out stays, and
+    is refused as any configuration outside the limits is); a note per value moved."""
+    from blind_cli.description import moving_joints, parse_xml
+
+    limits = {}
+    for joint in moving_joints(parse_xml(Path(urdf), "robot.urdf")):
+        limit = joint.find("limit")
+        if joint.get("type") in ("revolute", "prismatic") and limit is not None:
+            limits[joint.get("name")] = (float(limit.get("lower", 0.0)), float(limit.get("upper", 0.0)))
+    notes = []
+    for which in ("start", "goal"):
+        q = data.get("problems", {}).get(which, {}).get("configuration")
+        for k, name in enumerate(data["robot"]["planning_joints"] if q is not None else ()):
+            lo, hi = limits.get(name, (-np.inf, np.inf))
+            moved = min(max(q[k], lo), hi)
+            if moved != q[k] and abs(moved - q[k]) <= LIMIT_ROUNDING:
+                notes.append(f"{source}: {which} {name} = {q[k]!r} moved onto the URDF's limit {moved!r}")
+                q[k] = moved
+    return notes
+
+
 def configurations(spec: RobotSpec, request: MotionRequest, source: str) -> tuple[list[float], list[float]]:
     """Start and goal of a request in the planning joints' order (``spec`` a named robot: robot_spec's)."""
     assert spec.name is not None
