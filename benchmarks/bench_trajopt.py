@@ -13,6 +13,15 @@ the dense validation / FK / other), median iterations, how many converged and ho
 free on the sensed map.
 
     OMP_NUM_THREADS=1 /work/venv/bin/python benchmarks/bench_trajopt.py [--problems 20] [--other osqp]
+
+``--mbm DIR``: plain TrajOpt on MotionBenchMaker problems instead (``benchmarks/fetch_mbm.py``
+fetches them), each plan exactly as ``blind plan-benchmark DIR --planners trajopt`` runs it (the
+whole scene as the sensed map, the success re-checked with coal on the true primitives); prints
+per problem the outcome, wall and CPU time (``time.process_time``) of the plan, and the medians
+over the solved; ``--profile N`` runs the first N under cProfile and prints where the time went.
+
+    nice -n 10 python benchmarks/bench_trajopt.py --mbm DIR [--sets box] [-n 30] [--timeout 1]
+        [--set OPTION=VALUE ...] [--profile 5]
 """
 
 from __future__ import annotations
@@ -47,11 +56,69 @@ def summary(name: str, results) -> dict:
     return med
 
 
+def mbm(args) -> None:
+    """Plain TrajOpt on MotionBenchMaker problems, as ``blind plan-benchmark`` plans them."""
+    import cProfile
+    import pstats
+    import time
+
+    from blind_cli.benchmark.planning import find_problems, parse_settings, run_plan
+
+    problems = find_problems(args.mbm, args.sets.split(","), args.n)
+    options = parse_settings([f"trajopt.{s}" for s in args.set], ["trajopt"])["trajopt"]
+    run_plan(problems[0], "trajopt", options, args.waypoints, 0.02, args.timeout)  # compile and cache outside
+    rows, profile = [], cProfile.Profile()
+    for k, files in enumerate(problems):
+        profiled = k < args.profile
+        c0, w0 = time.process_time(), time.perf_counter()
+        if profiled:
+            profile.enable()
+        row = run_plan(files, "trajopt", options, args.waypoints, 0.02, args.timeout)
+        if profiled:
+            profile.disable()
+        row["cpu_all"], row["wall_all"] = time.process_time() - c0, time.perf_counter() - w0
+        cpu = row.get("timings", {}).get("cpu")
+        rows.append(row)
+        print(
+            f"{files.problem_set}/{files.name} {row['reason']:42s} {row.get('planner_status', '-'):16s}"
+            f" its {row.get('iterations', 0):4d}  plan wall {row.get('time', 0.0):6.3f} s"
+            + (f" cpu {cpu:6.3f} s" if cpu is not None else "")
+            + f"  (with import/check: cpu {row['cpu_all']:.2f} s)",
+            flush=True,
+        )
+    solved = [r for r in rows if r["success"]]
+    reasons: dict[str, int] = {}
+    for r in rows:
+        reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
+    med = lambda xs: float(np.median(xs)) if len(xs) else float("nan")  # noqa: E731
+    print(
+        f"\nsolved {len(solved)}/{len(rows)}; median plan time of the solved: wall {med([r['time'] for r in solved]):.3f} s,"
+        f" cpu {med([r['timings'].get('cpu', np.nan) for r in solved]):.3f} s;"
+        f" of all planned: cpu {med([r['timings'].get('cpu', np.nan) for r in rows if 'timings' in r]):.3f} s"
+    )
+    print("outcomes:", ", ".join(f"{k} {v}" for k, v in sorted(reasons.items(), key=lambda kv: -kv[1])))
+    print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    if args.profile:
+        print(f"\ncProfile of the first {min(args.profile, len(rows))} plans (cumulative):")
+        pstats.Stats(profile).sort_stats("cumulative").print_stats(40)
+        pstats.Stats(profile).sort_stats("tottime").print_stats(25)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--problems", type=int, default=20)
     ap.add_argument("--other", default="osqp", help="second qpsolvers solver to compare with piqp ('' to skip)")
+    ap.add_argument("--mbm", default=None, help="a folder of MotionBenchMaker problems: plain TrajOpt on them")
+    ap.add_argument("--sets", default="box", help="--mbm: the problem sets")
+    ap.add_argument("-n", type=int, default=30, help="--mbm: the first n problems of each set")
+    ap.add_argument("--timeout", type=float, default=1.0, help="--mbm: seconds per plan (wall, as plan-benchmark)")
+    ap.add_argument("--waypoints", type=int, default=21, help="--mbm: waypoints")
+    ap.add_argument("--set", action="append", default=[], help="--mbm: OPTION=VALUE of TrajOpt.Options")
+    ap.add_argument("--profile", type=int, default=0, help="--mbm: profile the first N plans")
     args = ap.parse_args()
+    if args.mbm:
+        mbm(args)
+        return
     warnings.filterwarnings("ignore", message="OSQP exited")  # counted: an unsolved QP is a failed step
 
     import qpsolvers

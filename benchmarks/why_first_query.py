@@ -6,11 +6,16 @@ the straight segment between the two guidance poses around it (densely, as the o
 at the waypoints), for the edges the critic called good and bad; and over all queries, how often
 an edge was bad by its kind (start/goal, along one demonstration, across two) and span.
 
+``edges`` also reads a per-problem benchmark's ``DIR/results.sqlite`` (``--method``: whose first
+queries; an edge is bad when any of its segments is), without the breakdown by kind of edge (the
+store keeps no vertex ids).
+
 ``first``: problem k's first query, its memory being the journal's problems 1 … k−1 (so every
 carry and method is judged on the same evidence; the planner's random numbers are the problem's
 alone), for each ``--carry``; prints each problem's answer and the acceptance per carry.
 
     python benchmarks/why_first_query.py edges out/session/session/blind.jsonl
+    python benchmarks/why_first_query.py edges out/benchmark/fetch_box --method blind
     python benchmarks/why_first_query.py first out/session/session/blind.jsonl --from 30 --to 60 \\
         --carry none --carry risk=1 [--scenario FILE --method M]
 """
@@ -42,6 +47,31 @@ def read_journal(path: str) -> list[dict]:
     return rows
 
 
+def store_rows(directory: str, method: str) -> list[dict]:
+    """The first queries of ``method`` in a benchmark store, as journal rows (:func:`read_journal`)
+    whose critique is per guidance edge (bad when any of its segments is)."""
+    from pathlib import Path
+
+    from blind_cli.benchmark.store import ResultsStore
+
+    with ResultsStore.open(Path(directory)) as store:
+        episodes = {e["id"]: e for e in store.episodes("method = ?", (method,))}
+        rows = []
+        for q in store.queries(episodes):
+            if q["query_index"] != 1 or not q["guidance"] or q["labels"] is None:
+                continue
+            tau = [g["timestep"] for g in q["guidance"]]
+            spans = list(zip(tau[:-1], tau[1:]))
+            critique = {"waypoints": spans, "good": [all(x is not False for x in q["labels"][a:b]) for a, b in spans]}
+            rows.append(
+                {
+                    "seed": episodes[q["episode_id"]]["seed"],
+                    "query_rows": [{"waypoints": q["trajectory"], "guidance": q["guidance"], "critique": critique}],
+                }
+            )
+    return sorted(rows, key=lambda r: r["seed"])
+
+
 def strays(robot, query: dict) -> list[tuple[bool, float, float]]:
     """Per guidance edge of one query: (good, largest distance of the dense end-effector path from
     the edge's straight segment, the same at the waypoints only)."""
@@ -65,7 +95,10 @@ def strays(robot, query: dict) -> list[tuple[bool, float, float]]:
 
 
 def edges_report(args) -> None:
-    rows = read_journal(args.journal)
+    from pathlib import Path
+
+    store = (Path(args.journal) / "results.sqlite").exists()
+    rows = store_rows(args.journal, args.method) if store else read_journal(args.journal)
     sc = load_scenario(resolve_scenario(args.scenario))
     robot = load_robot(sc)
     found = np.array([x for r in rows for x in strays(robot, r["query_rows"][0])])
@@ -84,6 +117,8 @@ def edges_report(args) -> None:
             f"(at the waypoints: {int((at_wp & ~good).sum())} bad, {int((at_wp & good).sum())} good); "
             f"within: bad {int((~far & ~good).sum())} of {int((~far).sum())}"
         )
+    if store:
+        return
     roadmap = Roadmap.load(args.roadmap or bundled_roadmap(sc))
     demo, V0 = roadmap.demo, roadmap.n_vertices
     total, bad = Counter(), Counter()
@@ -144,11 +179,11 @@ def main() -> None:
         p.add_argument("journal")
         p.add_argument("--scenario", default="fetch_box")
         p.add_argument("--roadmap", default=None, help="default: the roadmap shipped for the scenario")
+        p.add_argument("--method", default="blind")
         if name == "first":
             p.add_argument("--from", dest="start", type=int, default=0, help="first problem (0-based)")
             p.add_argument("--to", type=int, default=10**9)
             p.add_argument("--carry", action="append", help="a --carry of blind benchmark --session (repeatable)")
-            p.add_argument("--method", default="blind")
     args = ap.parse_args()
     (edges_report if args.what == "edges" else first_report)(args)
 

@@ -46,6 +46,16 @@ methods:                 # the paper's four (benchmark --methods all), and ours
   r-blind: {planner: trajopt, roadmap: true, learner: random}
   p-blind: {planner: trajopt, roadmap: true, learner: penalty}
   blind: {planner: trajopt, roadmap: true, learner: birl}
+  blind-track:           # experimental: BLIND with TrajOpt's initial trajectory walked along each guidance segment,
+    planner: trajopt     # the arm's posture change put on the start edge (init_ik: track; docs/experiments.md)
+    planner_options: {init_ik: track}
+    roadmap: true
+    learner: birl
+  p-blind-track:         # P-BLIND with the same initial trajectory
+    planner: trajopt
+    planner_options: {init_ik: track}
+    roadmap: true
+    learner: penalty
   blind+:                # BLIND, plus P-BLIND's cost on every edge the person called bad
     planner: trajopt
     roadmap: true

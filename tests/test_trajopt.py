@@ -14,7 +14,7 @@ from blind_cli.app import app
 from blind_cli.collision import Boxes, path_is_free
 from blind_cli.contracts import Guidance, PlanningProblem, PlanResult
 from blind_cli.errors import BlindError
-from blind_cli.planners.trajopt import ConvexQP, Terms, Timer, TrajOpt, smoothness_hessian
+from blind_cli.planners.trajopt import ConvexQP, Terms, Timer, TrajOpt, initial, smoothness_hessian
 from blind_cli.scenario import load_scenario, resolve_scenario
 from blind_cli.world.problems import load_robot
 from blind_cli.world.sensor import SensedMap
@@ -178,6 +178,31 @@ def test_plain_trajopt_differs_between_seeds_around_an_obstacle():
     np.testing.assert_array_equal(a.waypoints, again.waypoints)  # seeded: reproducible
 
 
+def test_initial_trajectories_are_tried_least_colliding_first():
+    """Multiple initialisation (``random_candidates``): the straight line through the wall and
+    random candidates, ranked by how deep they run through the sensed map; the default keeps one
+    random start (P-TrajOpt's), the straight line is tried as listed."""
+    wall = thin_wall()
+    pb = problem(wall, waypoints=11)
+    line = TrajOpt.straight_line(START, GOAL, 11)
+    q_via = 0.5 * (START + GOAL) + np.array([0.0, 0.0, -0.5, 0.0, 0.3, 0.0, 0.0, 0.0])  # above the wall
+    over = np.vstack([TrajOpt.straight_line(START, q_via, 6), TrajOpt.straight_line(q_via, GOAL, 6)[1:]])
+    through, around, free = initial.collision_costs(pb, [line, over, line[:1].repeat(11, axis=0)])
+    assert through > 0.005 and around < 0.5 * through and free == 0.0
+    assert initial.collision_costs(problem(Boxes.empty()), [line]).tolist() == [0.0]
+    planner = TrajOpt(TrajOpt.Options(initialisations=["straight"], random_candidates=6, restarts=1))
+    starts = list(planner.initial_trajectories(pb, None, line, np.random.default_rng(0)))
+    assert len(starts) == 8  # 1 listed + 6 drawn, ranked; then 1 restart
+    costs = initial.collision_costs(pb, starts[:7])
+    assert np.all(np.diff(costs) >= 0) and costs[-1] > costs[0]
+    assert any(np.array_equal(x, line) for x in starts[:7])
+    plain = TrajOpt(TrajOpt.Options(initialisations=["straight", "random"], restarts=0))
+    first, second = plain.initial_trajectories(pb, None, line, np.random.default_rng(0))
+    assert np.array_equal(first, line) and not np.array_equal(second, line)
+    result = planner.plan(pb, None, np.random.default_rng(0))
+    assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map
+
+
 def test_qp_the_solver_cannot_solve_is_a_failed_step():
     pb = problem(Boxes.empty(), waypoints=5)
     lin = Terms(pb, None, TrajOpt.Options(), Timer()).evaluate(TrajOpt.straight_line(START, GOAL, 5)).linear
@@ -248,7 +273,7 @@ def test_init_ik_modes():
     pb = problem(thin_wall(), waypoints=11)
     q_via = 0.5 * (START + GOAL) + np.array([0.0, 0.0, -0.5, 0.0, 0.3, 0.0, 0.0, 0.0])
     g = guidance_through(pb, q_via, 4)
-    for mode in ("off", "line", "chain"):
+    for mode in ("off", "line", "chain", "track"):
         result = TrajOpt(TrajOpt.Options(init_ik=mode)).plan(pb, g, np.random.default_rng(0))
         assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map, mode
         assert np.linalg.norm(robot().fk(result.waypoints[4])[:3, 3] - g.poses[1][:3, 3]) < 0.01
@@ -298,3 +323,33 @@ def test_chained_initial_trajectory_meets_the_poses_and_is_no_longer_than_the_fo
     assert np.abs(F[1:3, :3, 3] - g.poses[1:3, :3, 3]).max() < 0.01
     cost = lambda X: float(np.sum(np.diff(X, axis=0) ** 2 / np.diff(tau)[:, None]))  # noqa: E731
     assert cost(Q) <= cost(configs) + 1e-9
+
+
+def test_tracked_initial_trajectory_keeps_every_waypoint_on_its_guidance_segment():
+    """init_ik: track walks the end effector along each guidance segment (IK seeded step by step),
+    where the chain's joint-linear trajectory leaves it between the poses."""
+    from blind_cli.planners.trajopt.initial import tracked
+
+    pb = problem(Boxes.empty(), waypoints=11)
+    vias = [0.5 * (START + GOAL) + np.array([0.0, s, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]) for s in (0.3, -0.3)]
+    configs = np.stack([START, *vias, GOAL])
+    configs[2] = robot().equivalent_configurations(configs[2])[3]  # stored on the other branch
+    tau = np.array([0, 3, 7, 10])
+    g = Guidance(np.arange(4), np.arange(3), tau, robot().fk_many(configs), configs)
+    planner = TrajOpt(TrajOpt.Options(init_ik="chain"))
+    Q = planner.chained(pb, g, configs.copy(), tau, np.random.default_rng(0))
+    X = tracked(pb, g, Q, tau, np.random.default_rng(0))
+
+    def off_segment(X):
+        P, out = robot().fk_many(X)[:, :3, 3], []
+        for k in range(len(tau) - 1):
+            a, b = g.poses[k][:3, 3], g.poses[k + 1][:3, 3]
+            for t in range(tau[k], tau[k + 1] + 1):
+                w = np.clip((P[t] - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+                out.append(np.linalg.norm(P[t] - (a + w * (b - a))))
+        return max(out)
+
+    assert np.allclose(X[0], START) and np.allclose(X[-1], GOAL)
+    assert off_segment(X) < 0.005
+    line = planner.guided_initial(pb, g, np.random.default_rng(0))  # the chain, joint-linear in between
+    assert off_segment(line) > 0.02

@@ -55,6 +55,9 @@ LATER_OPTIONS: dict[tuple[str, str], Any] = {
     ("learners", "label_noise"): 0.0,
     ("planners", "guidance_tube"): 0.0,
     ("planners", "guidance_tube_swept"): False,
+    ("planners", "initialisations"): ["random"],
+    ("planners", "min_approx_improve_frac"): 0.0,
+    ("planners", "random_candidates"): 0,
 }
 
 

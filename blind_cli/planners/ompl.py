@@ -74,7 +74,7 @@ BEND = float(np.sqrt(8 * ARC_TOLERANCE / REACH))
 #: own default, 0.2 × the joint box's diagonal, is 2.6 rad for Fetch (its three continuous joints
 #: span 2π each); on MotionBenchMaker's 100 box problems 0.75–1.25 solved 81–82 of the 84 that are
 #: plannable under our spheres against 76, at about 60 % of the CPU (docs/experiments.md,
-#: 2026-12-22d). VAMP's paper uses 1.0 for Fetch too.
+#: 2026-12-22f). VAMP's paper uses 1.0 for Fetch too.
 RANGE = 1.0
 
 #: Planners that check validity from a thread of their own (PRM's roadmap thread): never bounded by

@@ -165,10 +165,12 @@ def joint_values(scenario: Scenario, robot, which: str, field: str) -> np.ndarra
         raise BlindError(
             f"{where}: {len(q)} values for the {robot.dof} planning joints ({', '.join(robot.joint_names)})"
         )
+    # 1e-5 rad: URDFs round their limits (MotionBenchMaker's spherized Fetch gives its roll joints
+    # ±3.14159, its problems' goals are at ±π, 2.7e-6 beyond); a planner keeps such an end as it is
     outside = [
         f"{n} = {v:g} not in [{lo:g}, {hi:g}]"
         for n, v, lo, hi in zip(robot.joint_names, q, robot.lower, robot.upper)
-        if not lo - 1e-9 <= v <= hi + 1e-9
+        if not lo - 1e-5 <= v <= hi + 1e-5
     ]
     if outside:
         raise BlindError(f"{where}: outside the joint limits: {'; '.join(outside)}")

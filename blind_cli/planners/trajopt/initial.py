@@ -5,10 +5,14 @@ optionally re-solved by IK (``init_ik``)."""
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from blind_cli.collision import robot_clearance, self_clearance
+import numpy as np
+from numba import njit
+
+from blind_cli.box_distance import box_sd
 from blind_cli.contracts import Guidance, PlanningProblem
+from blind_cli.validity import CompiledValidity
 
 
 def straight_line(start: np.ndarray, goal: np.ndarray, n: int) -> np.ndarray:
@@ -43,8 +47,10 @@ def guided_initial(
             q = problem.robot.ik(guidance.poses[k], rng, seed_q=line[tau[k]], position_only=position_only, attempts=1)
             if q is not None:
                 Q[k] = q
-    elif init_ik == "chain":
+    elif init_ik in ("chain", "track"):
         Q = chained(problem, guidance, Q, tau, rng, position_only)
+    if init_ik == "track":
+        return tracked(problem, guidance, Q, tau, rng, position_only)
     t = np.arange(T + 1)
     seg = np.clip(np.searchsorted(tau, t, side="right") - 1, 0, len(tau) - 2)  # the segment of each timestep
     s = ((t - tau[seg]) / (tau[seg + 1] - tau[seg]))[:, None]
@@ -82,6 +88,97 @@ def chained(
     return shortest_through(candidates, tau)
 
 
+#: :func:`tracked`'s sub-steps along a guidance segment: no longer than this (m) ...
+TRACK_STEP = 0.02
+#: ... nor turning the end effector more than this (rad)
+TRACK_TURN = 0.1
+
+
+def tracked(
+    problem: PlanningProblem,
+    guidance: Guidance,
+    Q: np.ndarray,
+    tau: np.ndarray,
+    rng: np.random.Generator,
+    position_only: bool = False,
+) -> np.ndarray:
+    """(T+1, d): every waypoint on the straight segment between the two guidance poses around it.
+
+    A joint-linear initial trajectory meets the guidance poses only at their timesteps; between
+    two poses whose configurations lie far apart in joint space (another IK branch, another
+    posture of the redundant arm) the end effector swings far off the segment the roadmap edge
+    stands for, and the critique of that motion is credited to an edge it did not follow
+    (`docs/experiments.md`, 2026-12-22b: a median 26.7 cm off on the edges called bad, 0.5 cm on
+    the good ones). Here the end effector walks each segment instead, its position linear and its
+    orientation along the geodesic (slerp), in sub-steps of at most :data:`TRACK_STEP` and
+    :data:`TRACK_TURN`, each solved by IK seeded at the sub-step before (a continuation: the arm
+    keeps its branch), once forward from the start and once backward from the goal.
+
+    The problem's start and goal configurations need not lie on one branch along the guidance
+    (the walk from the start reaches the goal pose up to 4 rad from the goal configuration on
+    most of fetch_box's problems): the arm must change posture somewhere, and the critique of
+    that motion lands on the edge where it happens. So the trajectory is one walk whole, either a
+    backward one from the goal (or one of its twins, ``Robot.equivalent_configurations``) with
+    the change on the start edge, or a forward one from the start (or a twin) with it on the goal
+    edge: both edges are the problem's own (ConnectToRoadmap's), so no edge of the task model,
+    whose labels a session carries to the next problem, is blamed for it. Of those walks the one
+    with the fewest breaks wins (a sub-step the IK cannot follow, or a roll joint wrapping at ±π,
+    which the joint limits make a full turn back), then the one from the goal itself (the change
+    on the start edge alone, in the open beside the box where the start is; on fetch_box's first
+    queries a change there was accepted where one on an edge inside the box was not), then the
+    one from the start itself, then the twins', each shortest in (1a). At a break the walk
+    crosses the rest of that edge joint-linearly to ``Q``'s configuration of its far end (the
+    chain's), as without tracking."""
+    T = int(tau[-1])
+    robot, poses, back_tau = problem.robot, guidance.poses, T - tau[::-1]
+    walks = []  # (breaks, preference, X)
+    for i, q in enumerate(twins_of(robot, Q[-1])):
+        breaks, X = _walk(robot, poses[::-1], back_tau, np.vstack([q, Q[::-1][1:]]), rng, position_only)
+        walks.append((breaks, 0 if i == 0 else 2, X[::-1]))
+    for i, q in enumerate(twins_of(robot, Q[0])):
+        breaks, X = _walk(robot, poses, tau, np.vstack([q, Q[1:]]), rng, position_only)
+        walks.append((breaks, 1 if i == 0 else 2, X))
+    ends = [np.vstack([Q[:1], X[1:-1], Q[-1:]]) for _, _, X in walks]
+    best = min(
+        range(len(walks)), key=lambda i: (walks[i][0], walks[i][1], float(np.sum(np.diff(ends[i], axis=0) ** 2)))
+    )
+    return ends[best]
+
+
+def _walk(robot, poses, tau, Q, rng, position_only) -> tuple[int, np.ndarray]:
+    """The end effector walked from Q[0] along poses[0] → poses[1] → …: its breaks and one
+    configuration per waypoint (T+1, d) (:func:`tracked`)."""
+    import pinocchio as pin
+
+    X = np.empty((int(tau[-1]) + 1, len(Q[0])))
+    q = X[0] = Q[0]
+    roll, breaks = np.asarray(getattr(robot, "_continuous", np.zeros(len(q), bool))), 0
+    for k in range(len(tau) - 1):
+        A, B = poses[k], poses[k + 1]
+        dp, w = B[:3, 3] - A[:3, 3], pin.log3(A[:3, :3].T @ B[:3, :3])
+        span = int(tau[k + 1] - tau[k])
+        sub = max(1, int(np.ceil(max(np.linalg.norm(dp) / TRACK_STEP, np.linalg.norm(w) / TRACK_TURN) / span)))
+        at, ok = q, True
+        for j in range(1, span * sub + 1):
+            s = j / (span * sub)
+            pose = np.eye(4)
+            pose[:3, :3], pose[:3, 3] = A[:3, :3] @ pin.exp3(s * w), A[:3, 3] + s * dp
+            nxt = robot.ik(pose, rng, seed_q=at, position_only=position_only, attempts=1)
+            if nxt is None or np.any(np.abs(nxt - at)[roll] > np.pi / 2):  # lost, or wrapped at ±π
+                ok = False
+                break
+            at = nxt
+            if j % sub == 0:
+                X[tau[k] + j // sub] = at
+        if not ok:  # joint-linear to the chain's configuration of the far end
+            breaks += 1
+            frac = (np.arange(1, span + 1) / span)[:, None]
+            X[tau[k] + 1 : tau[k + 1] + 1] = (1.0 - frac) * q + frac * Q[k + 1]
+            at = Q[k + 1]
+        q = at
+    return breaks, X
+
+
 def perturbed(
     problem: PlanningProblem,
     X: np.ndarray,
@@ -97,15 +194,63 @@ def perturbed(
     """
     robot, T = problem.robot, len(X) - 1
     hat = 1.0 - np.abs(np.arange(T + 1) - T / 2.0) / (T / 2.0)
+    # the compiled configuration check (blind_cli.validity), the same test as robot_clearance ≥ d_s
+    # and self_clearance ≥ self_safe_distance at ~3 µs instead of ~0.35 ms a draw
+    free = CompiledValidity(robot, problem.sensed.boxes, float(problem.safe_distance), self_safe_distance)
     for _ in range(tries):
         shift = blend * (robot.random_configuration(rng) - X[T // 2])
-        mid = np.clip(X[T // 2] + shift, robot.lower, robot.upper)[None]
-        if (
-            robot_clearance(robot, mid, problem.sensed.boxes)[0] >= problem.safe_distance
-            and self_clearance(robot, mid)[0] >= self_safe_distance
-        ):
+        mid = np.clip(X[T // 2] + shift, robot.lower, robot.upper)
+        if free.is_valid(mid):
             break
     return X + hat[:, None] * shift
+
+
+def collision_costs(problem: PlanningProblem, candidates: list[np.ndarray], pieces: int = 4) -> np.ndarray:
+    """How deep each candidate initial trajectory (T+1,d) runs through the sensed map: the mean,
+    over its segments cut into ``pieces`` equal sub-steps, of the deepest sphere's shortfall
+    max(0, d_s − sd) (m). TrajOpt converges from a start that crosses few obstacles, and stalls
+    where a segment passes a sphere through a wall (the hinge's gradients on both sides cancel):
+    on MotionBenchMaker's box problems the least-colliding of 12 candidates converged on 13 of 22
+    problems, a random one on 4 in 10 (docs/experiments.md). Self-collision is left out (the
+    random candidates' moved waypoint is drawn free of it). Compiled (:func:`_shortfalls`)."""
+    boxes = problem.sensed.boxes
+    if len(boxes) == 0 or not candidates:
+        return np.zeros(len(candidates))
+    X = np.stack(candidates)  # (n,T+1,d)
+    s = (np.arange(pieces) / pieces)[None, None, :, None]
+    Q = np.concatenate(
+        [(X[:, :-1, None] * (1.0 - s) + X[:, 1:, None] * s).reshape(len(X), -1, X.shape[2]), X[:, -1:]], 1
+    )
+    C = problem.robot.sphere_centers(Q.reshape(-1, X.shape[2]))
+    out = np.empty(len(C))
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in (boxes.centers, boxes.rotations, boxes.half)]
+    radii = np.ascontiguousarray(problem.robot.sphere_radii, dtype=float)
+    _shortfalls(C, radii, *arrays, float(problem.safe_distance), out)
+    return out.reshape(len(X), -1).mean(axis=1)
+
+
+@njit(cache=True)
+def _shortfalls(C, radii, box_centers, rotations, half, ds, out):  # pragma: no cover
+    """out[n] = max(0, d_s − min over spheres i and boxes b of sd(sphere i at C[n], box b)); a
+    pair whose bound |c − o_b| − circumradius_b − r_i cannot lower the running minimum is skipped."""
+    circum = np.sqrt((half * half).sum(axis=1))
+    for n in range(len(C)):
+        least = ds
+        for b in range(len(box_centers)):
+            R = rotations[b]
+            for i in range(len(radii)):
+                dx, dy, dz = (
+                    C[n, i, 0] - box_centers[b, 0],
+                    C[n, i, 1] - box_centers[b, 1],
+                    C[n, i, 2] - box_centers[b, 2],
+                )
+                if math.sqrt(dx * dx + dy * dy + dz * dz) - circum[b] - radii[i] >= least:
+                    continue
+                px = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
+                py = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
+                pz = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+                least = min(least, box_sd(px, py, pz, half[b, 0], half[b, 1], half[b, 2]) - radii[i])
+        out[n] = ds - least
 
 
 def nearest_twins(robot, Q: np.ndarray, tau: np.ndarray) -> np.ndarray:

@@ -4,6 +4,7 @@ one problem, guided or plain, with restarts and dense validation on the sensed m
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 from typing import Literal
 
 import numpy as np
@@ -35,6 +36,13 @@ class TrajOpt:
             default=0.25, gt=0, lt=1, description="accept a step when true/model merit improvement exceeds this"
         )
         min_approx_improve: float = Field(default=1e-4, ge=0, description="converged once the model improves less")
+        min_approx_improve_frac: float = Field(
+            default=0.0,
+            ge=0,
+            lt=1,
+            description="... or less than this share of the merit (TrajOpt's min_approx_improve_frac; 0: off, "
+            "TrajOpt's default): stop polishing (1a) once the constraints are met",
+        )
         max_iterations: int = Field(default=40, gt=0, description="linearisations (SCP iterations) per attempt")
         initial_penalty: float = Field(default=20.0, gt=0, description="μ₀, penalty coefficient of the constraints")
         penalty_increase: float = Field(default=10.0, gt=1, description="μ factor while constraints are violated")
@@ -88,13 +96,31 @@ class TrajOpt:
             description="experimental (tried, not adopted): guided: weight of Σ‖x_t − x̄_t‖² toward the initial trajectory through the "
             "vertices' demonstrated configurations (0: eq. (1a) alone)",
         )
-        init_ik: Literal["off", "line", "chain"] = Field(
+        init_ik: Literal["off", "line", "chain", "track"] = Field(
             default="chain",
             description="guided initial trajectory: the vertices' stored configurations (off), or each guidance pose "
             "re-solved by IK seeded on the start-goal line (line; preset paper) or at the previous pose's "
-            "configuration, from the start and back from the goal (chain; preset blind)",
+            "configuration, from the start and back from the goal (chain; preset blind), or the chain with every "
+            "waypoint walked along the straight segment between the guidance poses around it (track, experimental: "
+            "initial.tracked)",
         )
         restarts: int = Field(default=2, ge=0, description="retries from a perturbed initial trajectory")
+        initialisations: list[Literal["random", "straight"]] = Field(
+            default=["random"],
+            min_length=1,
+            description="plain mode: the initial trajectories of the first attempts, one SQP attempt each until "
+            "one converges free on the sensed map (then ``restarts`` random ones): random (the straight line "
+            "with its middle pulled ``random_init_blend`` toward a random configuration) or straight (the "
+            "straight line in joint space)",
+        )
+        random_candidates: int = Field(
+            default=0,
+            ge=0,
+            description="plain mode: draw this many random initial trajectories besides ``initialisations`` and "
+            "try them all least colliding first (their penetration of the sensed map over the swept "
+            "sub-steps, initial.collision_costs), TrajOpt's multiple initialisation ordered by a cheap look "
+            "at each start; 0: ``initialisations`` in their order",
+        )
         random_init_blend: float = Field(
             default=0.5,
             ge=0,
@@ -132,6 +158,27 @@ class TrajOpt:
         """:func:`.initial.perturbed` with this planner's ``random_init_blend`` and ``self_safe_distance``."""
         return initial.perturbed(problem, X, rng, self.options.random_init_blend, self.options.self_safe_distance)
 
+    def initial_trajectories(
+        self, problem: PlanningProblem, guidance: Guidance | None, base: np.ndarray, rng: np.random.Generator
+    ) -> Iterator[np.ndarray]:
+        """The attempts' initial trajectories in the order they are tried, drawn as they are asked
+        for: the guided one (``base``); or in plain mode ``initialisations`` (straight: ``base``,
+        the straight line; random: ``base`` perturbed), with ``random_candidates`` ranked by
+        :func:`.initial.collision_costs`; then ``restarts`` perturbed ones."""
+        o = self.options
+        if guidance is not None:
+            yield base
+        elif o.random_candidates == 0:
+            for kind in o.initialisations:
+                yield base if kind == "straight" else self.perturbed(problem, base, rng)
+        else:
+            kinds = list(o.initialisations) + ["random"] * o.random_candidates
+            candidates = [base if kind == "straight" else self.perturbed(problem, base, rng) for kind in kinds]
+            for i in np.argsort(initial.collision_costs(problem, candidates), kind="stable"):
+                yield candidates[i]
+        for _ in range(o.restarts):
+            yield self.perturbed(problem, base, rng)
+
     def problem_terms(
         self, problem: PlanningProblem, guidance: Guidance | None, reference: np.ndarray
     ) -> tuple[list[QuadraticCost], list[Term]]:
@@ -153,10 +200,12 @@ class TrajOpt:
     ) -> PlanResult:
         """Eq. (1) for one problem (guided when ``guidance`` is given), from the sensed map only.
 
-        Plain mode starts from a seeded random trajectory (the straight line with its middle
-        pulled toward a random collision-free configuration); guided mode from the guidance.
-        Up to ``restarts`` more attempts start from perturbed trajectories while the result is
-        infeasible or not free on the sensed map (dense validation); the best is returned, its
+        Plain mode starts from each of ``initialisations`` in turn (by default one seeded random
+        trajectory: the straight line with its middle pulled toward a random collision-free
+        configuration), or from ``random_candidates`` more ranked by how little they collide;
+        guided mode from the guidance. Up to ``restarts`` more attempts start from perturbed
+        trajectories while the result is infeasible or not free on the sensed map (dense
+        validation; :meth:`initial_trajectories`); the best is returned, its
         ``iterations`` and ``timings`` counting every attempt. With a ``budget`` no linearisation
         or restart starts once it has expired; the best so far is returned, ``timeout`` unless it
         is a solution.
@@ -176,11 +225,11 @@ class TrajOpt:
         best: Attempt | None = None
         best_valid, iterations = False, 0
         timed_out = False
-        for attempt in range(o.restarts + 1):
+        starts = self.initial_trajectories(problem, guidance, base, rng)
+        for attempt, X0 in enumerate(starts):
             if attempt and budget is not None and budget.expired():
                 timed_out = True
                 break
-            X0 = base if guidance is not None and attempt == 0 else self.perturbed(problem, base, rng)
             result = self.optimise(terms, X0, timer, budget)
             timed_out = timed_out or result.timed_out
             iterations += result.iterations

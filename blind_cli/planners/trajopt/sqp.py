@@ -89,7 +89,7 @@ def optimise(
                 failed = False
                 model = current.quadratic + grad @ step + step @ (H @ step) + current.linear.model_penalty(step, mu)
                 approx = merit - model
-                if approx < o.min_approx_improve:
+                if approx < o.min_approx_improve or approx < o.min_approx_improve_frac * abs(merit):
                     converged = True
                     break
                 X = current.X.copy()
