@@ -8,8 +8,8 @@ the first run, which takes a minute), connected to each problem, and its least-c
 trajectory. Each plan is also run with a second qpsolvers solver (default osqp) on the same
 problem and seed, reported as a ratio to piqp.
 
-Prints, per planner and solver: medians of time per plan and its split (QP / collision incl.
-the dense validation / FK / other), median iterations, how many converged and how many are
+Prints, per planner and solver: medians of time per plan (wall and CPU) and its split (wall: QP /
+collision incl. the dense validation / FK / other), median iterations, how many converged and how many are
 free on the sensed map.
 
     OMP_NUM_THREADS=1 /work/venv/bin/python benchmarks/bench_trajopt.py [--problems 20] [--other osqp]
@@ -37,19 +37,25 @@ import numpy as np  # noqa: E402
 
 
 def run(planner, cases, guided: bool):
+    import time
+
     results = []
     for i, (pp, guidance) in enumerate(cases):
-        results.append(planner.plan(pp, guidance if guided else None, np.random.default_rng(i)))
+        cpu = time.process_time()
+        result = planner.plan(pp, guidance if guided else None, np.random.default_rng(i))
+        result.timings["cpu"] = time.process_time() - cpu  # the CPU the plan got (wall is inflated by load)
+        results.append(result)
     return results
 
 
 def summary(name: str, results) -> dict:
-    med = {k: float(np.median([r.timings[k] for r in results])) for k in ("total", "qp", "collision", "fk", "other")}
+    keys = ("total", "cpu", "qp", "collision", "fk", "other")
+    med = {k: float(np.median([r.timings[k] for r in results])) for k in keys}
     its = float(np.median([r.iterations for r in results]))
     conv = sum(r.status == "converged" for r in results)
     valid = sum(r.valid_on_sensed_map for r in results)
     print(
-        f"{name:22s} {med['total'] * 1e3:7.1f} ms  (qp {med['qp'] * 1e3:5.1f}, collision {med['collision'] * 1e3:5.1f},"
+        f"{name:22s} {med['total'] * 1e3:7.1f} ms wall, {med['cpu'] * 1e3:7.1f} ms CPU  (qp {med['qp'] * 1e3:5.1f}, collision {med['collision'] * 1e3:5.1f},"
         f" fk {med['fk'] * 1e3:5.1f}, other {med['other'] * 1e3:5.1f})  iterations {its:4.1f}"
         f"  converged {conv}/{len(results)}  free on sensed map {valid}/{len(results)}"
     )
