@@ -175,6 +175,9 @@ def _clearance(oracle, problem, q) -> float:
     return float(min(c.scene.min(), c.self.min()))
 
 
+_WARMED: set[str] = set()  # the planners this worker process has warmed up (run_plan)
+
+
 def run_plan(
     files: ProblemFiles,
     planner_name: str,
@@ -230,6 +233,16 @@ def run_plan(
             row.update(status=STATUS_CODE[reason], reason=reason)
             return _finish(row, peak_memory_mb)
 
+        if planner_name not in _WARMED:
+            # numba loads each compiled kernel's machine code at its first call in a process, and compiles
+            # it when its cache is cold (a fresh install, an upgraded kernel): seconds that are setup, not
+            # the plan's (a cold cache once made a 0.5 s TrajOpt plan a 3 s timeout). A plan with its
+            # budget already spent builds the problem, evaluates and checks its first trajectory and stops:
+            # it calls the kernels, untimed, and its result is dropped (its own generator: the timed plan
+            # draws what it would have drawn)
+            planner.plan(P, None, np.random.default_rng(0), TimeBudget(0.0))
+            _WARMED.add(planner_name)
+            row["setup_time"] = time.perf_counter() - t0
         rng = np.random.default_rng(stable_hash(f"{files.problem_set}/{files.name}"))  # the same for every planner
         t, cpu = time.perf_counter(), time.process_time()
         result = planner.plan(P, None, rng, TimeBudget(timeout))
