@@ -112,37 +112,22 @@ def tracked(
     the good ones). Here the end effector walks each segment instead, its position linear and its
     orientation along the geodesic (slerp), in sub-steps of at most :data:`TRACK_STEP` and
     :data:`TRACK_TURN`, each solved by IK seeded at the sub-step before (a continuation: the arm
-    keeps its branch), once forward from the start and once backward from the goal.
+    keeps its branch).
 
     The problem's start and goal configurations need not lie on one branch along the guidance
     (the walk from the start reaches the goal pose up to 4 rad from the goal configuration on
     most of fetch_box's problems): the arm must change posture somewhere, and the critique of
-    that motion lands on the edge where it happens. So the trajectory is one walk whole, either a
-    backward one from the goal (or one of its twins, ``Robot.equivalent_configurations``) with
-    the change on the start edge, or a forward one from the start (or a twin) with it on the goal
-    edge: both edges are the problem's own (ConnectToRoadmap's), so no edge of the task model,
-    whose labels a session carries to the next problem, is blamed for it. Of those walks the one
-    with the fewest breaks wins (a sub-step the IK cannot follow, or a roll joint wrapping at ±π,
-    which the joint limits make a full turn back), then the one from the goal itself (the change
-    on the start edge alone, in the open beside the box where the start is; on fetch_box's first
-    queries a change there was accepted where one on an edge inside the box was not), then the
-    one from the start itself, then the twins', each shortest in (1a). At a break the walk
-    crosses the rest of that edge joint-linearly to ``Q``'s configuration of its far end (the
-    chain's), as without tracking."""
+    that motion lands on the edge where it happens. The walk therefore runs backward from the
+    goal configuration, and the change is made on the start edge, in the open beside the box
+    where the start is: the start edge is the problem's own (ConnectToRoadmap's), so no edge of
+    the task model, whose labels a session carries to the next problem, is blamed for it (on the
+    goal edge, inside the box, the change was rejected 7 times in 12, `docs/experiments.md`). A
+    sub-step the IK cannot follow, or a roll joint wrapping at ±π (the joint limits make that a
+    full turn back), breaks the walk: the rest of that edge is crossed joint-linearly to ``Q``'s
+    configuration of its far end (the chain's), as without tracking."""
     T = int(tau[-1])
-    robot, poses, back_tau = problem.robot, guidance.poses, T - tau[::-1]
-    walks = []  # (breaks, preference, X)
-    for i, q in enumerate(twins_of(robot, Q[-1])):
-        breaks, X = _walk(robot, poses[::-1], back_tau, np.vstack([q, Q[::-1][1:]]), rng, position_only)
-        walks.append((breaks, 0 if i == 0 else 2, X[::-1]))
-    for i, q in enumerate(twins_of(robot, Q[0])):
-        breaks, X = _walk(robot, poses, tau, np.vstack([q, Q[1:]]), rng, position_only)
-        walks.append((breaks, 1 if i == 0 else 2, X))
-    ends = [np.vstack([Q[:1], X[1:-1], Q[-1:]]) for _, _, X in walks]
-    best = min(
-        range(len(walks)), key=lambda i: (walks[i][0], walks[i][1], float(np.sum(np.diff(ends[i], axis=0) ** 2)))
-    )
-    return ends[best]
+    _, X = _walk(problem.robot, guidance.poses[::-1], T - tau[::-1], Q[::-1], rng, position_only)
+    return np.vstack([Q[:1], X[::-1][1:]])
 
 
 def _walk(robot, poses, tau, Q, rng, position_only) -> tuple[int, np.ndarray]:
