@@ -27,6 +27,7 @@ KERNEL_MODULES = (
     "critics/oracle.py",
     "world/sensor.py",
     "planners/trajopt/terms.py",
+    "planners/trajopt/initial.py",
 )
 
 
