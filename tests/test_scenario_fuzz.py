@@ -32,7 +32,7 @@ ADDRESS_SPACE = 2 * 2**30  # the worker's cap; inspect of fetch_box runs within 
 MEMORY_LIMIT = "768M"  # BLIND_MEMORY_LIMIT in the worker: estimates above it must fail first, as one line
 DEADLINE = 90.0  # CPU seconds of the worker for validate + inspect of one file: bounded at any load
 WALL_CAP = 10 * DEADLINE  # and wall seconds, whatever the CPU clock says
-EXAMPLES = int(os.environ.get("BLIND_FUZZ_EXAMPLES", "25"))
+EXAMPLES = int(os.environ.get("BLIND_FUZZ_EXAMPLES", "15"))  # 25 took 36 s of a 9.5 min suite
 
 BASE = yaml.safe_load(resolve_scenario("fetch_box").read_text())
 ROOT = Scenario.model_json_schema()
