@@ -304,19 +304,19 @@ def test_shortest_through_picks_the_cheapest_candidates():
     assert np.allclose(picked, [[0, 0], [1, 0], [2, 0], [3, 0]])
 
 
-def test_chained_initial_trajectory_meets_the_poses_and_is_no_longer_than_the_forward_chain():
+def two_branch_guidance():
+    """An empty scene, 11 waypoints, and a guidance through two poses whose stored configurations
+    lie on different IK branches (the second on the other one): (problem, guidance, configs, tau)."""
     pb = problem(Boxes.empty(), waypoints=11)
-    vias = [
-        0.5 * (START + GOAL) + d
-        for d in (
-            np.array([0.0, 0.3, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]),
-            np.array([0.0, -0.3, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]),
-        )
-    ]
+    vias = [0.5 * (START + GOAL) + np.array([0.0, s, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]) for s in (0.3, -0.3)]
     configs = np.stack([START, *vias, GOAL])
     configs[2] = robot().equivalent_configurations(configs[2])[3]  # stored on the other branch
     tau = np.array([0, 3, 7, 10])
-    g = Guidance(np.arange(4), np.arange(3), tau, robot().fk_many(configs), configs)
+    return pb, Guidance(np.arange(4), np.arange(3), tau, robot().fk_many(configs), configs), configs, tau
+
+
+def test_chained_initial_trajectory_meets_the_poses_and_is_no_longer_than_the_forward_chain():
+    pb, g, configs, tau = two_branch_guidance()
     planner = TrajOpt(TrajOpt.Options(init_ik="chain"))
     Q = planner.chained(pb, g, configs.copy(), tau, np.random.default_rng(0))
     F = robot().fk_many(Q)
@@ -330,12 +330,7 @@ def test_tracked_initial_trajectory_keeps_every_waypoint_on_its_guidance_segment
     where the chain's joint-linear trajectory leaves it between the poses."""
     from blind_cli.planners.trajopt.initial import tracked
 
-    pb = problem(Boxes.empty(), waypoints=11)
-    vias = [0.5 * (START + GOAL) + np.array([0.0, s, -0.4, 0.0, 0.3, 0.0, 0.0, 0.0]) for s in (0.3, -0.3)]
-    configs = np.stack([START, *vias, GOAL])
-    configs[2] = robot().equivalent_configurations(configs[2])[3]  # stored on the other branch
-    tau = np.array([0, 3, 7, 10])
-    g = Guidance(np.arange(4), np.arange(3), tau, robot().fk_many(configs), configs)
+    pb, g, configs, tau = two_branch_guidance()
     planner = TrajOpt(TrajOpt.Options(init_ik="chain"))
     Q = planner.chained(pb, g, configs.copy(), tau, np.random.default_rng(0))
     X = tracked(pb, g, Q, tau, np.random.default_rng(0))
