@@ -18,10 +18,11 @@ class ConvexQP:
              max(lower − x̄, −δ) ≤ Δ ≤ min(upper − x̄, δ)            (joint limits ∩ trust box)
 
     Only the trust box changes between solves of one linearisation, so the matrices are built once.
-    piqp (the default) is called directly, with the arguments qpsolvers would give it: the same
-    solution without qpsolvers' per-call conversions and checks. (piqp's ``update`` of the bounds
-    alone after a rejected step moves solutions by up to 2e-7, the solver's tolerance, so each
-    solve is a fresh setup and plans stay those of tests/test_trajopt_reference.py.)
+    Every solver, piqp (the default) included, is called through qpsolvers, one fresh setup per
+    solve. (Calling piqp directly saved ~10 % of the QP time, 3 % of a guided plan — 173 against
+    176 ms on 10 fetch_box problems, benchmarks/bench_trajopt.py — not worth a second path; piqp's
+    ``update`` of the bounds alone after a rejected step moves solutions by up to 2e-7, the
+    solver's tolerance, which would change the plans of tests/test_trajopt_reference.py.)
     """
 
     def __init__(self, H2: sp.csc_matrix, grad: np.ndarray, linear: Linear, mu: float):
@@ -52,7 +53,6 @@ class ConvexQP:
         self.hvec = np.concatenate([-linear.v, -linear.h, linear.h])
         self.slack_lb = np.zeros(mh + me)
         self.slack_ub = np.full(mh + me, np.inf)
-        self._no_rows = sp.csc_matrix((0, nz))  # piqp's equality rows: none
 
     def solve(self, lo: np.ndarray, hi: np.ndarray, solver: str) -> np.ndarray | None:
         """Δ of the QP with bounds lo ≤ Δ ≤ hi, or None when the solver finds no solution."""
@@ -60,8 +60,6 @@ class ConvexQP:
 
         lb = np.concatenate([lo, self.slack_lb])
         ub = np.concatenate([hi, self.slack_ub])
-        if solver == "piqp":
-            return self._solve_piqp(lb, ub)
         G = self.G if self.G.shape[0] else None
         hv = self.hvec if self.G.shape[0] else None
         try:
@@ -71,19 +69,3 @@ class ConvexQP:
         if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
             return None  # found=False comes with a garbage x (docs/dependencies.md)
         return sol.x[: self.nf]
-
-    def _solve_piqp(self, lb: np.ndarray, ub: np.ndarray) -> np.ndarray | None:
-        """:meth:`solve` with piqp called directly (the arguments qpsolvers would pass it)."""
-        import piqp  # type: ignore[import-untyped]  # no stubs
-
-        try:
-            solver = piqp.SparseSolver()
-            solver.settings.verbose = False
-            solver.setup(self.P, self.q, self._no_rows, np.zeros(0), self.G, None, self.hvec, lb, ub)
-            status = solver.solve()
-        except Exception:  # a solver crash is a failed step, never a failed plan
-            return None
-        x = solver.result.x
-        if status != piqp.PIQP_SOLVED or x is None or not np.all(np.isfinite(x)):
-            return None
-        return np.array(x[: self.nf])
