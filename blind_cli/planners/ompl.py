@@ -33,6 +33,7 @@ not expose a planner's or a state sampler's own generator. What is guaranteed:
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -113,15 +114,16 @@ def planner_class(name: str):
     return getattr(og, name)
 
 
-def parameter_names(cls) -> list[str]:
+@functools.cache
+def parameter_names(cls) -> tuple[str, ...]:
     """The parameters a planner class can be given, by OMPL's own names (``range``, ``goal_bias``,
     ...): its setters (``setRange``, ``setGoalBias``), snake-cased; the binding's ``params()``
-    cannot be called."""
+    cannot be called. Read once per class (every leg of a plan asks)."""
     names = []
     for attr in dir(cls):
         if attr.startswith("set") and attr not in _NOT_PARAMETERS and callable(getattr(cls, attr)):
             names.append("".join(f"_{c.lower()}" if c.isupper() else c for c in attr[3:]).lstrip("_"))
-    return sorted(names)
+    return tuple(sorted(names))
 
 
 _NOT_PARAMETERS = frozenset({"setName", "setProblemDefinition", "setup"})
@@ -130,7 +132,7 @@ _NOT_PARAMETERS = frozenset({"setName", "setProblemDefinition", "setup"})
 def set_parameters(planner, name: str, params: dict) -> None:
     """Give an OMPL planner its parameters (OMPL's names, :func:`parameter_names`); one a planner
     does not have, or a value of the wrong type, is one error line."""
-    known = parameter_names(type(planner))
+    known = parameter_names(planner_class(name))
     for key, value in params.items():
         if key not in known:
             raise BlindError(f"OMPL planner {name} has no parameter {key!r}; it has: {', '.join(known) or 'none'}")
@@ -586,6 +588,7 @@ class GuidedOMPL:
         t_ik = time.perf_counter() - t0
         ompl_s = simplify_s = 0.0
         legs: list[np.ndarray] = []
+        params = self.parameters()
         i, failed, timed_out = 0, False, False
         while i < len(qs) - 1:
             j = i + 1
@@ -603,7 +606,7 @@ class GuidedOMPL:
                     o.planner,
                     timeout,
                     int(rng.integers(2**31 - 1)),
-                    params=self.parameters(),
+                    params=params,
                 )
                 ompl_s += jp.solve_seconds
                 simplify_s += jp.simplify_seconds
