@@ -383,6 +383,33 @@ class CompiledValidity:
         )
 
 
+CLUSTER = 6  # spheres per body at most (benchmarks/bench_validity.py; see sphere_clusters)
+
+
+def sphere_clusters(joint, local, size: int) -> np.ndarray:
+    """(S,) body index of each sphere: the spheres on one joint, split into clusters of at most
+    ``size`` by halving along their widest local axis at the median, recursively (deterministic).
+
+    A body of the broad phases is any set of spheres that move rigidly together; a whole link (the
+    base's 20 spheres, the torso's 35) gives one loose ball that overlaps everything near it, so
+    every sphere pair of two links would be tested. Smaller clusters give tighter balls, and the
+    broad phase only ever skips what cannot be within the margin, so the verdicts do not change."""
+    out = np.empty(len(joint), dtype=np.int64)
+    groups = [np.flatnonzero(joint == j) for j in np.unique(joint)]
+    k = 0
+    while groups:
+        idx = groups.pop(0)
+        if len(idx) <= size:
+            out[idx] = k
+            k += 1
+            continue
+        P = local[idx]
+        axis = int(np.argmax(P.max(axis=0) - P.min(axis=0)))
+        by = idx[np.argsort(P[:, axis], kind="stable")]
+        groups[:0] = [by[: len(by) // 2], by[len(by) // 2 :]]
+    return out
+
+
 class RobotPack:
     """A robot's spheres grouped into bodies (the spheres on one joint move rigidly together) and
     its self pairs grouped by the two bodies they join, for the broad phases.
@@ -392,13 +419,13 @@ class RobotPack:
     skipped when the two bodies' balls are far enough apart.
     """
 
-    def __init__(self, robot):
+    def __init__(self, robot, cluster: int = CLUSTER):
         chain = robot.chain
         radii = np.asarray(robot.sphere_radii, dtype=float)
-        joints = chain.sphere_joint
-        order = np.argsort(joints, kind="stable")
-        bodies, body_of = np.unique(joints, return_inverse=True)
-        body_start = np.append(np.searchsorted(joints[order], bodies), len(order))
+        body_of = sphere_clusters(chain.sphere_joint, chain.sphere_local, cluster)
+        order = np.argsort(body_of, kind="stable")
+        bodies = np.unique(body_of)
+        body_start = np.append(np.searchsorted(body_of[order], bodies), len(order))
         body_r = np.empty(len(bodies))
         for k in range(len(bodies)):
             idx = order[body_start[k] : body_start[k + 1]]

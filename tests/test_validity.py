@@ -108,6 +108,43 @@ def test_configuration_verdicts_equal_the_numpy_check(robot, sensed, kind):
     assert compiled.checks == len(Q) + 300
 
 
+def test_sphere_clusters_split_each_joints_spheres_into_small_sets(robot):
+    from blind_cli.validity import sphere_clusters
+
+    joint, local = robot.chain.sphere_joint, robot.chain.sphere_local
+    for size in (1, 2, 6, 1000):
+        body = sphere_clusters(joint, local, size)
+        counts = np.bincount(body)
+        assert counts.min() >= 1 and counts.max() <= size  # every body index used, none too big
+        assert all(len(np.unique(joint[body == k])) == 1 for k in range(len(counts)))  # one joint each
+        if size >= np.bincount(joint).max():
+            assert len(counts) == len(np.unique(joint))  # a big enough size keeps whole links
+
+
+@pytest.mark.parametrize("size", [1, 1000])
+def test_verdicts_do_not_depend_on_the_cluster_size(robot, sensed, size):
+    """The body broad phase only skips what cannot be within the margin: single spheres, whole
+    links and the default clusters give the same configuration and motion verdicts."""
+    from blind_cli.validity import RobotPack, robot_pack
+
+    rng = np.random.default_rng(11)
+    boxes = rotated_boxes(rng)
+    Q = np.array([robot.random_configuration(rng) for _ in range(800)])
+    default = CompiledValidity(robot, boxes, ARC_TOLERANCE)
+    starts = Q[default.configurations_valid(Q)][:100]
+    ends = np.clip(starts + rng.normal(scale=0.3, size=starts.shape), robot.lower, robot.upper)
+    expected = default.configurations_valid(Q), [default.motion_valid(a, b) for a, b in zip(starts, ends)]
+    pack = robot_pack(robot)
+    try:
+        robot._pack = RobotPack(robot, size)
+        other = CompiledValidity(robot, boxes, ARC_TOLERANCE)
+        got = other.configurations_valid(Q), [other.motion_valid(a, b) for a, b in zip(starts, ends)]
+    finally:
+        robot._pack = pack
+    assert np.array_equal(got[0], expected[0]) and got[1] == expected[1]
+    assert 0.1 < expected[0].mean() < 0.9 and 0.05 < np.mean(expected[1]) < 0.95
+
+
 @pytest.mark.parametrize("kind", ["sensed", "rotated"])
 @pytest.mark.parametrize(
     "seed, n, scale, valid", [(6, 150, 0.3, (0.2, 0.95)), (9, 60, 1.0, (0.1, 0.9))], ids=["short", "long"]
