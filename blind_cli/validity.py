@@ -15,7 +15,7 @@ be valid and every sphere's chord between consecutive sub-steps — a capsule �
 
 Everything runs in numba-compiled loops over packed arrays (:class:`CompiledValidity`), with the
 first failing pair ending the check. Broad phase, which never changes a verdict: a body's spheres
-(those on one joint) are skipped against a box when the ball around them cannot come within the
+(a cluster of at most :data:`CLUSTER` spheres of one link, :func:`sphere_clusters`) are skipped against a box when the ball around them cannot come within the
 margin of the box's circumscribed ball, or of the box itself (the box SDF at the ball's centre
 minus its radius: a wall's circumscribed ball is loose, and this test cut the spheres tested per
 chord from 392 to 35 on fetch_box's RRTConnect motions), then each sphere by its own ball; a
@@ -411,8 +411,9 @@ def sphere_clusters(joint, local, size: int) -> np.ndarray:
 
 
 class RobotPack:
-    """A robot's spheres grouped into bodies (the spheres on one joint move rigidly together) and
-    its self pairs grouped by the two bodies they join, for the broad phases.
+    """A robot's spheres grouped into bodies (clusters of the spheres on one joint, which move
+    rigidly together: :func:`sphere_clusters`) and its self pairs grouped by the two bodies they
+    join, for the broad phases.
 
     A body's ball is centred at the mean of its sphere centres (a rigid function of the joint's
     placement; linear in τ along a chord) and reaches every sphere's surface; a group of pairs is
