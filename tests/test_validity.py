@@ -122,7 +122,7 @@ def test_sphere_clusters_split_each_joints_spheres_into_small_sets(robot):
 
 
 @pytest.mark.parametrize("size", [1, 1000])
-def test_verdicts_do_not_depend_on_the_cluster_size(robot, sensed, size):
+def test_verdicts_do_not_depend_on_the_cluster_size(robot, size):
     """The body broad phase only skips what cannot be within the margin: single spheres, whole
     links and the default clusters give the same configuration and motion verdicts."""
     from blind_cli.validity import RobotPack, robot_pack
