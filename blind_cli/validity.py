@@ -15,11 +15,11 @@ be valid and every sphere's chord between consecutive sub-steps — a capsule �
 
 Everything runs in numba-compiled loops over packed arrays (:class:`CompiledValidity`), with the
 first failing pair ending the check. Broad phase, which never changes a verdict: a body's spheres
-(a cluster of at most :data:`CLUSTER` spheres of one link, :func:`sphere_clusters`) are skipped against a box when the ball around them cannot come within the
-margin of the box's circumscribed ball, or of the box itself (the box SDF at the ball's centre
-minus its radius: a wall's circumscribed ball is loose, and this test cut the spheres tested per
-chord from 392 to 35 on fetch_box's RRTConnect motions), then each sphere by its own ball; a
-capsule whose end distances sa, se and length L give ½ (sa + se − L) ≥ margin cannot come within
+(a cluster of at most :data:`CLUSTER` spheres of one link, :func:`sphere_clusters`) are skipped
+against a box when the ball around them cannot come within the margin of the box's circumscribed
+ball, or of the box itself (the box SDF at the ball's centre minus its radius: a wall's
+circumscribed ball is loose, and this test cut the spheres tested per chord from 392 to 35 on
+fetch_box's RRTConnect motions), then each sphere by its own ball; a capsule whose end distances sa, se and length L give ½ (sa + se − L) ≥ margin cannot come within
 the margin (the box SDF is 1-Lipschitz), so the exact swept distance is computed only for the
 others.
 """
@@ -383,7 +383,7 @@ class CompiledValidity:
         )
 
 
-CLUSTER = 6  # spheres per body at most (benchmarks/bench_validity.py; see sphere_clusters)
+CLUSTER = 6  # spheres per body at most: 6–8 checked MBM motions fastest (docs/experiments.md, 2026-12-22i)
 
 
 def sphere_clusters(joint, local, size: int) -> np.ndarray:
