@@ -203,6 +203,29 @@ def test_initial_trajectories_are_tried_least_colliding_first():
     assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map
 
 
+def test_an_ompl_initialisation_starts_from_the_ompl_planners_path():
+    """initialisations 'ompl': the first attempt starts from the ompl planner's path around the wall
+    (free on the sensed map, the same path the planner returns for the same generator state), the
+    next listed kind after it; with no OMPL path (a goal inside a box) it is skipped."""
+    from blind_cli.planners.ompl import GuidedOMPL
+
+    wall = thin_wall()
+    pb = problem(wall, waypoints=11)
+    line = TrajOpt.straight_line(START, GOAL, 11)
+    planner = TrajOpt(TrajOpt.Options(initialisations=["ompl", "straight"], restarts=0))
+    first, second = planner.initial_trajectories(pb, None, line, np.random.default_rng(3))
+    expected = GuidedOMPL(GuidedOMPL.Options(reseed=True)).plan(pb, None, np.random.default_rng(3)).waypoints
+    np.testing.assert_array_equal(first, expected)
+    assert path_is_free(pb.robot, first, wall, 0.0)[0] and not path_is_free(pb.robot, line, wall, 0.0)[0]
+    assert np.array_equal(second, line)
+    result = planner.plan(pb, None, np.random.default_rng(3))
+    assert result.status == PlanResult.CONVERGED and result.valid_on_sensed_map
+    c = pb.robot.sphere_centers(GOAL[None])[0, -1:]  # a box around a sphere of the goal configuration
+    blocked = problem(Boxes.aabb(c - 0.05, c + 0.05), waypoints=11)
+    starts = list(planner.initial_trajectories(blocked, None, line, np.random.default_rng(3)))
+    assert len(starts) == 1 and np.array_equal(starts[0], line)
+
+
 def test_qp_the_solver_cannot_solve_is_a_failed_step():
     pb = problem(Boxes.empty(), waypoints=5)
     lin = Terms(pb, None, TrajOpt.Options(), Timer()).evaluate(TrajOpt.straight_line(START, GOAL, 5)).linear

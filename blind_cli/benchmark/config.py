@@ -57,6 +57,7 @@ LATER_OPTIONS: dict[tuple[str, str], Any] = {
     ("planners", "guidance_tube_swept"): False,
     ("planners", "initialisations"): ["random"],
     ("planners", "min_approx_improve_frac"): 0.0,
+    ("planners", "ompl_timeout"): 1.0,
     ("planners", "random_candidates"): 0,
 }
 

@@ -515,6 +515,12 @@ class GuidedOMPL:
             description="other OMPL planner parameters by OMPL's names (e.g. goal_bias for RRT, or range); "
             "unset: OMPL's defaults",
         )
+        reseed: bool = Field(
+            default=False,
+            description="seed OMPL's process-wide generator from the plan's generator before each solve "
+            "(reseed_ompl), so a plan depends on its seed alone, not on what the process planned before; "
+            "false: only a process's first plan is seeded",
+        )
 
         @field_validator("planner")
         @classmethod
@@ -606,6 +612,7 @@ class GuidedOMPL:
                     o.planner,
                     timeout,
                     int(rng.integers(2**31 - 1)),
+                    reseed=o.reseed,
                     params=params,
                 )
                 ompl_s += jp.solve_seconds

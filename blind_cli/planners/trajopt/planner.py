@@ -105,13 +105,18 @@ class TrajOpt:
             "initial.tracked)",
         )
         restarts: int = Field(default=2, ge=0, description="retries from a perturbed initial trajectory")
-        initialisations: list[Literal["random", "straight"]] = Field(
+        initialisations: list[Literal["random", "straight", "ompl"]] = Field(
             default=["random"],
             min_length=1,
             description="plain mode: the initial trajectories of the first attempts, one SQP attempt each until "
             "one converges free on the sensed map (then ``restarts`` random ones): random (the straight line "
-            "with its middle pulled ``random_init_blend`` toward a random configuration) or straight (the "
-            "straight line in joint space)",
+            "with its middle pulled ``random_init_blend`` toward a random configuration), straight (the "
+            "straight line in joint space) or ompl (the ``ompl`` planner's path start → goal on the sensed "
+            "map, within ``ompl_timeout``; skipped when it finds none: OMPL, then TrajOpt, as Tesseract's "
+            "freespace pipeline plans)",
+        )
+        ompl_timeout: float = Field(
+            default=1.0, gt=0, description="initialisations 'ompl': seconds the ompl planner may search (RRTConnect)"
         )
         random_candidates: int = Field(
             default=0,
@@ -158,21 +163,51 @@ class TrajOpt:
         """:func:`.initial.perturbed` with this planner's ``random_init_blend`` and ``self_safe_distance``."""
         return initial.perturbed(problem, X, rng, self.options.random_init_blend, self.options.self_safe_distance)
 
+    def sampled(
+        self, problem: PlanningProblem, rng: np.random.Generator, budget: TimeBudget | None
+    ) -> np.ndarray | None:
+        """The ``ompl`` planner's path start → goal on the sensed map (its defaults: RRTConnect,
+        swept checks, resampled to the waypoints; OMPL seeded from ``rng``, so the path depends on
+        the seed alone), searched for at most ``ompl_timeout`` and what is left of ``budget``; None
+        when it finds none."""
+        from blind_cli.planners.ompl import GuidedOMPL
+
+        timeout = self.options.ompl_timeout if budget is None else min(self.options.ompl_timeout, budget.remaining())
+        if timeout <= 0.0:
+            return None
+        result = GuidedOMPL(GuidedOMPL.Options(timeout=timeout, reseed=True)).plan(problem, None, rng)
+        return np.asarray(result.waypoints, float) if result.status == PlanResult.CONVERGED else None
+
     def initial_trajectories(
-        self, problem: PlanningProblem, guidance: Guidance | None, base: np.ndarray, rng: np.random.Generator
+        self,
+        problem: PlanningProblem,
+        guidance: Guidance | None,
+        base: np.ndarray,
+        rng: np.random.Generator,
+        budget: TimeBudget | None = None,
     ) -> Iterator[np.ndarray]:
         """The attempts' initial trajectories in the order they are tried, drawn as they are asked
         for: the guided one (``base``); or in plain mode ``initialisations`` (straight: ``base``,
-        the straight line; random: ``base`` perturbed), with ``random_candidates`` ranked by
-        :func:`.initial.collision_costs`; then ``restarts`` perturbed ones."""
+        the straight line; random: ``base`` perturbed; ompl: :meth:`sampled`, if it finds a path),
+        with ``random_candidates`` ranked by :func:`.initial.collision_costs` (an ompl path first:
+        it is free on the map, so none ranks before it); then ``restarts`` perturbed ones."""
         o = self.options
         if guidance is not None:
             yield base
         elif o.random_candidates == 0:
             for kind in o.initialisations:
-                yield base if kind == "straight" else self.perturbed(problem, base, rng)
+                if kind == "ompl":
+                    X = self.sampled(problem, rng, budget)
+                    if X is not None:
+                        yield X
+                else:
+                    yield base if kind == "straight" else self.perturbed(problem, base, rng)
         else:
-            kinds = list(o.initialisations) + ["random"] * o.random_candidates
+            for _ in range(o.initialisations.count("ompl")):
+                X = self.sampled(problem, rng, budget)
+                if X is not None:
+                    yield X
+            kinds = [k for k in o.initialisations if k != "ompl"] + ["random"] * o.random_candidates
             candidates = [base if kind == "straight" else self.perturbed(problem, base, rng) for kind in kinds]
             for i in np.argsort(initial.collision_costs(problem, candidates), kind="stable"):
                 yield candidates[i]
@@ -225,7 +260,7 @@ class TrajOpt:
         best: Attempt | None = None
         best_valid, iterations = False, 0
         timed_out = False
-        starts = self.initial_trajectories(problem, guidance, base, rng)
+        starts = self.initial_trajectories(problem, guidance, base, rng, budget)
         for attempt, X0 in enumerate(starts):
             if attempt and budget is not None and budget.expired():
                 timed_out = True
