@@ -19,9 +19,9 @@ first failing pair ending the check. Broad phase, which never changes a verdict:
 against a box when the ball around them cannot come within the margin of the box's circumscribed
 ball, or of the box itself (the box SDF at the ball's centre minus its radius: a wall's
 circumscribed ball is loose, and this test cut the spheres tested per chord from 392 to 35 on
-fetch_box's RRTConnect motions), then each sphere by its own ball; a capsule whose end distances sa, se and length L give ½ (sa + se − L) ≥ margin cannot come within
-the margin (the box SDF is 1-Lipschitz), so the exact swept distance is computed only for the
-others.
+fetch_box's RRTConnect motions), then each sphere by its own ball; a capsule whose end distances
+sa, se and length L give ½ (sa + se − L) ≥ margin cannot come within the margin (the box SDF is
+1-Lipschitz), so the exact swept distance is computed only for the others.
 """
 
 from __future__ import annotations

@@ -165,18 +165,20 @@ class TrajOpt:
 
     def sampled(
         self, problem: PlanningProblem, rng: np.random.Generator, budget: TimeBudget | None
-    ) -> np.ndarray | None:
+    ) -> Iterator[np.ndarray]:
         """The ``ompl`` planner's path start → goal on the sensed map (its defaults: RRTConnect,
         swept checks, resampled to the waypoints; OMPL seeded from ``rng``, so the path depends on
-        the seed alone), searched for at most ``ompl_timeout`` and what is left of ``budget``; None
-        when it finds none."""
+        the seed alone), searched for at most ``ompl_timeout`` and what is left of ``budget``;
+        nothing when it finds none."""
+        # imported here: OMPL's bindings load only when a plan asks for an ompl start
         from blind_cli.planners.ompl import GuidedOMPL
 
         timeout = self.options.ompl_timeout if budget is None else min(self.options.ompl_timeout, budget.remaining())
         if timeout <= 0.0:
-            return None
+            return
         result = GuidedOMPL(GuidedOMPL.Options(timeout=timeout, reseed=True)).plan(problem, None, rng)
-        return np.asarray(result.waypoints, float) if result.status == PlanResult.CONVERGED else None
+        if result.status == PlanResult.CONVERGED:
+            yield np.asarray(result.waypoints, float)
 
     def initial_trajectories(
         self,
@@ -197,16 +199,12 @@ class TrajOpt:
         elif o.random_candidates == 0:
             for kind in o.initialisations:
                 if kind == "ompl":
-                    X = self.sampled(problem, rng, budget)
-                    if X is not None:
-                        yield X
+                    yield from self.sampled(problem, rng, budget)
                 else:
                     yield base if kind == "straight" else self.perturbed(problem, base, rng)
         else:
             for _ in range(o.initialisations.count("ompl")):
-                X = self.sampled(problem, rng, budget)
-                if X is not None:
-                    yield X
+                yield from self.sampled(problem, rng, budget)
             kinds = [k for k in o.initialisations if k != "ompl"] + ["random"] * o.random_candidates
             candidates = [base if kind == "straight" else self.perturbed(problem, base, rng) for kind in kinds]
             for i in np.argsort(initial.collision_costs(problem, candidates), kind="stable"):
