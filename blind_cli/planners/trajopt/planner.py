@@ -37,11 +37,12 @@ class TrajOpt:
         )
         min_approx_improve: float = Field(default=1e-4, ge=0, description="converged once the model improves less")
         min_approx_improve_frac: float = Field(
-            default=0.0,
+            default=0.005,  # fetch_box, 300 problems: BLIND as good, the benchmark 40 % faster (experiments.md 2026-12-22k)
             ge=0,
             lt=1,
             description="... or less than this share of the merit (TrajOpt's min_approx_improve_frac; 0: off, "
-            "TrajOpt's default): stop polishing (1a) once the constraints are met",
+            "TrajOpt's own default): stop polishing (1a) once the constraints are met, and stop an attempt "
+            "that stalls instead of running it to max_iterations",
         )
         max_iterations: int = Field(default=40, gt=0, description="linearisations (SCP iterations) per attempt")
         initial_penalty: float = Field(default=20.0, gt=0, description="μ₀, penalty coefficient of the constraints")
