@@ -438,19 +438,25 @@ def test_a_changed_plugin_default_changes_the_resume_key():
 
 
 def test_an_option_added_later_is_out_of_the_key_at_its_earlier_behaviour():
-    """A store written before label_noise / guidance_tube existed resumes: at their off values the
-    key is the one those stores have; switched on, the key differs."""
+    """A store written before label_noise / guidance_tube existed resumes: at their off values (the
+    behaviour before they existed) the key is the one those stores have; switched on, or at a
+    default that is not the earlier behaviour, the key differs."""
     from blind_cli.benchmark.config import LATER_OPTIONS, config_hash
     from blind_cli.methods import resolved_options
     from blind_cli.scenario import load_scenario, resolve_scenario
 
     scenario = load_scenario(resolve_scenario("fetch_box"))
     spec = resolved_options(scenario, "blind")
+    assert all(option in spec[kind]["options"] for kind, option in LATER_OPTIONS)  # the options exist
+    current = config_hash({}, spec, "r")
+    changed = [key for key, earlier in LATER_OPTIONS.items() if spec[key[0]]["options"][key[1]] != earlier]
+    for (kind, option), earlier in LATER_OPTIONS.items():
+        spec[kind]["options"][option] = earlier
     older = json.loads(json.dumps(spec))
-    for (kind, option), _ in LATER_OPTIONS.items():
-        assert option in spec[kind]["options"]  # the options exist, at their defaults
+    for kind, option in LATER_OPTIONS:
         del older[kind]["options"][option]
     assert config_hash({}, spec, "r") == config_hash({}, older, "r")
+    assert (current == config_hash({}, older, "r")) == (not changed)  # min_approx_improve_frac's default moved
     noisy = json.loads(json.dumps(spec))
     noisy["learners"]["options"]["label_noise"] = 0.1
     assert config_hash({}, noisy, "r") != config_hash({}, spec, "r")

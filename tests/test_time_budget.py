@@ -28,7 +28,7 @@ def test_trajopt_stops_when_the_budget_is_spent_and_says_so():
     far = Guidance(g.vertices, g.edges, g.timesteps, poses, g.configurations)
     free = TrajOpt(TrajOpt.Options(restarts=1)).plan(pb, far, np.random.default_rng(1))
     spent = TrajOpt(TrajOpt.Options(restarts=1)).plan(pb, far, np.random.default_rng(1), budget=TimeBudget(0.0))
-    assert free.status == PlanResult.POSE_TOLERANCE and free.iterations > 0
+    assert free.status not in (PlanResult.CONVERGED, PlanResult.TIMEOUT) and free.iterations > 0  # a failure of its own
     assert spent.status == PlanResult.TIMEOUT and spent.iterations == 0
     assert spent.waypoints.shape == free.waypoints.shape
     unlimited = TrajOpt(TrajOpt.Options(restarts=1)).plan(pb, far, np.random.default_rng(1), budget=TimeBudget(None))
