@@ -172,6 +172,21 @@ def sphere_box_pairs(centers, radii, box_centers, rotations, half, box_index):
     return sd, normal
 
 
+@njit(cache=True, inline="always")
+def swept_pair_into(c0, c1, center, R, h, a, b, normal, row):
+    """sd_box's minimum along the chord c0 → c1 (3,) of a sphere centre from the box (centre, rotation R,
+    half extents h): (its value, the closest point's s ∈ [0, 1]); the SDF's unit gradient there
+    (base frame) into normal[row]. ``a``, ``b`` (3,): scratch for the chord in the box frame."""
+    v0, v1, v2 = c0[0] - center[0], c0[1] - center[1], c0[2] - center[2]
+    w0, w1, w2 = c1[0] - c0[0], c1[1] - c0[1], c1[2] - c0[2]
+    for i in range(3):
+        a[i] = _to_local(R, v0, v1, v2, i)
+        b[i] = _to_local(R, w0, w1, w2, i)
+    value, s = segment_box_sd(a, b, h)
+    _write_normal(R, a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2], h[0], h[1], h[2], normal, row)
+    return value, s
+
+
 @njit(cache=True)
 def swept_box_pairs(c0, c1, radii, box_centers, rotations, half, box_index):
     """sd of the capsule swept by sphere p from c0[p] to c1[p] to box box_index[p], (P,), the
@@ -182,13 +197,6 @@ def swept_box_pairs(c0, c1, radii, box_centers, rotations, half, box_index):
     a, b = np.empty(3), np.empty(3)
     for p in range(n):
         j = box_index[p]
-        R, h = rotations[j], half[j]
-        v0, v1, v2 = c0[p, 0] - box_centers[j, 0], c0[p, 1] - box_centers[j, 1], c0[p, 2] - box_centers[j, 2]
-        w0, w1, w2 = c1[p, 0] - c0[p, 0], c1[p, 1] - c0[p, 1], c1[p, 2] - c0[p, 2]
-        for i in range(3):
-            a[i] = _to_local(R, v0, v1, v2, i)
-            b[i] = _to_local(R, w0, w1, w2, i)
-        value, s = segment_box_sd(a, b, h)
-        sd[p], s_out[p] = value - radii[p], s
-        _write_normal(R, a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2], h[0], h[1], h[2], normal, p)
+        value, s_out[p] = swept_pair_into(c0[p], c1[p], box_centers[j], rotations[j], half[j], a, b, normal, p)
+        sd[p] = value - radii[p]
     return sd, s_out, normal

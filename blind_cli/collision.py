@@ -296,6 +296,19 @@ def point_signed_distance(points: np.ndarray, obstacles) -> np.ndarray:
     return out.reshape(points.shape[:-1] + (len(packed.kind),))
 
 
+@njit(cache=True)
+def smallest_self_gaps(C, pi, pj, radii):  # pragma: no cover
+    """(M,): at each configuration's sphere centres C (M,S,3), the smallest gap |c_i − c_j| − r_i − r_j
+    over the self pairs (pi, pj) — one pass, no (M,P,3) temporaries (a dense path has ~10⁵ of them)."""
+    out = np.full(C.shape[0], np.inf)
+    for m in range(C.shape[0]):
+        for p in range(len(pi)):
+            i, j = pi[p], pj[p]
+            dx, dy, dz = C[m, i, 0] - C[m, j, 0], C[m, i, 1] - C[m, j, 1], C[m, i, 2] - C[m, j, 2]
+            out[m] = min(out[m], np.sqrt(dx * dx + dy * dy + dz * dz) - radii[i] - radii[j])
+    return out
+
+
 def path_clearance(
     robot: Robot, Q, boxes: Boxes, max_joint_step: float = 0.02, max_point_step: float = 0.01
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -328,9 +341,8 @@ def path_clearance(
             np.minimum.at(obstacle, seg[k], sd)
     self_d = np.full(T, np.inf)
     if T and len(robot.self_pairs):
-        # Robot.self_distances from the centres already at hand (no second FK pass)
-        i, j = robot.self_pairs[:, 0], robot.self_pairs[:, 1]
-        sc = (np.linalg.norm(Cd[:, i] - Cd[:, j], axis=-1) - robot.sphere_radii[i] - robot.sphere_radii[j]).min(axis=1)
+        # Robot.self_distances from the centres already at hand (no second FK pass), compiled
+        sc = smallest_self_gaps(Cd, robot.self_pairs[:, 0], robot.self_pairs[:, 1], robot.sphere_radii)
         # a sub-step transition covers its two end configurations
         np.minimum.at(self_d, seg, np.minimum(sc[:-1], sc[1:]))
     return obstacle, self_d

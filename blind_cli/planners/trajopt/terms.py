@@ -33,7 +33,8 @@ import pinocchio as pin
 import scipy.sparse as sp
 from numba import njit
 
-from blind_cli.collision import sphere_box_pairs_sd, swept_pairs_sd
+from blind_cli.box_distance import swept_pair_into
+from blind_cli.collision import sphere_box_pairs_sd
 from blind_cli.contracts import Guidance, PlanningProblem
 from blind_cli.kinematics import joint_placements
 
@@ -177,6 +178,46 @@ class Point:
         return self.memo(("end_effector", t.tobytes()), compute)
 
 
+@njit(cache=True)
+def polyline_lengths(centers, first, counts):  # pragma: no cover
+    """(T,S): each sphere's polyline length over each segment, the sum of its moves |c_{a+1} − c_a|
+    over the segment's ``counts[t]`` intervals (opening points ``first``, in segment order)."""
+    T, S = len(counts), centers.shape[1]
+    out = np.zeros((T, S))
+    m = 0
+    for t in range(T):
+        for _ in range(counts[t]):
+            a = first[m]
+            for s in range(S):
+                dx = centers[a + 1, s, 0] - centers[a, s, 0]
+                dy = centers[a + 1, s, 1] - centers[a, s, 1]
+                dz = centers[a + 1, s, 2] - centers[a, s, 2]
+                out[t, s] += np.sqrt(dx * dx + dy * dy + dz * dz)
+            m += 1
+    return out
+
+
+@njit(cache=True)
+def pairs_near(Cw, length, pi, pj, radii, threshold, check_distance):  # pragma: no cover
+    """The (segment t, pair p) whose lower bound :meth:`Chain.segment_bound` on the pair's gap
+    |c_i − c_j| − r_i − r_j − threshold_p over the segment is below ``check_distance``, in
+    (t, p) order: the gaps at the waypoints Cw (T+1,S,3), each sphere travelling at most its
+    polyline ``length`` (T,S). One pass over the pairs, no (T+1,P,3) temporaries."""
+    T1, P = Cw.shape[0], len(pi)
+    gap = np.empty((T1, P))
+    for t in range(T1):
+        for p in range(P):
+            i, j = pi[p], pj[p]
+            dx, dy, dz = Cw[t, i, 0] - Cw[t, j, 0], Cw[t, i, 1] - Cw[t, j, 1], Cw[t, i, 2] - Cw[t, j, 2]
+            gap[t, p] = np.sqrt(dx * dx + dy * dy + dz * dz) - radii[i] - radii[j] - threshold[p]
+    ts, ps, n = np.empty(max(T1 - 1, 0) * P, np.int64), np.empty(max(T1 - 1, 0) * P, np.int64), 0
+    for t in range(T1 - 1):
+        for p in range(P):
+            if 0.5 * (gap[t, p] + gap[t + 1, p] - (length[t, pi[p]] + length[t, pj[p]])) < check_distance:
+                ts[n], ps[n], n = t, p, n + 1
+    return ts[:n], ps[:n]
+
+
 class Chain:
     """Every segment x_t → x_{t+1} of the trajectory cut into n_t equal sub-steps, the points the
     swept terms see: configurations x(t, s) = (1 − s) x_t + s x_{t+1}, s = k / n_t, k = 0 … n_t
@@ -223,8 +264,7 @@ class Chain:
         self._J[~inner] = self._J_waypoints[self.waypoint[~inner]]
         # intervals of segment t: k = opening[t] … opening[t] + counts[t] − 1 (they are in segment order)
         self.opening = np.cumsum(self.counts) - self.counts
-        move = np.linalg.norm(self.centers[self.first + 1] - self.centers[self.first], axis=2)  # (M,S)
-        self.length = np.add.reduceat(move, self.opening, axis=0)  # (T,S) each sphere's polyline over a segment
+        self.length = polyline_lengths(self.centers, self.first, self.counts)  # (T,S)
 
     @property
     def T(self) -> int:
@@ -554,25 +594,82 @@ class SweptBoxCollision(SphereBoxTerm):
         seg_thr = np.where(t == T - 1, np.minimum(seg_thr, sd[T, i, b]), seg_thr)
         keep = bound[t, i, b] - seg_thr < near - ds
         t, i, b, seg_thr = t[keep], i[keep], b[keep], seg_thr[keep]
-        r, k = chain.intervals(t)
-        a, i_r, b_r = chain.first[k], i[r], b[r]
-        sw, sigma, normal = swept_pairs_sd(C[a, i_r], C[a + 1, i_r], radii[i_r], self.shared.boxes, b_r)
-        # each interval asks the least of what its two ends ask (the ramp is linear in between)
-        thr = np.minimum(
-            np.minimum(
-                self.shared.asked(sd, t[r] + chain.s[a], i_r, b_r),
-                self.shared.asked(sd, t[r] + chain.s[a + 1], i_r, b_r),
-            ),
-            seg_thr[r],
+        # each interval asks the least of what its two ends ask (the ramp is linear in between);
+        # one row per (segment, sphere, box): its closest interval, if near enough
+        boxes = self.shared.boxes
+        packed = (np.ascontiguousarray(x, dtype=float) for x in (boxes.centers, boxes.rotations, boxes.half))
+        e, k, sw, sigma, normal, thr = worst_swept_intervals(
+            C,
+            chain.first,
+            chain.s,
+            chain.opening,
+            chain.counts,
+            t,
+            i,
+            b,
+            seg_thr,
+            sd,
+            ds,
+            self.shared.end_ramp,
+            near - ds,
+            radii,
+            *packed,
         )
-        worst = worst_per_group(r, sw - thr)  # one row per (segment, sphere, box): its closest interval
-        thr = thr[worst]
-        near_enough = sw[worst] - thr < near - ds
-        close, thr = worst[near_enough], thr[near_enough]
-        k, a, i, sw, sigma, normal = k[close], a[close], i_r[close], sw[close], sigma[close], normal[close]
+        a, i = chain.first[k], i[e]
         na = np.einsum("mk,mkd->md", normal, chain.jacobians(a, i))
         nb = np.einsum("mk,mkd->md", normal, chain.jacobians(a + 1, i))
         return hinge_rows(chain, k, sigma, na, nb, thr - sw)
+
+
+@njit(cache=True, inline="always")
+def _asked_at(sd, tau, i, b, ds, end_ramp):
+    """:meth:`SphereBoxes.asked` of one (sphere i, box b) at time ``tau``, the same operations."""
+    T = sd.shape[0] - 1
+    out = ds
+    if end_ramp <= 0:
+        return out
+    for end, dt in ((sd[0, i, b], tau), (sd[T, i, b], T - tau)):
+        base = 0.5 * end if end < ds else ds
+        out = min(out, base + (ds - base) * min(dt / end_ramp, 1.0))
+    return out
+
+
+@njit(cache=True)
+def worst_swept_intervals(
+    C, first, s, opening, counts, t, i, b, seg_thr, sd, ds, end_ramp, slack, radii, box_centers, rotations, half
+):  # pragma: no cover
+    """:class:`SweptBoxCollision`'s intervals in one pass: for each (segment t[e], sphere i[e], box b[e])
+    every interval k of the segment, its capsule's swept sd (:func:`.box_distance.swept_pair_into`
+    minus the radius) against what it asks, thr = min(asked at its two ends, seg_thr[e]); the
+    interval with the least sw − thr (the first of equals) is the entry's row if sw − thr < ``slack``.
+    Returns those rows' e, k, sw, σ, normal (m,3) and thr."""
+    n = len(t)
+    out_e, out_k = np.empty(n, np.int64), np.empty(n, np.int64)
+    out_sw, out_sig, out_thr, out_n = np.empty(n), np.empty(n), np.empty(n), np.empty((n, 3))
+    a_buf, b_buf, nrm = np.empty(3), np.empty(3), np.empty((1, 3))
+    m = 0
+    for e in range(n):
+        te, ie, be = t[e], i[e], b[e]
+        best, bk, bsw, bsig, bthr = np.inf, -1, 0.0, 0.0, 0.0
+        bn0, bn1, bn2 = 0.0, 0.0, 0.0
+        for k in range(opening[te], opening[te] + counts[te]):
+            a = first[k]
+            value, sig = swept_pair_into(
+                C[a, ie], C[a + 1, ie], box_centers[be], rotations[be], half[be], a_buf, b_buf, nrm, 0
+            )
+            sw = value - radii[ie]
+            thr = min(
+                min(_asked_at(sd, te + s[a], ie, be, ds, end_ramp), _asked_at(sd, te + s[a + 1], ie, be, ds, end_ramp)),
+                seg_thr[e],
+            )
+            if sw - thr < best:
+                best, bk, bsw, bsig, bthr = sw - thr, k, sw, sig, thr
+                bn0, bn1, bn2 = nrm[0, 0], nrm[0, 1], nrm[0, 2]
+        if best < slack:
+            out_e[m], out_k[m], out_sw[m], out_sig[m], out_thr[m] = e, bk, bsw, bsig, bthr
+            out_n[m, 0], out_n[m, 1], out_n[m, 2] = bn0, bn1, bn2
+            m += 1
+    return out_e[:m], out_k[:m], out_sw[:m], out_sig[:m], out_n[:m], out_thr[:m]
 
 
 class SelfCollision(Term):
@@ -685,13 +782,9 @@ class SweptSelfCollision(SelfCollision):
         chain = point.chain(self.steps)
         C, first = chain.centers, chain.first
         pi, pj = self.pairs[:, 0], self.pairs[:, 1]
-        Cw = point.spheres()[0]
-        Ew = Cw[:, pi] - Cw[:, pj]  # (T+1,P,3) at the waypoints
-        gap = np.sqrt(np.einsum("tpk,tpk->tp", Ew, Ew)) - self.radii[pi] - self.radii[pj] - self.threshold
         # |e| is 1-Lipschitz and e travels at most the two spheres' polylines over a segment:
         # only the (segment, pair) whose bound is within the check distance need their intervals
-        bound = chain.segment_bound(gap, chain.length[:, pi] + chain.length[:, pj])
-        t, p = np.nonzero(bound < self.check_distance)
+        t, p = pairs_near(point.spheres()[0], chain.length, pi, pj, self.radii, self.threshold, self.check_distance)
         r, k = chain.intervals(t)
         a, p = first[k], p[r]
         tau, e, dist = closest_approach(C, a, pi[p], pj[p])
