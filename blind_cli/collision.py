@@ -209,7 +209,7 @@ def densify(robot: Robot, Q, max_joint_step: float, max_point_step: float, refin
 def sphere_box_pairs_sd(centers, radii, boxes: Boxes, box_index) -> tuple[np.ndarray, np.ndarray]:
     """``sphere_box_sd`` for a list of (sphere, box) pairs: sphere p vs box box_index[p]: sd (P,), normal (P,3)
     (compiled: :func:`blind_cli.box_distance.sphere_box_pairs`)."""
-    return sphere_box_pairs(*_pair_arrays(centers, radii, len(box_index)), *_box_arrays(boxes), _indices(box_index))
+    return sphere_box_pairs(*_pair_arrays(centers, radii, len(box_index)), *box_arrays(boxes), _indices(box_index))
 
 
 def swept_pairs_sd(c0, c1, radii, boxes: Boxes, box_index) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -217,7 +217,7 @@ def swept_pairs_sd(c0, c1, radii, boxes: Boxes, box_index) -> tuple[np.ndarray, 
     vs box box_index[p]: sd (P,), s (P,), normal (P,3) (compiled: :func:`blind_cli.box_distance.swept_box_pairs`)."""
     c0, radii = _pair_arrays(c0, radii, len(box_index))
     c1 = np.ascontiguousarray(c1, dtype=float).reshape(-1, 3)
-    return swept_box_pairs(c0, c1, radii, *_box_arrays(boxes), _indices(box_index))
+    return swept_box_pairs(c0, c1, radii, *box_arrays(boxes), _indices(box_index))
 
 
 def _pair_arrays(centers, radii, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -225,7 +225,8 @@ def _pair_arrays(centers, radii, n: int) -> tuple[np.ndarray, np.ndarray]:
     return centers, np.ascontiguousarray(np.broadcast_to(np.asarray(radii, dtype=float), (n,)))
 
 
-def _box_arrays(boxes: Boxes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def box_arrays(boxes: Boxes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The boxes' centres, rotations and half extents as contiguous float arrays, as the compiled loops take them."""
     return tuple(np.ascontiguousarray(x, dtype=float) for x in (boxes.centers, boxes.rotations, boxes.half))  # type: ignore[return-value]
 
 

@@ -34,7 +34,7 @@ import scipy.sparse as sp
 from numba import njit
 
 from blind_cli.box_distance import swept_pair_into
-from blind_cli.collision import sphere_box_pairs_sd
+from blind_cli.collision import box_arrays, sphere_box_pairs_sd
 from blind_cli.contracts import Guidance, PlanningProblem
 from blind_cli.kinematics import joint_placements
 
@@ -596,8 +596,6 @@ class SweptBoxCollision(SphereBoxTerm):
         t, i, b, seg_thr = t[keep], i[keep], b[keep], seg_thr[keep]
         # each interval asks the least of what its two ends ask (the ramp is linear in between);
         # one row per (segment, sphere, box): its closest interval, if near enough
-        boxes = self.shared.boxes
-        packed = (np.ascontiguousarray(x, dtype=float) for x in (boxes.centers, boxes.rotations, boxes.half))
         e, k, sw, sigma, normal, thr = worst_swept_intervals(
             C,
             chain.first,
@@ -613,7 +611,7 @@ class SweptBoxCollision(SphereBoxTerm):
             self.shared.end_ramp,
             near - ds,
             radii,
-            *packed,
+            *box_arrays(self.shared.boxes),
         )
         a, i = chain.first[k], i[e]
         na = np.einsum("mk,mkd->md", normal, chain.jacobians(a, i))
