@@ -86,6 +86,10 @@ class Memory:
         return out
 
 
+#: what ``--session`` carries unless told: the edge prior and the learned cells (docs/experiments.md 2026-12-22n)
+DEFAULT_CARRY = "prior=0.5,phantom=0.1"
+
+
 @dataclass(frozen=True)
 class Carry:
     """What a session carries from problem to problem (``blind benchmark --session --carry``)."""
@@ -93,13 +97,14 @@ class Carry:
     evidence: bool = True  # learners that can recall start from the earlier labels
     prior_weight: float = 0.0  # > 0: every learner's base cost gets the session's edge prior
     risk_weight: float = 0.0  # > 0: every learner's base cost gets the session's edge risk (:func:`edge_risk`)
+    phantom: float = 0.0  # > 0: the planner's map gets the cells earlier critiques blame this much (blind_cli.phantom)
 
     @classmethod
     def parse(cls, text: str) -> Carry:
         """``evidence``, ``prior=W``, ``risk=W``, comma-separated, or ``none``."""
         from blind_cli.errors import BlindError
 
-        evidence, weights = False, {"prior": 0.0, "risk": 0.0}
+        evidence, weights = False, {"prior": 0.0, "risk": 0.0, "phantom": 0.0}
         for part in [p.strip() for p in text.split(",") if p.strip()]:
             name, _, value = part.partition("=")
             if name == "evidence" and not value:
@@ -112,14 +117,17 @@ class Carry:
                 if not weights[name] > 0:
                     raise BlindError(f"--carry: {name}=W needs a weight W > 0, got {value!r}")
             elif name != "none":
-                raise BlindError(f"--carry: unknown part {part!r}; expected evidence, prior=W, risk=W or none")
-        return cls(evidence, weights["prior"], weights["risk"])
+                raise BlindError(
+                    f"--carry: unknown part {part!r}; expected evidence, prior=W, risk=W, phantom=W or none"
+                )
+        return cls(evidence, weights["prior"], weights["risk"], weights["phantom"])
 
     def text(self) -> str:
         parts = (
             (["evidence"] if self.evidence else [])
             + ([f"prior={self.prior_weight:g}"] if self.prior_weight else [])
             + ([f"risk={self.risk_weight:g}"] if self.risk_weight else [])
+            + ([f"phantom={self.phantom:g}"] if self.phantom else [])
         )
         return ",".join(parts) or "none"
 

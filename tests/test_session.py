@@ -144,9 +144,9 @@ def _journal(directory: Path, method: str) -> list[dict]:
     return rows
 
 
-def _outcomes(directory: Path) -> dict:
+def _outcomes(directory: Path, methods: str = METHODS) -> dict:
     out = {}
-    for m in METHODS.split(","):
+    for m in methods.split(","):
         for row in _journal(directory, m):
             out[(m, row["seed"])] = (
                 row["success"],
@@ -203,6 +203,20 @@ def test_resumed_session_equals_uninterrupted(tiny, uninterrupted, tmp_path):
     assert "to run: none" in " ".join(done.output.split())
 
 
+def test_a_resumed_phantom_session_equals_an_uninterrupted_one(tiny, tmp_path):
+    """--carry phantom: the learned cells rebuilt from the journal (and each finished problem's
+    box frame from its sensed map again) give the episodes of an uninterrupted session."""
+    carry = ["--carry", "prior=0.5,phantom=0.1", "--methods", "blind"]
+    whole = _invoke(str(tiny), "--session", *carry, "-o", str(tmp_path / "whole"), "-n", "3")
+    assert whole.exit_code == 0, whole.output
+    part = _invoke(str(tiny), "--session", *carry, "-o", str(tmp_path / "part"), "-n", "2")
+    assert part.exit_code == 0, part.output
+    rest = _invoke(str(tiny), "--session", *carry, "-o", str(tmp_path / "part"), "-n", "3")
+    assert rest.exit_code == 0, rest.output
+    assert "blind from problem 3" in " ".join(rest.output.split())
+    assert _outcomes(tmp_path / "part", "blind") == _outcomes(tmp_path / "whole", "blind")
+
+
 def test_edge_prior_prefers_edges_labelled_good(problem_with_rejection):
     """The session's edge prior: an edge never labelled costs weight · log 2, one labelled good
     less, one labelled bad more; every learner's base cost carries it."""
@@ -255,6 +269,7 @@ def test_edge_risk_is_learned_per_kind_of_edge_and_moved_by_an_edges_own_labels(
         ("none", "none"),
         ("evidence, prior=1", "evidence,prior=1"),
         ("risk=1,prior=0.5", "prior=0.5,risk=1"),
+        ("phantom=0.1, prior=0.5", "prior=0.5,phantom=0.1"),
     ],
 )
 def test_carry_options(text, expected):
@@ -263,7 +278,7 @@ def test_carry_options(text, expected):
     assert Carry.parse(text).text() == expected
 
 
-@pytest.mark.parametrize("text", ["prior", "prior=-1", "prior=x", "penalties", "risk=0"])
+@pytest.mark.parametrize("text", ["prior", "prior=-1", "prior=x", "penalties", "risk=0", "phantom=0"])
 def test_a_bad_carry_is_one_line(text):
     from blind_cli.errors import BlindError
     from blind_cli.session import Carry

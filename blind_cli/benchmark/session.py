@@ -30,6 +30,7 @@ import numpy as np
 from blind_cli.benchmark.config import digest
 from blind_cli.benchmark.statistics import capped_queries
 from blind_cli.scenario import Scenario
+from blind_cli.session import DEFAULT_CARRY
 
 BLOCK = 10  # problems per point of the learning curve
 JOURNAL = "session"  # DIR/session/<method>.jsonl
@@ -49,7 +50,7 @@ class SessionJob:
     config_hash: str
     journal: str
     finished: tuple  # per finished problem: its query rows (critique and accepted only)
-    carry: str = "evidence"  # blind_cli.session.Carry.parse
+    carry: str = DEFAULT_CARRY  # blind_cli.session.Carry.parse
     critic_options: dict | None = None  # ``--critic-options``
 
     @property
@@ -73,8 +74,12 @@ class SessionJob:
 
 
 def evidence_rows(query_rows: list[dict]) -> list[dict]:
-    """What a session's memory needs of a problem's query rows: the critique and the answer."""
-    return [{"critique": q.get("critique"), "accepted": q.get("accepted")} for q in query_rows]
+    """What a session's memory needs of a problem's query rows: the critique, the answer and the
+    judged motion (``--carry phantom`` lays its segments into the box frame)."""
+    return [
+        {"critique": q.get("critique"), "accepted": q.get("accepted"), "waypoints": q.get("waypoints")}
+        for q in query_rows
+    ]
 
 
 def _end_line(path: str) -> None:
@@ -97,18 +102,29 @@ def run_session(
     config_hash: str,
     journal: str,
     finished: tuple,
-    carry: str = "evidence",
+    carry: str = DEFAULT_CARRY,
     critic_options: dict | None = None,
 ) -> dict[str, Any]:
     """Worker: the rest of one method's session, problem after problem, the memory growing from
     each problem's stored form (:func:`evidence_rows`); every row is journalled as it finishes."""
     from blind_cli.benchmark.worker import run_episode
+    from blind_cli.phantom import PhantomMap, box_frame, with_phantoms
     from blind_cli.session import Carried, Carry, Memory
+    from blind_cli.world.problems import load_robot, sample_problem
 
     memory, how = Memory(), Carry.parse(carry)
-    for rows in finished:
+    phantom, frames = PhantomMap(), {}
+    robot = load_robot(scenario) if how.phantom else None
+    for k, rows in enumerate(finished):
         memory.add_rows(rows)
+        if how.phantom:  # the box frame of a finished problem, from its sensed map again
+            phantom.learn(robot, rows, box_frame(sample_problem(scenario, robot, int(seeds[k])).planning.sensed))
     done = len(finished)
+
+    def planning_map(planning):
+        planned, frames["last"] = with_phantoms(planning, phantom, how.phantom)
+        return planned
+
     _end_line(journal)
     with open(journal, "a", encoding="utf-8") as out:
         for k, seed in enumerate(seeds[done:], start=done):
@@ -121,9 +137,12 @@ def run_session(
                 critic,
                 critic_options,
                 carry=lambda learner: Carried(learner, memory, how),
+                planning_map=planning_map if how.phantom else None,
             )
             row.update(scenario=scenario.name, config_hash=config_hash, session_index=k)
             memory.add_rows(evidence_rows(row["query_rows"]))
+            if how.phantom:
+                phantom.learn(robot, row["query_rows"], frames.get("last"))
             out.write(json.dumps(row) + "\n")
             out.flush()
             os.fsync(out.fileno())
@@ -188,7 +207,7 @@ def run_session_benchmark(
     executor: str = "process",
     address: str | None = None,
     console=None,
-    carry: str = "evidence",
+    carry: str = DEFAULT_CARRY,
 ) -> dict[str, Any]:
     """Every method's session of ``run`` (a :class:`~blind_cli.benchmark.runner.BenchmarkRun`),
     resumed where the store and the journals leave it; then Table I and the learning curve."""

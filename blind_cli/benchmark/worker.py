@@ -14,7 +14,7 @@ import socket
 import sys
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -87,10 +87,12 @@ def run_episode(
     critic: str | None,
     critic_options: dict | None = None,
     carry=None,
+    planning_map=None,
 ) -> dict[str, Any]:
     """Worker: sample problem ``seed``, run Algorithm 1 with ``method``, return the episode as plain data.
     ``carry``: in a session, wraps the method's learner so it starts from what earlier problems
-    taught (:class:`blind_cli.session.Carried`).
+    taught (:class:`blind_cli.session.Carried`); ``planning_map``: in a session, what the planner
+    is told instead of the problem's PlanningProblem (the sensed map plus learned cells).
 
     ``success`` is an accepted trajectory that is free on the true scene (:func:`true_verdict`);
     an accepted colliding one is a failure, counted as ``unsafe``. An exception is returned as an
@@ -118,6 +120,8 @@ def run_episode(
         judge = build_critic(scenario, critic, critic_options)
         robot = load_robot(scenario)
         problem = sample_problem(scenario, robot, int(seed))
+        if planning_map is not None:  # a session's learned additions to the planner's map (blind_cli.phantom)
+            problem = replace(problem, planning=planning_map(problem.planning))
         roadmap = None
         if m.uses_roadmap:
             if roadmap_path is None:

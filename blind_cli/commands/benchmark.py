@@ -10,6 +10,7 @@ from rich.console import Console
 from blind_cli.app import app
 from blind_cli.commands.options import demos_option, field_range, max_queries_option, output_directory, preset_option
 from blind_cli.scenario import SEED_MAX, BenchmarkSpec
+from blind_cli.session import DEFAULT_CARRY
 
 console = Console()
 
@@ -72,11 +73,12 @@ def benchmark(
         "learner keeping what earlier problems taught; the learning curve",
     ),
     carry: str = typer.Option(
-        "evidence",
+        DEFAULT_CARRY,
         "--carry",
         help="with --session: evidence (the labels, for learners that "
         "recall them), prior=W (an edge prior in every base cost), "
         "risk=W (experimental: a prior learned per kind of edge), "
+        "phantom=T (the cells earlier critiques blame T or more join the planner's map), "
         "comma-separated, or none",
     ),
 ) -> None:
