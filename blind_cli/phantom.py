@@ -71,8 +71,10 @@ class PhantomMap:
             if not c or W is None or not c.get("waypoints"):
                 continue
             W = np.asarray(W, dtype=float)
-            for (t0, t1), good in zip(c["waypoints"], c["good"]):
-                judged.append((self.swept_cells(robot, W, int(t0), int(t1), to_box), bool(good)))
+            said = c.get("labelled") or [True] * len(c["good"])  # a unit she said nothing of is no evidence
+            for (t0, t1), good, spoke in zip(c["waypoints"], c["good"], said):
+                if spoke:
+                    judged.append((self.swept_cells(robot, W, int(t0), int(t1), to_box), bool(good)))
         for cells, good in judged:
             if good:
                 self.cleared |= cells

@@ -43,6 +43,11 @@ def test_good_segments_clear_their_cells_and_a_bad_one_shares_its_blame_among_th
     assert not again.blame  # nothing is blamed without a bad segment
     again.learn(robot(), judged([False, False]), to_box)
     assert not again.blame  # what was cleared before is never blamed
+    silent = judged([True, True])
+    silent[0]["critique"]["labelled"] = [True, False]  # she said nothing of the second segment
+    quiet = PhantomMap()
+    quiet.learn(robot(), silent, to_box)
+    assert quiet.cleared == first  # an unlabelled segment clears nothing
 
 
 def inside(points: np.ndarray, boxes) -> np.ndarray:
