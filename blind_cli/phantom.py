@@ -10,6 +10,12 @@ unseen part of the task — the box's lid — stays put from problem to problem 
 moves, so its cells collect blame. On the next problem the cells whose blame reaches ``τ`` and
 that nothing cleared enter the planner's map as boxes: the planner avoids what earlier
 critiques implied, before the person sees anything. Nothing here reads the true scene.
+
+Limitation: the frame turns by the footprint's heading itself, which lies in [0, π) (an axis has
+no sign), so a task whose box wall runs near the robot's x axis (heading near 0 or π) would get
+frames half a turn apart on two similar boxes; fetch_box's headings are 76–105°. Registering each
+problem against the session's first box (``registration.planar_transform``, differences wrapped
+to ±90°) would remove that and has not been measured.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import numpy as np
 
 from blind_cli.collision import Boxes
 from blind_cli.registration import footprint_frame
+from blind_cli.substeps import substeps
 from blind_cli.world.sensor import merge_voxels
 
 SUBSTEPS = 8  # joint-linear points per waypoint step at which the arm's spheres are laid into cells
@@ -51,10 +58,8 @@ class PhantomMap:
 
     def swept_cells(self, robot, waypoints: np.ndarray, t0: int, t1: int, to_box: np.ndarray) -> set:
         """The cells the arm's spheres sweep from waypoint t0 to t1 (joint-linear in between)."""
-        s = np.linspace(0.0, 1.0, SUBSTEPS, endpoint=False)[:, None]
-        Q = np.concatenate(
-            [waypoints[i] + s * (waypoints[i + 1] - waypoints[i]) for i in range(t0, t1)] + [waypoints[t1 : t1 + 1]]
-        )
+        Q, _, _ = substeps(waypoints[t0 : t1 + 1], np.full(t1 - t0, SUBSTEPS))
+        Q = np.vstack([Q, waypoints[t1 : t1 + 1]])
         C = robot.sphere_centers(Q)
         P = (C[:, :, None, :] + 0.8 * robot.sphere_radii[None, :, None, None] * _AXES[None, None]).reshape(-1, 3)
         P = P @ to_box[:3, :3].T + to_box[:3, 3]
